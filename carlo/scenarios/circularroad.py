@@ -1,0 +1,128 @@
+"""The circularroad scenario (spec section 6)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..agents import CAR_SIZE, CircleBuilding, Painting, RingBuilding
+from ..geometry import Point, point_rectangle_distance
+from ..world import World
+from .base import (DT, LANE_MARKER_HEIGHT, LANE_MARKER_WIDTH, LANE_WIDTH, PPM, CarloScenario,
+                   EgoBatch, ego_corners)
+
+MAP_SIZE = 120.0
+RING_CENTER = np.array([60.0, 60.0])
+INNER_RADIUS = 30.0  # the central CircleBuilding
+OUTER_RADIUS = INNER_RADIUS + 2 * LANE_WIDTH + LANE_MARKER_WIDTH  # 39.3, where the RingBuilding starts
+RING_OUTER_EDGE = 1 + np.sqrt(60.0 ** 2 + 60.0 ** 2)  # past the map corners
+MARKER_RADIUS = 34.65
+NUM_LANE_MARKERS = 50
+LANE_RADII = (32.2, 37.1)  # inner, outer, as r (centre to the nearest point of the car)
+IN_LANE_TOLERANCE = 1.5
+START_RADIUS_MIN = INNER_RADIUS + 2
+START_RADIUS_RANGE = 2 * LANE_WIDTH + LANE_MARKER_WIDTH - 4
+START_SPEED_MIN, START_SPEED_RANGE = 2.5, 5.0
+
+
+def ring_distance(state: EgoBatch) -> np.ndarray:
+    """r: from the ring centre to the nearest point of each car's rectangle."""
+    return point_rectangle_distance(RING_CENTER[0], RING_CENTER[1], state.x, state.y,
+                                    state.heading, CAR_SIZE.x, CAR_SIZE.y)
+
+
+def in_lane(r: np.ndarray, goal: int) -> np.ndarray:
+    """Whether r lies in the goal's lane (either lane for goal 'all')."""
+    lanes = LANE_RADII if goal == len(LANE_RADII) else (LANE_RADII[goal],)
+    return np.any([np.abs(r - lane) < IN_LANE_TOLERANCE for lane in lanes], axis=0)
+
+
+class CircularroadScenario(CarloScenario):
+    """
+    ## Description
+    A two-lane ring road around (60, 60): a round building inside (radius 30), a ring
+    building outside (from radius 39.3). The ego car circles counter-clockwise and must
+    keep to the inner or the outer lane.
+
+    ## Action Space
+    `Box([-0.5, -2.0], [0.5, 1.5])`: `[steering, throttle]`, clipped; NaN, infinite or
+    misshapen actions raise `ValueError`.
+
+    ## Observation Space
+    `Box(-inf, inf, (4,), float64)`: `[r, angle, speed, heading]`, where r is the distance
+    from the ring centre to the nearest point of the car and angle is
+    `atan2(y - 60, x - 60)`. (The course measured the angle about the map corner,
+    `atan2(y, x)`; ours measures it about the ring centre.)
+
+    ## Rewards
+    -200 on collision, else -0.01 x the distance |r - lane radius| to the goal lane.
+
+    ## Starting State
+    Drawn in this order from `self.np_random`: `theta = 2 pi U`, radius
+    `32 + 5.3 U`, speed `2.5 + 5 U`; the car at `(60, 60) + radius (cos theta, sin theta)`
+    with heading `theta + pi/2`.
+
+    ## Episode End
+    Terminated on a collision. Truncated when `t >= T` (default: after 200 steps). There
+    is no target point: an episode succeeds (`info["is_success"]`) when it reaches the time
+    limit without a collision with the car in the goal lane, inner `|r - 32.2| < 1.5`,
+    outer `|r - 37.1| < 1.5`. (The course set T = inf and had no success test.)
+
+    ## Arguments
+    `goal`: 0/'inner', 1/'outer' or 2/'all'. `render_mode`: None, 'human' or 'rgb_array'.
+    `T`: the time limit in seconds.
+
+    ## Version History
+    v0: the course's CS237B HW3 scenario, with the angle about the ring centre, a
+    default time limit, and a success test.
+    """
+
+    name = "circularroad"
+    goals = ("inner", "outer")
+    observation_size = 4
+    keyboard_steering_limit = 0.15
+
+    @staticmethod
+    def draw_start(rng):
+        theta = 2 * np.pi * rng.random()
+        radius = START_RADIUS_MIN + rng.random() * START_RADIUS_RANGE
+        speed = START_SPEED_MIN + START_SPEED_RANGE * rng.random()
+        heading = np.mod(theta + np.pi / 2, 2 * np.pi)  # headings live in [0, 2 pi)
+        x, y = RING_CENTER + radius * np.array([np.cos(theta), np.sin(theta)])
+        return x, y, heading, speed * np.cos(heading), speed * np.sin(heading), 0.0
+
+    @classmethod
+    def observe(cls, state: EgoBatch) -> np.ndarray:
+        angle = np.arctan2(state.y - RING_CENTER[1], state.x - RING_CENTER[0])
+        return np.stack([ring_distance(state), angle, state.speed, state.heading], axis=1)
+
+    @classmethod
+    def layout_geometry(cls, layout: np.ndarray) -> dict:
+        return {}
+
+    @classmethod
+    def collides(cls, state: EgoBatch) -> np.ndarray:
+        corners = ego_corners(state)
+        farthest = np.hypot(corners[..., 0] - RING_CENTER[0], corners[..., 1] - RING_CENTER[1]).max(-1)
+        nearest = ring_distance(state)
+        return (nearest <= INNER_RADIUS) | ((farthest >= OUTER_RADIUS) & (nearest <= RING_OUTER_EDGE))
+
+    @classmethod
+    def goal_progress(cls, state: EgoBatch, goal: int):
+        r = ring_distance(state)
+        lanes = np.array(LANE_RADII if goal == len(LANE_RADII) else (LANE_RADII[goal],))
+        distance = np.abs(r[:, None] - lanes[None, :]).min(axis=1)
+        return distance, np.full(r.shape, -1)
+
+    @classmethod
+    def success(cls, state, goal, collision, target_reached, truncated, reached):
+        return truncated & ~collision & in_lane(ring_distance(state), goal)
+
+    def build_world(self, layout: float) -> World:
+        world = World(DT, width=MAP_SIZE, height=MAP_SIZE, ppm=PPM)
+        center = Point(*RING_CENTER)
+        world.add(RingBuilding(center, OUTER_RADIUS, RING_OUTER_EDGE))
+        world.add(CircleBuilding(center, INNER_RADIUS))
+        for angle in np.linspace(0, 2 * np.pi, NUM_LANE_MARKERS, endpoint=False):
+            position = RING_CENTER + MARKER_RADIUS * np.array([np.cos(angle), np.sin(angle)])
+            world.add(Painting(Point(*position), Point(LANE_MARKER_WIDTH, LANE_MARKER_HEIGHT),
+                               "white", heading=angle))
+        return world

@@ -1,0 +1,118 @@
+"""Batched twins of the scenarios: N episodes stepped in lockstep with NumPy.
+
+`CarloVectorEnv` runs the same `advance` as the scalar envs, on arrays of N cars. Each
+sub-env has its own generator, seeded as the scalar env would be, so sub-env i seeded
+with `seed + i` retraces a scalar env seeded with `seed + i` under the same actions.
+
+Autoreset is Gymnasium's "next step" mode, as in `CartPoleVectorEnv`: the step after an
+episode ends resets that sub-env (its action is ignored) and returns the new start with
+reward 0 and no episode end.
+"""
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .scenarios.base import DEFAULT_T, DT, EgoBatch, advance, parse_goal, validate_actions
+from .scenarios import SCENARIOS
+
+
+class CarloVectorEnv(VectorEnv):
+    """N episodes of one scenario and goal. `scenario` is a name or a scenario class."""
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, scenario, num_envs: int = 1, goal=0, T: float = DEFAULT_T, **kwargs):
+        if kwargs.pop("render_mode", None) is not None:
+            raise ValueError("the batched env does not render: use the scalar env for pictures")
+        if kwargs:
+            raise TypeError(f"unexpected arguments {sorted(kwargs)}")
+        if isinstance(scenario, str):
+            if scenario not in SCENARIOS:
+                raise ValueError(f"unknown scenario {scenario!r}: choose one of {', '.join(SCENARIOS)}")
+            scenario = SCENARIOS[scenario]
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}")
+        self.scenario = scenario
+        self.num_envs = int(num_envs)
+        self.goal = parse_goal(goal, scenario.goals, scenario.name)
+        self.goals = scenario.goals
+        self.dt = DT
+        self.T = T
+        single = scenario(goal=self.goal)
+        self.single_observation_space = single.observation_space
+        self.single_action_space = single.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self.state = EgoBatch(self.num_envs, scenario)
+        self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+
+    def _seeds(self, seed) -> list:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)):
+            return [int(seed) + i for i in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} envs")
+        return seeds
+
+    def _reset_rows(self, rows):
+        if len(rows):
+            self.state.set_rows(rows, [self.scenario.draw_start(self._rngs[i]) for i in rows])
+
+    def reset(self, *, seed=None, options: dict | None = None):
+        """Reset every sub-env (or those in `options["reset_mask"]`)."""
+        mask = np.ones(self.num_envs, dtype=bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"], dtype=bool)
+        for i, s in enumerate(self._seeds(seed)):
+            if mask[i] and (s is not None or not self._started):
+                self._rngs[i] = seeding.np_random(s)[0]
+        self._reset_rows(np.flatnonzero(mask))
+        self._needs_reset[mask] = False
+        self._started = True
+        return self.scenario.observe(self.state), {}
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        actions = validate_actions(actions, self.num_envs)
+        restarting = self._needs_reset.copy()
+        reward, terminated, truncated, info = advance(self.scenario, self.state, actions,
+                                                      self.goal, self.T)
+        if restarting.any():  # next-step autoreset: these rows start over instead
+            rows = np.flatnonzero(restarting)
+            self._reset_rows(rows)
+            reward[rows] = 0.0
+            terminated[rows] = truncated[rows] = False
+            for key, value in info.items():
+                value[rows] = -1 if key == "reached_goal" else False
+        self._needs_reset = terminated | truncated
+        return self.scenario.observe(self.state), reward, terminated, truncated, info
+
+    @property
+    def t(self) -> np.ndarray:
+        """Each sub-env's clock."""
+        return self.state.t
+
+
+def _fixed(scenario_class):
+    """A CarloVectorEnv subclass for one scenario: the vector entry point of its id."""
+    class Fixed(CarloVectorEnv):
+        def __init__(self, num_envs: int = 1, goal=0, T: float = DEFAULT_T, **kwargs):
+            super().__init__(scenario_class, num_envs=num_envs, goal=goal, T=T, **kwargs)
+
+    Fixed.__name__ = Fixed.__qualname__ = scenario_class.__name__.replace("Scenario", "VectorEnv")
+    Fixed.__doc__ = f"N {scenario_class.name} episodes in lockstep; see CarloVectorEnv."
+    return Fixed
+
+
+IntersectionVectorEnv = _fixed(SCENARIOS["intersection"])
+LanechangeVectorEnv = _fixed(SCENARIOS["lanechange"])
+CircularroadVectorEnv = _fixed(SCENARIOS["circularroad"])
