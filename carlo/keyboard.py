@@ -1,0 +1,151 @@
+"""Driving with the arrow keys, on matplotlib key events (spec sections 3 and 8).
+
+`KeyboardController` gives steering and throttle as the course's controller did: a held
+arrow sets its control to the limit, releasing it sets that control back to 0.
+`GoalController` lets the arrows choose a goal (CoIL's high-level command). Both work on
+any matplotlib Figure, so tests can drive them with synthesized KeyEvents.
+"""
+from __future__ import annotations
+
+from .scenarios.base import KEYBOARD_THROTTLE_LIMIT
+
+ARROW_KEYS = ("left", "right", "up", "down")
+# matplotlib's own key bindings that still act on a driving window: closing it and
+# full screen. The others (log scales, grids, pan/zoom, and the arrows' back/forward)
+# would change or move the map.
+KEPT_DEFAULT_KEYMAPS = ("keymap.quit", "keymap.quit_all", "keymap.fullscreen")
+
+
+def _base_key(key: str | None) -> str | None:
+    """'shift+up' -> 'up': the key without its modifiers."""
+    if not key:
+        return key
+    return key.rsplit("+", 1)[-1] if len(key) > 1 else key
+
+
+def reserve_keys_for_driving(figure):
+    """Keep matplotlib's default key bindings on `figure` from acting on the arrows (or
+    any key other than quit and full screen), so that arrows drive instead of panning.
+
+    Works per figure (the global rcParams keymaps are left alone); safe to call twice.
+    """
+    if getattr(figure, "_carlo_keys_reserved", False):
+        return
+    figure._carlo_keys_reserved = True
+    canvas = figure.canvas
+    manager = getattr(canvas, "manager", None)
+    handler_id = getattr(manager, "key_press_handler_id", None)
+    if handler_id is None:  # a bare canvas (Agg) has no default bindings
+        return
+    from matplotlib import backend_bases, rcParams
+
+    canvas.mpl_disconnect(handler_id)
+
+    def handle_view_keys(event):
+        if event.key is None or _base_key(event.key) in ARROW_KEYS:
+            return
+        kept = {key for name in KEPT_DEFAULT_KEYMAPS for key in rcParams.get(name, [])}
+        if event.key in kept:
+            backend_bases.key_press_handler(event)
+
+    manager.key_press_handler_id = canvas.mpl_connect("key_press_event", handle_view_keys)
+
+
+class _FigureKeys:
+    """Connects a controller to a figure's key and close events."""
+
+    def __init__(self, figure):
+        self.figure = figure
+        self.closed = False
+        reserve_keys_for_driving(figure)
+        canvas = figure.canvas
+        self._connections = [canvas.mpl_connect("key_press_event", self._on_press),
+                             canvas.mpl_connect("key_release_event", self._on_release),
+                             canvas.mpl_connect("close_event", self._on_close)]
+
+    def _on_press(self, event):
+        self.key_pressed(_base_key(event.key))
+
+    def _on_release(self, event):
+        self.key_released(_base_key(event.key))
+
+    def _on_close(self, event):
+        self.closed = True
+
+    def key_pressed(self, key: str | None):
+        pass
+
+    def key_released(self, key: str | None):
+        pass
+
+    def disconnect(self):
+        """Stop listening to the figure."""
+        for connection in self._connections:
+            self.figure.canvas.mpl_disconnect(connection)
+        self._connections = []
+
+
+class KeyboardController(_FigureKeys):
+    """Steering and throttle from the arrow keys, as the course's KeyboardController.
+
+    Up: throttle = +throttle_limit; Down: throttle = -throttle_limit; Left: steering =
+    +steering_limit; Right: steering = -steering_limit. Releasing Up or Down sets the
+    throttle to 0, releasing Left or Right the steering. `closed` turns True when the
+    window is closed.
+    """
+
+    def __init__(self, figure, steering_limit: float,
+                 throttle_limit: float = KEYBOARD_THROTTLE_LIMIT):
+        if not steering_limit > 0 or not throttle_limit > 0:
+            raise ValueError(f"limits must be positive, got steering_limit={steering_limit!r}, "
+                             f"throttle_limit={throttle_limit!r}")
+        self.steering_limit, self.throttle_limit = float(steering_limit), float(throttle_limit)
+        self._steering = 0.0
+        self._throttle = 0.0
+        super().__init__(figure)
+
+    @property
+    def steering(self) -> float:
+        return self._steering
+
+    @property
+    def throttle(self) -> float:
+        return self._throttle
+
+    def key_pressed(self, key):
+        if key == "up":
+            self._throttle = self.throttle_limit
+        elif key == "down":
+            self._throttle = -self.throttle_limit
+        elif key == "left":
+            self._steering = self.steering_limit
+        elif key == "right":
+            self._steering = -self.steering_limit
+
+    def key_released(self, key):
+        if key in ("up", "down"):
+            self._throttle = 0.0
+        elif key in ("left", "right"):
+            self._steering = 0.0
+
+
+class GoalController(_FigureKeys):
+    """A goal index from the arrow keys (CoIL's command): Left 0, Up 1, Right 2, Down 3,
+    clipped to the last goal, `num_goals - 1`. Starts at 0 and holds until changed."""
+
+    KEY_GOALS = {"left": 0, "up": 1, "right": 2, "down": 3}
+
+    def __init__(self, figure, num_goals: int):
+        if int(num_goals) != num_goals or num_goals < 1:
+            raise ValueError(f"num_goals must be a positive integer, got {num_goals!r}")
+        self.num_goals = int(num_goals)
+        self._goal = 0
+        super().__init__(figure)
+
+    @property
+    def goal(self) -> int:
+        return self._goal
+
+    def key_pressed(self, key):
+        if key in self.KEY_GOALS:
+            self._goal = min(self.KEY_GOALS[key], self.num_goals - 1)

@@ -1,0 +1,382 @@
+"""Drawing CARLO worlds with matplotlib, in the course's look.
+
+`WorldRenderer` draws a world either in a window (mode "human") or into HxWx3 uint8
+frames (mode "rgb_array", no display needed). The map is drawn at `world.ppm` pixels per
+metre with y up. Static entities (paintings, buildings) are drawn once into a cached
+background; each frame only restores it and draws the moving entities and the text, so
+a frame costs a few milliseconds.
+
+matplotlib is imported inside the functions, so `import carlo` stays light; frames and
+animations use the Agg canvas directly and never touch pyplot or a GUI toolkit.
+"""
+from __future__ import annotations
+
+import os
+import re
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+DPI = 100  # figure inches * DPI = pixels; any value works, 100 keeps the sizes readable
+
+# The course drew with Tk, whose colour names are X11's. The ones CARLO uses that
+# matplotlib does not know, or knows with another value (X11 green is #00ff00).
+X11_COLORS = {
+    "lightsalmon3": "#cd8162",
+    "green": "#00ff00",
+    "gray": "#bebebe",
+    "grey": "#bebebe",
+    "maroon": "#b03060",
+    "purple": "#a020f0",
+}
+_X11_GRAY = re.compile(r"gr[ae]y(\d{1,3})")
+
+# Drawing order: paintings under buildings under moving entities under the text.
+PAINTING_ZORDER, BUILDING_ZORDER, DYNAMIC_ZORDER, TEXT_ZORDER = 1, 2, 3, 4
+BACKGROUND_COLOR = "gray80"
+# Light text on a dark, half-transparent box: readable over buildings and road alike.
+TEXT_COLOR = "ghost white"
+TEXT_BOX = dict(boxstyle="round,pad=0.3", facecolor="black", alpha=0.55, linewidth=0)
+TEXT_FONT_SIZE = 11
+
+
+class NoDisplayError(RuntimeError):
+    """A window was asked for where none can be opened."""
+
+
+NO_DISPLAY_MESSAGE = ("no display to open a window on: set DISPLAY (or run under "
+                      "xvfb-run), or draw headless with render_mode='rgb_array' frames")
+
+
+def x11_color(name: str):
+    """A colour name as Tk understood it (X11: 'gray26', 'LightSalmon3', 'ghost white')
+    turned into something matplotlib draws."""
+    from matplotlib.colors import is_color_like
+
+    key = name.replace(" ", "").lower()
+    if key in X11_COLORS:
+        return X11_COLORS[key]
+    gray = _X11_GRAY.fullmatch(key)
+    if gray and int(gray.group(1)) <= 100:
+        level = round(int(gray.group(1)) * 255 / 100)
+        return f"#{level:02x}{level:02x}{level:02x}"
+    if is_color_like(key):
+        return key
+    if is_color_like(name):
+        return name
+    raise ValueError(f"unknown colour {name!r}: use an X11 name (e.g. 'gray26', 'LightSalmon3', "
+                     "'ghost white') or any matplotlib colour")
+
+
+def _gui_backend_configured() -> str | None:
+    """The interactive backend the user chose (MPLBACKEND or matplotlibrc), if any."""
+    import matplotlib
+
+    # Reading rcParams["backend"] would resolve the automatic choice (and import a GUI).
+    read_backend = getattr(matplotlib.rcParams, "_get_backend_or_none",
+                           lambda: dict.get(matplotlib.rcParams, "backend"))
+    chosen = os.environ.get("MPLBACKEND") or read_backend()
+    if not isinstance(chosen, str) or not _is_interactive_backend(chosen):
+        return None
+    return chosen
+
+
+def _is_interactive_backend(name: str) -> bool:
+    if name.startswith("module://"):
+        return "inline" not in name  # a third-party GUI backend, not Jupyter's inline one
+    try:
+        from matplotlib.backends import BackendFilter, backend_registry
+        return name.lower() in backend_registry.list_builtin(BackendFilter.INTERACTIVE)
+    except ImportError:  # matplotlib < 3.9
+        from matplotlib import rcsetup
+        return name.lower() in {b.lower() for b in rcsetup.interactive_bk}
+
+
+def display_available() -> bool:
+    """Whether a matplotlib window can be opened here.
+
+    On Linux this needs DISPLAY or WAYLAND_DISPLAY, and a GUI backend: the configured
+    one, or else Tk, which is tried by connecting to the display once.
+    """
+    if sys.platform in ("darwin", "win32"):  # native window systems, no DISPLAY variable
+        return True
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return False
+    configured = _gui_backend_configured()
+    if configured is not None and not configured.lower().startswith("tk"):
+        return True  # Qt, GTK, wx...: trust the user's choice
+    try:
+        import tkinter
+    except ImportError:
+        return False
+    try:
+        root = tkinter.Tk()
+    except tkinter.TclError:
+        return False
+    root.withdraw()
+    root.destroy()
+    return True
+
+
+def _open_window_figure(width_px: int, height_px: int, title: str):
+    """A pyplot figure in a GUI window, or NoDisplayError with a one-line reason."""
+    if not display_available():
+        raise NoDisplayError(NO_DISPLAY_MESSAGE)
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    if not _is_interactive_backend(plt.get_backend()):
+        try:
+            plt.switch_backend(_gui_backend_configured() or "TkAgg")
+        except ImportError as err:
+            raise NoDisplayError(f"no GUI toolkit for matplotlib ({err}): install tkinter "
+                                 "(Debian: python3-tk) or render with render_mode='rgb_array'"
+                                 ) from None
+    try:
+        with matplotlib.rc_context({"toolbar": "None"}):  # a game view, like the course's
+            figure = plt.figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI)
+    except Exception as err:  # e.g. Tk's TclError "couldn't connect to display"
+        raise NoDisplayError(f"cannot open a window ({str(err).splitlines()[0]}): "
+                             + NO_DISPLAY_MESSAGE) from None
+    if figure.canvas.manager is not None:
+        figure.canvas.manager.set_window_title(title)
+    return figure
+
+
+class WorldRenderer:
+    """Draws a CARLO `World` in a window ("human") or into frames ("rgb_array").
+
+    `write(text)` sets the overlay text (None clears it), `draw()` updates the window and
+    processes its events, `frame()` returns the current picture as an HxWx3 uint8 array,
+    and `figure` is the matplotlib Figure (connect key events to it).
+    In "human" mode `draw()` also paces the display to `fps` frames per second.
+    """
+
+    MODES = ("human", "rgb_array")
+
+    def __init__(self, world, mode: str = "human", fps: float = 20, title: str = "CARLO"):
+        if mode not in self.MODES:
+            raise ValueError(f"unknown render mode {mode!r}: choose one of {', '.join(self.MODES)}")
+        if not fps > 0:
+            raise ValueError(f"fps must be positive, got {fps!r}")
+        self.mode, self.fps = mode, float(fps)
+        self.closed = False
+        self._text = None
+        self._last_draw = None
+        self._background = None
+        width_px, height_px = self._pixel_size(world)
+        if mode == "human":
+            self.figure = _open_window_figure(width_px, height_px, title)
+            from .keyboard import reserve_keys_for_driving
+
+            reserve_keys_for_driving(self.figure)
+            self.figure.canvas.mpl_connect("close_event", self._on_close)
+        else:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+
+            self.figure = Figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI)
+            FigureCanvasAgg(self.figure)
+        self.figure.canvas.mpl_connect("draw_event", self._on_draw)
+        self.axes = self.figure.add_axes((0, 0, 1, 1))
+        self.axes.set_axis_off()
+        self.figure.set_facecolor(x11_color(BACKGROUND_COLOR))
+        self._text_artist = self.axes.text(
+            0.015, 0.985, "", transform=self.axes.transAxes, ha="left", va="top",
+            fontsize=TEXT_FONT_SIZE, color=x11_color(TEXT_COLOR), bbox=TEXT_BOX,
+            zorder=TEXT_ZORDER, animated=True)
+        self._static_artists, self._dynamic = [], []
+        self.set_world(world)
+        if mode == "human":
+            self.figure.show()
+            self.figure.canvas.draw()
+            self.figure.canvas.flush_events()
+
+    @staticmethod
+    def _pixel_size(world) -> tuple[int, int]:
+        return round(world.width * world.ppm), round(world.height * world.ppm)
+
+    # ---- the scene ----------------------------------------------------------------
+    def set_world(self, world):
+        """Draw `world` from now on (a new episode): its static entities are drawn anew."""
+        for artist in self._static_artists + [artist for _, artist in self._dynamic]:
+            artist.remove()
+        self.world = world
+        width_px, height_px = self._pixel_size(world)
+        if tuple(round(v) for v in self.figure.get_size_inches() * DPI) != (width_px, height_px):
+            self.figure.set_size_inches(width_px / DPI, height_px / DPI,
+                                        forward=self.mode == "human" and not self.closed)
+        self.axes.set_xlim(0, world.width)
+        self.axes.set_ylim(0, world.height)
+        self._static_artists = [self._add_patch(entity, animated=False)
+                                for entity in world.static_agents]
+        self._dynamic = [(entity, self._add_patch(entity, animated=True))
+                         for entity in world.dynamic_agents]
+        self._background = None
+        if self.mode == "human" and not self.closed:
+            self.figure.canvas.draw_idle()
+
+    def _add_patch(self, entity, animated: bool):
+        from matplotlib import patches
+
+        from .entities import CircleEntity, RectangleEntity, RingEntity
+
+        if animated:
+            zorder = DYNAMIC_ZORDER
+        else:
+            zorder = BUILDING_ZORDER if entity.collidable else PAINTING_ZORDER
+        style = dict(facecolor=x11_color(entity.color), edgecolor="none", linewidth=0,
+                     zorder=zorder, animated=animated)
+        if isinstance(entity, RectangleEntity):
+            patch = patches.Polygon(self._corners(entity), closed=True, **style)
+        elif isinstance(entity, CircleEntity):
+            patch = patches.Circle((entity.center.x, entity.center.y), entity.radius, **style)
+        elif isinstance(entity, RingEntity):
+            patch = patches.Annulus((entity.center.x, entity.center.y), entity.outer_radius,
+                                    entity.outer_radius - entity.inner_radius, **style)
+        else:
+            raise TypeError(f"cannot draw a {type(entity).__name__}: expected a rectangle, "
+                            "circle or ring entity")
+        self.axes.add_patch(patch)
+        return patch
+
+    @staticmethod
+    def _corners(entity) -> np.ndarray:
+        return np.array([[corner.x, corner.y] for corner in entity.corners])
+
+    def _update_dynamic(self):
+        from .entities import CircleEntity, RingEntity
+
+        for entity, patch in self._dynamic:
+            if isinstance(entity, (CircleEntity, RingEntity)):
+                patch.set_center((entity.center.x, entity.center.y))
+            else:
+                patch.set_xy(self._corners(entity))
+        self._text_artist.set_text(self._text or "")
+        self._text_artist.set_visible(bool(self._text))
+
+    def write(self, text: str | None):
+        """Show `text` at the top left of the picture (None or '' removes it)."""
+        self._text = None if text is None else str(text)
+
+    # ---- pictures -----------------------------------------------------------------
+    def _on_draw(self, event):
+        """After a full draw (first frame, resize, new world): keep the static picture."""
+        canvas = self.figure.canvas
+        self._background = canvas.copy_from_bbox(self.figure.bbox)
+        self._draw_animated()
+
+    def _draw_animated(self):
+        self._update_dynamic()
+        for _, patch in self._dynamic:
+            self.axes.draw_artist(patch)
+        self.axes.draw_artist(self._text_artist)
+
+    def _render(self):
+        """Bring the Agg buffer up to date: the cached static picture plus what moves."""
+        canvas = self.figure.canvas
+        if self._background is None:
+            canvas.draw()  # draws the static artists and, through _on_draw, the rest
+        else:
+            canvas.restore_region(self._background)
+            self._draw_animated()
+
+    def frame(self) -> np.ndarray:
+        """The current picture as an (H, W, 3) uint8 array: H = height * ppm, W = width * ppm
+        (in a window, Tk may scale these to the screen's dpi)."""
+        if self.closed:
+            raise RuntimeError("the renderer's window was closed")
+        self._render()
+        return np.asarray(self.figure.canvas.buffer_rgba())[:, :, :3].copy()
+
+    def draw(self) -> bool:
+        """Update the picture. In a window, show it, process its events (keys) and wait
+        so that frames come at most `fps` per second. Returns False once the window has
+        been closed."""
+        if self.closed:
+            return False
+        if self.mode != "human":
+            self._render()
+            return True
+        canvas = self.figure.canvas
+        self._render()
+        canvas.blit(self.figure.bbox)
+        canvas.flush_events()
+        self._wait_for_next_frame()
+        return not self.closed
+
+    def _wait_for_next_frame(self):
+        """Sleep out the rest of 1/fps, still answering the window's events."""
+        period = 1.0 / self.fps
+        now = time.perf_counter()
+        deadline = now + period if self._last_draw is None else self._last_draw + period
+        while not self.closed and (remaining := deadline - time.perf_counter()) > 0:
+            time.sleep(min(remaining, 0.005))
+            self.figure.canvas.flush_events()
+        # If drawing fell behind, do not try to catch up with a burst of frames.
+        self._last_draw = max(deadline, time.perf_counter() - period)
+
+    def _on_close(self, event):
+        self.closed = True
+
+    def close(self):
+        """Close the window (if any) and free the figure. Safe to call twice."""
+        if self.mode == "human" and not self.closed:
+            import matplotlib.pyplot as plt
+
+            self.closed = True
+            plt.close(self.figure)
+        self.closed = True
+
+
+def save_animation(frames, path: str, fps: float = 20) -> str:
+    """Save a sequence of (H, W, 3) uint8 frames as an animated GIF at `path`.
+
+    Uses matplotlib's PillowWriter (Pillow ships with matplotlib). The file is written
+    next to `path` under a temporary name and moved into place, so a reader never sees
+    half a GIF. Returns `path`.
+    """
+    from matplotlib.animation import PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    frames = list(frames)
+    if not frames:
+        raise ValueError(f"no frames to save to {path!r}")
+    first = np.asarray(frames[0])
+    if first.ndim != 3 or first.shape[2] != 3 or first.dtype != np.uint8:
+        raise ValueError(f"frames must be (H, W, 3) uint8 arrays, got {first.dtype} {first.shape}")
+    if not str(path).lower().endswith(".gif"):
+        raise ValueError(f"animation path {path!r} must end in .gif")
+    height, width = first.shape[:2]
+    figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
+    FigureCanvasAgg(figure)
+    image = figure.figimage(first)
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    # Pillow picks the format from the extension, so the temporary name ends in .gif too.
+    fd, tmp_path = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp.gif",
+                                    dir=folder)
+    os.close(fd)
+    try:
+        writer = PillowWriter(fps=fps)
+        writer.setup(figure, tmp_path, dpi=DPI)
+        for index, frame in enumerate(frames):
+            frame = np.asarray(frame)
+            if frame.shape != first.shape or frame.dtype != np.uint8:
+                raise ValueError(f"frame {index} is {frame.dtype} {frame.shape}, the first is "
+                                 f"uint8 {first.shape}: all frames must match")
+            image.set_data(frame)
+            writer.grab_frame()
+        writer.finish()
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp made it private; give it a file's usual mode
+        os.replace(tmp_path, path)
+    except BaseException:
+        if os.path.exists(tmp_path):
+            os.unlink(tmp_path)
+        raise
+    return path
