@@ -1,0 +1,95 @@
+"""collect_data.py: the file format, determinism, failed episodes, --evaluate, errors."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import collect_data
+from carlo.experts import lanechange_expert
+from utils import goals, obs_sizes
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def run(*args, cwd):
+    return subprocess.run([sys.executable, os.path.join(ROOT, "collect_data.py"), *args],
+                          cwd=cwd, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": ROOT})
+
+
+def test_file_format(tmp_path):
+    result = run("--scenario", "intersection", "--goal", "right", "--episodes", "4",
+                 "--out", "demos", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    path = tmp_path / "demos" / "intersection_right.npy"
+    data = np.load(path)
+    assert data.dtype == np.float64 and data.ndim == 2
+    assert data.shape[1] == obs_sizes["intersection"] + 2
+    assert 4 * 50 < len(data) < 4 * 200  # four episodes of the course's lengths
+    steering, throttle = data[:, -2], data[:, -1]
+    assert np.all(np.abs(steering) <= 0.5) and np.all((throttle >= -2.0) & (throttle <= 1.5))
+    assert np.all(np.isfinite(data))
+    assert os.listdir(tmp_path / "demos") == ["intersection_right.npy"]  # no temporary left
+    # Episodes follow each other: each has its own intersection height.
+    starts = np.flatnonzero(np.diff(data[:, 4]) != 0)
+    assert len(starts) == 3
+
+
+def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
+    for folder, seed in (("a", "3"), ("b", "3"), ("c", "4")):
+        result = run("--scenario", "lanechange", "--goal", "left", "--episodes", "3",
+                     "--seed", seed, "--out", folder, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+    read = lambda folder: (tmp_path / folder / "lanechange_left.npy").read_bytes()
+    assert read("a") == read("b")
+    assert read("a") != read("c")
+
+
+def test_no_scenario_regenerates_all_seven_files(tmp_path):
+    result = run("--episodes", "1", "--out", "d", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    expected = sorted(f"{s}_{g}.npy" for s in goals for g in goals[s])
+    assert len(expected) == 7 and sorted(os.listdir(tmp_path / "d")) == expected
+
+
+def test_evaluate_prints_the_success_rate_and_writes_nothing(tmp_path):
+    result = run("--scenario", "circularroad", "--goal", "outer", "--evaluate", "--episodes", "20",
+                 "--out", "nothing", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    line = [l for l in result.stdout.splitlines() if l.startswith("Success Rate = ")]
+    assert len(line) == 1 and float(line[0].split("=")[1]) >= 0.9
+    assert not (tmp_path / "nothing").exists()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--scenario", "lanechange", "--goal", "straight"], ["'straight'", "left, right"]),
+    (["--scenario", "highway"], ["highway", "intersection"]),
+    (["--goal", "left"], ["--scenario"]),
+    (["--all", "--scenario", "lanechange"], ["--all"]),
+    (["--episodes", "0"], ["--episodes"]),
+])
+def test_bad_arguments_are_clear_errors(tmp_path, args, words):
+    result = run(*args, cwd=tmp_path)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    for word in words:
+        assert word in result.stderr
+
+
+def test_failed_episodes_are_dropped_and_replaced(monkeypatch):
+    """An expert that drives into the left building whenever it is left of the road's
+    centre line: those episodes fail; their seeds are replaced by later ones."""
+    def crashing_expert(obs, goal, rng, noise=True):
+        actions = lanechange_expert(obs, goal, rng, noise)
+        actions[obs[:, 0] < 40.0] = [0.5, 1.5]
+        return actions
+
+    monkeypatch.setattr(collect_data, "get_expert", lambda scenario: crashing_expert)
+    data, info = collect_data.collect("lanechange", "right", episodes=10, seed=0, verbose=False)
+    assert info["dropped"] > 0
+    assert info["seeds_tried"] == 10 + info["dropped"]
+    assert len(info["lengths"]) == 10 and info["lengths"].sum() == len(data)
+    first_rows = np.cumsum(np.r_[0, info["lengths"][:-1]])
+    assert np.all(data[first_rows, 0] >= 40.0)  # every kept demonstration started right of it
