@@ -22,16 +22,20 @@ def bicycle_step(x, y, heading, speed, steering, acceleration, *, lr, friction, 
     heading wrapped into [0, 2*pi).
     """
     lf = lr  # the centre of mass is the geometric centre
+    half_dt = dt / 2.0  # x * dt / 2 == x * (dt / 2) exactly: halving is exact in floats
     beta = np.arctan(lr / (lf + lr) * np.tan(steering))
-    new_speed = np.clip(speed + (acceleration - friction) * dt, min_speed, max_speed)
-    new_heading = heading + ((speed + new_speed) / lr) * np.sin(beta) * dt / 2.0
-    angle = (heading + new_heading) / 2.0 + beta
+    # np.minimum/np.maximum rather than np.clip: the same numbers, a third of the overhead.
+    new_speed = np.minimum(np.maximum(speed + (acceleration - friction) * dt, min_speed), max_speed)
     travelled = speed + new_speed
-    new_x = x + travelled * np.cos(angle) * dt / 2.0
-    new_y = y + travelled * np.sin(angle) * dt / 2.0
+    new_heading = heading + (travelled / lr) * np.sin(beta) * half_dt
+    angle = (heading + new_heading) / 2.0 + beta
+    new_x = x + travelled * np.cos(angle) * half_dt
+    new_y = y + travelled * np.sin(angle) * half_dt
     new_vx = new_speed * np.cos(new_heading)
     new_vy = new_speed * np.sin(new_heading)
-    return new_x, new_y, np.mod(new_heading, TWO_PI), new_vx, new_vy
+    # A tiny negative angle mod 2*pi rounds to 2*pi itself; the second mod maps it to 0,
+    # so that headings stay in [0, 2*pi) (the course's copy could return 2*pi there).
+    return new_x, new_y, np.mod(np.mod(new_heading, TWO_PI), TWO_PI), new_vx, new_vy
 
 
 def speed_of(vx, vy):

@@ -31,13 +31,51 @@ def rectangle_corners(cx, cy, heading, length, width):
                      center - along - across, center + along - across], axis=-2)
 
 
+def points_in_frame(px, py, cx, cy, cos, sin):
+    """Points seen from rectangles centred at (cx, cy) with axis (cos, sin).
+
+    Returns (dx, dy, along, across): the offset from the centre in world axes, and the
+    same offset along and across the rectangle's axis. The distance and overlap tests
+    below are arithmetic on these, so a step computes them once for all its tests.
+    """
+    dx, dy = px - cx, py - cy
+    return dx, dy, dx * cos + dy * sin, dy * cos - dx * sin
+
+
+def local_rectangle_distance(along, across, half_length, half_width):
+    """Distance from points (given in a rectangle's frame) to the rectangle: 0 inside."""
+    beyond_along = np.maximum(np.abs(along) - half_length, 0.0)
+    beyond_across = np.maximum(np.abs(across) - half_width, 0.0)
+    # sqrt(a*a + b*b), as CARLO's norm, runs faster over many points than np.hypot.
+    return np.sqrt(beyond_along * beyond_along + beyond_across * beyond_across)
+
+
+def local_rectangle_farthest(along, across, half_length, half_width):
+    """Distance from points (given in a rectangle's frame) to the rectangle's farthest corner."""
+    return np.hypot(np.abs(along) + half_length, np.abs(across) + half_width)
+
+
+def local_rectangle_box_overlap(dx, dy, along, across, cos, sin, half_length, half_width,
+                                box_half_width, box_half_height):
+    """Whether rectangles overlap axis-aligned boxes, by the separating-axis theorem.
+
+    (dx, dy, along, across) locate the boxes' centres as `points_in_frame` gives them;
+    the rectangles have axis (cos, sin) and the given half sizes. Touching and
+    containment count.
+    """
+    abs_cos, abs_sin = np.abs(cos), np.abs(sin)
+    # The four candidate separating axes: x, y, and the rectangle's own two.
+    return ((np.abs(dx) <= box_half_width + (half_length * abs_cos + half_width * abs_sin))
+            & (np.abs(dy) <= box_half_height + (half_length * abs_sin + half_width * abs_cos))
+            & (np.abs(along) <= half_length + (box_half_width * abs_cos + box_half_height * abs_sin))
+            & (np.abs(across) <= half_width + (box_half_width * abs_sin + box_half_height * abs_cos)))
+
+
 def point_rectangle_distance(px, py, cx, cy, heading, length, width):
     """Distance from points to rectangles: 0 inside or on the boundary."""
-    dx, dy = px - cx, py - cy
-    cos, sin = np.cos(heading), np.sin(heading)
-    local_along = np.abs(dx * cos + dy * sin) - np.asarray(length) / 2.0
-    local_across = np.abs(-dx * sin + dy * cos) - np.asarray(width) / 2.0
-    return np.hypot(np.maximum(local_along, 0.0), np.maximum(local_across, 0.0))
+    _, _, along, across = points_in_frame(px, py, cx, cy, np.cos(heading), np.sin(heading))
+    return local_rectangle_distance(along, across, np.asarray(length) / 2.0,
+                                    np.asarray(width) / 2.0)
 
 
 def rectangle_box_overlap(cx, cy, cos, sin, length, width, box):
@@ -46,17 +84,10 @@ def rectangle_box_overlap(cx, cy, cos, sin, length, width, box):
     The rectangles have centres (cx, cy) and axis (cos, sin); box: (..., 4) as
     [centre_x, centre_y, half_width, half_height]. Touching and containment count.
     """
-    box = np.asarray(box)
-    box_cx, box_cy, box_hw, box_hh = box[..., 0], box[..., 1], box[..., 2], box[..., 3]
-    half_l, half_w = length / 2.0, width / 2.0
-    abs_cos, abs_sin = np.abs(cos), np.abs(sin)
-    gap_x, gap_y = box_cx - cx, box_cy - cy
-    # The four candidate separating axes: x, y, and the rectangle's own two.
-    overlap = np.abs(gap_x) <= box_hw + half_l * abs_cos + half_w * abs_sin
-    overlap &= np.abs(gap_y) <= box_hh + half_l * abs_sin + half_w * abs_cos
-    overlap &= np.abs(gap_x * cos + gap_y * sin) <= half_l + box_hw * abs_cos + box_hh * abs_sin
-    overlap &= np.abs(gap_y * cos - gap_x * sin) <= half_w + box_hw * abs_sin + box_hh * abs_cos
-    return overlap
+    box = np.asarray(box, dtype=float)
+    located = points_in_frame(box[..., 0], box[..., 1], cx, cy, cos, sin)
+    return local_rectangle_box_overlap(*located, cos, sin, np.asarray(length) / 2.0,
+                                       np.asarray(width) / 2.0, box[..., 2], box[..., 3])
 
 
 def polygons_overlap(a, b):

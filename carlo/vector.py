@@ -15,7 +15,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .scenarios.base import DEFAULT_T, DT, EgoBatch, advance, parse_goal, validate_actions
+from .scenarios.base import (DEFAULT_T, DT, EgoBatch, advance, clip_actions, parse_goal,
+                             parse_time_limit, validate_actions)
 from .scenarios import SCENARIOS
 
 
@@ -40,17 +41,25 @@ class CarloVectorEnv(VectorEnv):
         self.goal = parse_goal(goal, scenario.goals, scenario.name)
         self.goals = scenario.goals
         self.dt = DT
-        self.T = T
-        single = scenario(goal=self.goal)
-        self.single_observation_space = single.observation_space
-        self.single_action_space = single.action_space
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.single_action_space = scenario(goal=self.goal).action_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.T = T  # also sets the observation spaces, whose bounds depend on T
         self.render_mode = None
         self.state = EgoBatch(self.num_envs, scenario)
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
         self._started = False
+
+    @property
+    def T(self) -> float:
+        """The time limit in seconds of every sub-env's episodes."""
+        return self._T
+
+    @T.setter
+    def T(self, value):
+        self._T = parse_time_limit(value)
+        self.single_observation_space = self.scenario.observation_space_for(self._T)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
     def _seeds(self, seed) -> list:
         if seed is None:
@@ -82,19 +91,20 @@ class CarloVectorEnv(VectorEnv):
     def step(self, actions):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        actions = validate_actions(actions, self.num_envs)
-        restarting = self._needs_reset.copy()
-        reward, terminated, truncated, info = advance(self.scenario, self.state, actions,
-                                                      self.goal, self.T)
+        controls = clip_actions(validate_actions(actions, self.num_envs))
+        restarting = self._needs_reset
+        obs, reward, terminated, truncated, info = advance(self.scenario, self.state, controls,
+                                                           self.goal, self.T)
         if restarting.any():  # next-step autoreset: these rows start over instead
             rows = np.flatnonzero(restarting)
             self._reset_rows(rows)
+            obs[rows] = self.scenario.observe(self.state)[rows]
             reward[rows] = 0.0
             terminated[rows] = truncated[rows] = False
             for key, value in info.items():
                 value[rows] = -1 if key == "reached_goal" else False
         self._needs_reset = terminated | truncated
-        return self.scenario.observe(self.state), reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     @property
     def t(self) -> np.ndarray:

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..agents import CAR_SIZE, CircleBuilding, Painting, RingBuilding
-from ..geometry import Point, point_rectangle_distance
+from ..agents import CircleBuilding, Painting, RingBuilding
+from ..geometry import Point
 from ..world import World
-from .base import (DT, LANE_MARKER_HEIGHT, LANE_MARKER_WIDTH, LANE_WIDTH, PPM, CarloScenario,
-                   EgoBatch, ego_corners)
+from .base import (DT, LANE_MARKER_HEIGHT, LANE_MARKER_WIDTH, LANE_WIDTH, PPM, SPEED_BOUND,
+                   TWO_PI, CarFrame, CarloScenario, EgoBatch)
 
 MAP_SIZE = 120.0
 RING_CENTER = np.array([60.0, 60.0])
@@ -23,10 +23,10 @@ START_RADIUS_RANGE = 2 * LANE_WIDTH + LANE_MARKER_WIDTH - 4
 START_SPEED_MIN, START_SPEED_RANGE = 2.5, 5.0
 
 
-def ring_distance(state: EgoBatch) -> np.ndarray:
+def ring_distance(state: EgoBatch, frame: CarFrame | None = None) -> np.ndarray:
     """r: from the ring centre to the nearest point of each car's rectangle."""
-    return point_rectangle_distance(RING_CENTER[0], RING_CENTER[1], state.x, state.y,
-                                    state.heading, CAR_SIZE.x, CAR_SIZE.y)
+    frame = CarFrame(state) if frame is None else frame
+    return frame.distance("rings")[0]
 
 
 def in_lane(r: np.ndarray, goal: int) -> np.ndarray:
@@ -47,10 +47,12 @@ class CircularroadScenario(CarloScenario):
     misshapen actions raise `ValueError`.
 
     ## Observation Space
-    `Box(-inf, inf, (4,), float64)`: `[r, angle, speed, heading]`, where r is the distance
+    `Box((4,), float64)`: `[r, angle, speed, heading]`, where r is the distance
     from the ring centre to the nearest point of the car and angle is
     `atan2(y - 60, x - 60)`. (The course measured the angle about the map corner,
-    `atan2(y, x)`; ours measures it about the ring centre.)
+    `atan2(y, x)`; ours measures it about the ring centre.) Bounds: r in [0, 85.85] (the
+    ring building's outer edge: a collision ends the episode before r can pass it), angle
+    in [-pi, pi], speed in [0, 30], heading in [0, 2 pi].
 
     ## Rewards
     -200 on collision, else -0.01 x the distance |r - lane radius| to the goal lane.
@@ -90,31 +92,33 @@ class CircularroadScenario(CarloScenario):
         return x, y, heading, speed * np.cos(heading), speed * np.sin(heading), 0.0
 
     @classmethod
-    def observe(cls, state: EgoBatch) -> np.ndarray:
+    def observation_bounds(cls, T: float):
+        # The buildings hold the car for any T: r cannot pass the ring's outer edge without
+        # a collision ending the episode first.
+        return [0.0, -np.pi, 0.0, 0.0], [RING_OUTER_EDGE, np.pi, SPEED_BOUND, TWO_PI]
+
+    @classmethod
+    def observe(cls, state: EgoBatch, frame: CarFrame | None = None) -> np.ndarray:
         angle = np.arctan2(state.y - RING_CENTER[1], state.x - RING_CENTER[0])
-        return np.stack([ring_distance(state), angle, state.speed, state.heading], axis=1)
+        return np.stack([ring_distance(state, frame), angle, state.speed, state.heading], axis=1)
 
     @classmethod
     def layout_geometry(cls, layout: np.ndarray) -> dict:
-        return {}
+        n = layout.shape[0]
+        return {"circles": np.broadcast_to([*RING_CENTER, INNER_RADIUS], (n, 1, 3)).copy(),
+                "rings": np.broadcast_to([*RING_CENTER, OUTER_RADIUS, RING_OUTER_EDGE],
+                                         (n, 1, 4)).copy()}
 
     @classmethod
-    def collides(cls, state: EgoBatch) -> np.ndarray:
-        corners = ego_corners(state)
-        farthest = np.hypot(corners[..., 0] - RING_CENTER[0], corners[..., 1] - RING_CENTER[1]).max(-1)
-        nearest = ring_distance(state)
-        return (nearest <= INNER_RADIUS) | ((farthest >= OUTER_RADIUS) & (nearest <= RING_OUTER_EDGE))
-
-    @classmethod
-    def goal_progress(cls, state: EgoBatch, goal: int):
-        r = ring_distance(state)
+    def goal_progress(cls, state: EgoBatch, goal: int, frame: CarFrame | None = None):
+        r = ring_distance(state, frame)
         lanes = np.array(LANE_RADII if goal == len(LANE_RADII) else (LANE_RADII[goal],))
         distance = np.abs(r[:, None] - lanes[None, :]).min(axis=1)
         return distance, np.full(r.shape, -1)
 
     @classmethod
-    def success(cls, state, goal, collision, target_reached, truncated, reached):
-        return truncated & ~collision & in_lane(ring_distance(state), goal)
+    def success(cls, state, goal, collision, target_reached, truncated, reached, frame=None):
+        return truncated & ~collision & in_lane(ring_distance(state, frame), goal)
 
     def build_world(self, layout: float) -> World:
         world = World(DT, width=MAP_SIZE, height=MAP_SIZE, ppm=PPM)

@@ -8,7 +8,8 @@ from ..geometry import Point
 from ..world import World
 from .base import (BUILDING_WIDTH, DT, LANE_MARKER_HEIGHT, LANE_MARKER_SPACING,
                    LANE_MARKER_WIDTH, LANE_WIDTH, MAP_HEIGHT, MAP_WIDTH, PPM,
-                   SIDEWALK_WIDTH, CarloScenario, EgoBatch, bounds_to_boxes)
+                   SIDEWALK_WIDTH, SPEED_BOUND, TWO_PI, CarloScenario, EgoBatch,
+                   bounds_to_boxes, position_reach)
 
 # Building edges: the top buildings start at y = iy + (MAP_HEIGHT - TOP_BUILDING_HEIGHT),
 # the bottom ones end at y = iy + BOTTOM_BUILDING_HEIGHT.
@@ -59,7 +60,10 @@ class IntersectionScenario(CarloScenario):
     clipped; NaN, infinite or misshapen ones raise `ValueError`.
 
     ## Observation Space
-    `Box(-inf, inf, (5,), float64)`: `[x, y, speed, heading, intersection_y]`.
+    `Box((5,), float64)`: `[x, y, speed, heading, intersection_y]`. Speed lies in
+    [0, 30], heading in [0, 2 pi], intersection_y in [30, 90]. No wall holds the car at the
+    map's edge, so x and y are bounded by how far it can drive from the start region at
+    30 m/s within `T` (about 600 m for the default; infinite bounds for `T = inf`).
 
     ## Rewards
     -200 on collision, else -0.01 x the distance to the active target (unused by the
@@ -106,7 +110,18 @@ class IntersectionScenario(CarloScenario):
         return x, y, np.pi / 2, 0.0, vy, intersection_y
 
     @classmethod
-    def observe(cls, state: EgoBatch) -> np.ndarray:
+    def observation_bounds(cls, T: float):
+        # No wall holds the car at the map's edge: positions are bounded by how far it can
+        # drive from its start within T.
+        reach = position_reach(T)
+        x_min, x_max = RIGHT_LANE_X - 0.5, RIGHT_LANE_X + 0.5
+        y_max = INTERSECTION_Y_MIN + INTERSECTION_Y_RANGE - START_Y_MARGIN
+        return ([x_min - reach, -reach, 0.0, 0.0, INTERSECTION_Y_MIN],
+                [x_max + reach, y_max + reach, SPEED_BOUND, TWO_PI,
+                 INTERSECTION_Y_MIN + INTERSECTION_Y_RANGE])
+
+    @classmethod
+    def observe(cls, state: EgoBatch, frame=None) -> np.ndarray:
         return np.stack([state.x, state.y, state.speed, state.heading, state.layout], axis=1)
 
     @classmethod

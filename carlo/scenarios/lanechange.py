@@ -8,7 +8,8 @@ from ..geometry import Point
 from ..world import World
 from .base import (BUILDING_WIDTH, DT, LANE_MARKER_HEIGHT, LANE_MARKER_SPACING,
                    LANE_MARKER_WIDTH, MAP_HEIGHT, MAP_WIDTH, PPM, SIDEWALK_WIDTH,
-                   CarloScenario, EgoBatch, bounds_to_boxes)
+                   SPEED_BOUND, TWO_PI, CarloScenario, EgoBatch, bounds_to_boxes,
+                   position_reach)
 
 LEFT_LANE_X, RIGHT_LANE_X = 37.55, 42.45
 START_X_MIN, START_X_RANGE = 37.35, 5.3
@@ -32,7 +33,9 @@ class LanechangeScenario(CarloScenario):
     misshapen actions raise `ValueError`.
 
     ## Observation Space
-    `Box(-inf, inf, (3,), float64)`: `[x, speed, heading]`.
+    `Box((3,), float64)`: `[x, speed, heading]`. Speed lies in [0, 30], heading in
+    [0, 2 pi]; past the buildings' ends nothing holds the car sideways, so x is bounded by
+    how far it can drive from the start region at 30 m/s within `T`.
 
     ## Rewards
     -200 on collision, else -0.01 x the distance to the active target.
@@ -64,12 +67,21 @@ class LanechangeScenario(CarloScenario):
     def draw_start(rng):
         x = START_X_MIN + START_X_RANGE * rng.random()
         y = START_Y_MAX * rng.random()
-        heading = np.pi / 2 + START_HEADING_NOISE * rng.standard_normal()
+        # mod 2*pi keeps the heading in [0, 2*pi) (it changes nothing unless |N| > 15).
+        heading = np.mod(np.pi / 2 + START_HEADING_NOISE * rng.standard_normal(), 2 * np.pi)
         vy = START_SPEED_MAX * rng.random()
         return x, y, heading, 0.0, vy, 0.0
 
     @classmethod
-    def observe(cls, state: EgoBatch) -> np.ndarray:
+    def observation_bounds(cls, T: float):
+        # Beyond the buildings' ends (y < 0 or y > 120) nothing holds the car sideways:
+        # x is bounded by how far it can drive from its start within T.
+        reach = position_reach(T)
+        return ([START_X_MIN - reach, 0.0, 0.0],
+                [START_X_MIN + START_X_RANGE + reach, SPEED_BOUND, TWO_PI])
+
+    @classmethod
+    def observe(cls, state: EgoBatch, frame=None) -> np.ndarray:
         return np.stack([state.x, state.speed, state.heading], axis=1)
 
     @classmethod
