@@ -1,0 +1,62 @@
+"""The shipped policies in policies/ meet the targets of issue 4, on a seeded evaluation.
+
+Each policy drives EPISODES episodes, seeds 0..EPISODES-1 (what `python test_il.py
+--episodes 300` runs), through the same batched rollout as the test scripts. The README
+table uses 1000 episodes; a few hundred keep this test fast. A policy whose file is
+absent is skipped, saying which file and the command that trains it.
+"""
+import os
+
+import pytest
+
+import evaluation
+from utils import goals
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+POLICY_DIR = os.path.join(REPO, "policies")
+EPISODES = 300
+SEED = 0
+
+# (kind, scenario, goal, target success rate): issue 4, item 5.
+TARGETS = [
+    ("IL", "intersection", "left", 0.98),
+    ("IL", "intersection", "straight", 0.98),
+    ("IL", "intersection", "right", 0.98),
+    ("IL", "intersection", "all", 0.90),  # any target counts
+    ("ILDIST", "intersection", "left", 0.95),
+    ("ILDIST", "intersection", "straight", 0.95),
+    ("ILDIST", "intersection", "right", 0.95),
+    ("ILDIST", "lanechange", "left", 0.99),
+    ("ILDIST", "lanechange", "right", 0.99),
+    ("ILDIST", "circularroad", "inner", 0.95),
+    ("ILDIST", "circularroad", "outer", 0.95),
+    ("CoIL", "intersection", "left", 0.98),  # the command u = the goal
+    ("CoIL", "intersection", "straight", 0.98),
+    ("CoIL", "intersection", "right", 0.98),
+]
+
+
+def shipped_act(kind, scenario, goal):
+    training = pytest.importorskip("training")
+    path = training.policy_path(POLICY_DIR, scenario, goal, kind)
+    if not os.path.exists(path):
+        pytest.skip(f"{os.path.relpath(path, REPO)} is not shipped "
+                    f"(`{training.train_command(scenario, goal, kind)}` makes it)")
+    model = training.load_policy(path)
+    evaluation.check_model(model, scenario, kind, path)
+    if kind == "IL":
+        return evaluation.il_act(model, scenario)
+    if kind == "ILDIST":
+        return evaluation.ildist_act(model, scenario)  # drives with the mean, as test_ildist.py
+    return evaluation.coil_act(model, scenario, goals[scenario].index(goal))
+
+
+@pytest.mark.parametrize("kind, scenario, goal, target", TARGETS,
+                         ids=[f"{k}-{s}-{g}" for k, s, g, _ in TARGETS])
+def test_shipped_policy_meets_its_target(kind, scenario, goal, target):
+    act = shipped_act(kind, scenario, goal)
+    result = evaluation.rollout(scenario, goal, act, EPISODES, seed=SEED)
+    summary = "; ".join(evaluation.summary_lines(result))
+    print(f"{kind} {scenario} {goal}: {summary}")
+    assert result.success_rate >= target, (
+        f"{kind} {scenario} {goal}: {summary}; the target is {target}")

@@ -1,0 +1,354 @@
+"""The three training scripts and training.py: run end to end on tiny data in a temporary
+folder, as a student would run them (subprocesses), plus the pieces they share.
+
+Each script run costs a TensorFlow import (a few seconds), so runs are shared between
+tests through module-scoped fixtures: about a dozen runs in all.
+"""
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import training
+import utils
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
+# Rows per goal file: more than one ILDIST batch (8192), so an epoch has several steps.
+ROWS = 9000
+
+
+def run_script(kind, *args, cwd, timeout=240):
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    return subprocess.run([sys.executable, os.path.join(REPO, SCRIPTS[kind]), *map(str, args)],
+                          cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def write_intersection_data(folder, rows=ROWS, seed=0, action_scale=1.0):
+    """Synthetic intersection demonstrations: plausible observations, smooth actions."""
+    os.makedirs(folder, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    for k, goal in enumerate(utils.goals["intersection"]):
+        iy = rng.uniform(30, 90, rows)
+        obs = np.stack([42.45 + rng.normal(0, 0.5, rows), rng.uniform(0, 110, rows),
+                        rng.uniform(0, 10, rows), np.pi / 2 + rng.normal(0, 0.3, rows), iy], axis=1)
+        steering = 0.3 * np.tanh((obs[:, 1] - iy) / 10) * (1 - k) - 0.5 * (obs[:, 3] - np.pi / 2)
+        throttle = 0.5 * (8 - obs[:, 2]) + 0.05 * rng.normal(size=rows)
+        actions = action_scale * np.stack([steering, throttle], axis=1)
+        np.save(os.path.join(folder, f"intersection_{goal}.npy"), np.concatenate([obs, actions], axis=1))
+
+
+def train(kind, folder, *extra, epochs=2, goal="left"):
+    goal_args = [] if kind == "CoIL" else ["--goal", goal]
+    return run_script(kind, "--scenario", "intersection", *goal_args, "--epochs", epochs,
+                      "--data-dir", "data", "--policy-dir", "policies", *extra, cwd=folder)
+
+
+def policy_file(folder, kind, goal="left"):
+    return training.policy_path(os.path.join(folder, "policies"), "intersection", goal, kind)
+
+
+def assert_clean_error(result, *phrases, code=None):
+    """A failure with a one-line reason and no Python traceback."""
+    assert result.returncode != 0, result.stdout + result.stderr
+    if code is not None:
+        assert result.returncode == code, result.stderr
+    assert "Traceback" not in result.stderr, result.stderr
+    for phrase in phrases:
+        assert phrase in result.stderr, result.stderr
+
+
+def sample_obs(n=64, seed=1):
+    rng = np.random.default_rng(seed)
+    return np.stack([42.45 + rng.normal(0, 0.5, n), rng.uniform(0, 110, n), rng.uniform(0, 10, n),
+                     np.pi / 2 + rng.normal(0, 0.3, n), rng.uniform(30, 90, n)], axis=1).astype(np.float32)
+
+
+def call(model, kind, obs, u=None):
+    if kind == "CoIL":
+        u = np.zeros(len(obs), np.int32) if u is None else np.asarray(u, np.int32)
+        return model([obs, u]).numpy()
+    return model(obs).numpy()
+
+
+# ---- shared runs ------------------------------------------------------------------------
+def run_all(jobs, parallel=3):
+    """Run train() jobs {name: (kind, folder, extra, epochs)} a few at a time (each run is
+    mostly TensorFlow's import); {name: CompletedProcess}."""
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    pending, running, done = list(jobs.items()), {}, {}
+    while pending or running:
+        while pending and len(running) < parallel:
+            name, (kind, folder, extra, epochs) = pending.pop(0)
+            goal_args = [] if kind == "CoIL" else ["--goal", "left"]
+            command = [sys.executable, os.path.join(REPO, SCRIPTS[kind]), "--scenario", "intersection",
+                       *goal_args, "--epochs", str(epochs), "--data-dir", "data",
+                       "--policy-dir", "policies", *map(str, extra)]
+            running[name] = subprocess.Popen(command, cwd=folder, env=env, text=True,
+                                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        for name, process in list(running.items()):
+            if process.poll() is not None:
+                out, err = process.communicate()
+                done[name] = subprocess.CompletedProcess(process.args, process.returncode, out, err)
+                del running[name]
+        time.sleep(0.05)
+    return done
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """For each kind: 2 epochs in one run ("full"), and 1 epoch ("first") then 1 restored
+    ("restored") in another folder; and IL's 2 epochs with another seed ("other_seed")."""
+    root = tmp_path_factory.mktemp("training")
+    folders = {}
+    for kind in SCRIPTS:
+        for name in ("full", "split"):
+            folders[kind, name] = root / kind / name
+            write_intersection_data(folders[kind, name] / "data")
+    folders["IL", "other_seed"] = root / "IL" / "other_seed"
+    write_intersection_data(folders["IL", "other_seed"] / "data")
+    first = run_all({**{(kind, "full"): (kind, folders[kind, "full"], [], 2) for kind in SCRIPTS},
+                     **{(kind, "first"): (kind, folders[kind, "split"], [], 1) for kind in SCRIPTS},
+                     ("IL", "other_seed"): ("IL", folders["IL", "other_seed"], ["--seed", 1], 2)})
+    second = run_all({(kind, "restored"): (kind, folders[kind, "split"], ["--restore"], 1)
+                      for kind in SCRIPTS})
+    results = {kind: {} for kind in SCRIPTS}
+    for (kind, name), result in {**first, **second}.items():
+        folder = folders[kind, "split" if name in ("first", "restored") else name]
+        results[kind][name] = (folder, result)
+    return results
+
+
+@pytest.mark.parametrize("kind", SCRIPTS)
+def test_script_trains_saves_and_logs(runs, kind):
+    folder, result = runs[kind]["full"]
+    assert result.returncode == 0, result.stderr
+    assert "epoch 2/2" in result.stderr  # the progress bar, with the loss
+    assert "loss" in result.stderr
+    path = policy_file(folder, kind)
+    assert os.path.exists(path)
+    assert not [name for name in os.listdir(os.path.dirname(path)) if name.startswith(".")]  # no temp files left
+    log = pd.read_csv(training.log_path(path))
+    assert list(log["epoch"]) == [1, 2]
+    assert {"epoch", "loss", "lr", "seconds"} <= set(log.columns)
+    assert np.all(np.isfinite(log["loss"]))
+
+
+def test_saved_policies_load_in_a_fresh_process_and_give_the_same_outputs(runs, tmp_path):
+    """Round trip: what a process that only imports keras gets from each saved file equals
+    what load_policy gives here (no custom layers to register)."""
+    obs = sample_obs()
+    np.save(tmp_path / "obs.npy", obs)
+    paths = [policy_file(runs[kind]["full"][0], kind) for kind in SCRIPTS]
+    code = ("import sys, numpy as np, keras\n"
+            "o = np.load(sys.argv[1])\n"
+            "for k, path in enumerate(sys.argv[2:]):\n"
+            "    m = keras.models.load_model(path, compile=False)\n"
+            "    y = m([o, np.zeros(len(o), np.int32)]) if len(m.inputs) == 2 else m(o)\n"
+            "    np.save(f'{sys.argv[1]}.{k}.npy', np.asarray(y))\n")
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    subprocess.run([sys.executable, "-c", code, str(tmp_path / "obs.npy"), *paths],
+                   check=True, env=env, timeout=120)
+    for k, (kind, width) in enumerate([("IL", 2), ("ILDIST", 6), ("CoIL", 2)]):
+        here = call(training.load_policy(paths[k]), kind, obs)
+        assert here.shape == (len(obs), width)
+        np.testing.assert_array_equal(np.load(f"{tmp_path / 'obs.npy'}.{k}.npy"), here, err_msg=kind)
+
+
+@pytest.mark.parametrize("kind", SCRIPTS)
+def test_restore_continues_exactly(runs, kind):
+    """Problem 1(iv): 1 epoch, then 1 more with --restore, ends where 2 epochs in one run end:
+    Adam's moments and step count, the epoch count and the shuffling all continue."""
+    full_folder, full = runs[kind]["full"]
+    split_folder, first = runs[kind]["first"]
+    _, restored = runs[kind]["restored"]
+    for result in (full, first, restored):
+        assert result.returncode == 0, result.stderr
+    assert "epoch 2/2" in restored.stderr
+    import keras
+
+    one_run = keras.models.load_model(policy_file(full_folder, kind))
+    two_runs = keras.models.load_model(policy_file(split_folder, kind))
+    for a, b in zip(one_run.weights, two_runs.weights):
+        np.testing.assert_allclose(b.numpy(), a.numpy(), rtol=0, atol=1e-7, err_msg=a.path)
+    for a, b in zip(one_run.optimizer.variables, two_runs.optimizer.variables):
+        np.testing.assert_allclose(b.numpy(), a.numpy(), rtol=0, atol=1e-7, err_msg=a.path)
+    log_one = pd.read_csv(training.log_path(policy_file(full_folder, kind)))
+    log_two = pd.read_csv(training.log_path(policy_file(split_folder, kind)))
+    assert list(log_two["epoch"]) == [1, 2]
+    np.testing.assert_allclose(log_two["loss"], log_one["loss"], rtol=1e-6)
+
+
+def test_the_seed_decides_the_policy(runs):
+    """Same seed, same policy, across processes (the full and the split run's first epoch
+    agree, see above); another seed gives other weights."""
+    full_folder, _ = runs["IL"]["full"]
+    other_folder, other = runs["IL"]["other_seed"]
+    assert other.returncode == 0, other.stderr
+    a = training.load_policy(policy_file(full_folder, "IL")).get_weights()
+    b = training.load_policy(policy_file(other_folder, "IL")).get_weights()
+    assert not np.allclose(a[-2], b[-2])
+
+
+def test_ildist_covariance_is_positive_definite(runs):
+    folder, _ = runs["ILDIST"]["full"]
+    model = training.load_policy(policy_file(folder, "ILDIST"))
+    obs = sample_obs(2000)
+    obs[:500] *= np.float32(50.0)  # far outside the data, too
+    cov = model(obs).numpy()[:, 2:].reshape(-1, 2, 2).astype(np.float64)
+    np.testing.assert_allclose(cov[:, 0, 1], cov[:, 1, 0], rtol=1e-6)
+    assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+def test_coil_command_picks_the_head_row_by_row(runs):
+    folder, _ = runs["CoIL"]["full"]
+    model = training.load_policy(policy_file(folder, "CoIL"))
+    obs = sample_obs(30)
+    per_goal = [call(model, "CoIL", obs, np.full(30, g)) for g in range(3)]
+    assert not np.allclose(per_goal[0], per_goal[2])  # the heads differ
+    mixed_u = np.arange(30) % 3
+    mixed = call(model, "CoIL", obs, mixed_u)
+    np.testing.assert_allclose(mixed, np.choose(mixed_u[:, None], per_goal), rtol=1e-6, atol=1e-7)
+
+
+# ---- the NaN guard and Ctrl-C -----------------------------------------------------------
+def test_a_diverging_loss_stops_training_and_leaves_the_policy_untouched(runs, tmp_path):
+    folder, _ = runs["IL"]["full"]
+    shutil.copytree(folder / "policies", tmp_path / "policies")
+    path = policy_file(tmp_path, "IL")
+    before = open(path, "rb").read(), open(training.log_path(path), "rb").read()
+    write_intersection_data(tmp_path / "data", action_scale=1e30)  # finite data, infinite squared error
+    result = train("IL", tmp_path, epochs=3)
+    assert_clean_error(result, "diverged", code=1)
+    assert (open(path, "rb").read(), open(training.log_path(path), "rb").read()) == before
+    assert sorted(os.listdir(tmp_path / "policies")) == sorted(os.listdir(folder / "policies"))  # no temp files
+
+
+def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
+    folder, _ = runs["IL"]["full"]
+    shutil.copytree(folder / "data", tmp_path / "data")
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    process = subprocess.Popen(
+        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", "intersection", "--goal",
+         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
+        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = []
+        while not any("epoch 1/" in line for line in seen):  # the progress bar: training is under way
+            seen.append(process.stderr.readline())
+            assert seen[-1] and len(seen) < 100, "".join(seen)
+        time.sleep(0.5)
+        process.send_signal(signal.SIGINT)
+        rest = process.communicate(timeout=60)[1]
+    finally:
+        process.kill()
+    assert process.returncode == 130, rest
+    assert "interrupted: saved" in rest and "Traceback" not in rest, rest
+    path = policy_file(tmp_path, "IL")
+    log = pd.read_csv(training.log_path(path))
+    import keras
+
+    saved = keras.models.load_model(path)
+    steps_per_epoch = math.ceil(ROWS / 4096)
+    assert int(saved.optimizer.iterations.numpy()) == steps_per_epoch * len(log) > 0
+
+
+# ---- bad input ----------------------------------------------------------------------------
+@pytest.mark.parametrize("kind, args, phrases", [
+    ("IL", ["--scenario", "intersection", "--goal", "up"], ["invalid choice: 'up'", "left, straight, right, all"]),
+    ("ILDIST", ["--scenario", "lanechange", "--goal", "straight"], ["invalid choice: 'straight'", "left, right, all"]),
+    ("CoIL", ["--scenario", "highway"], ["invalid choice: 'highway'", "intersection"]),
+    ("IL", ["--scenario", "intersection", "--goal", "left", "--lr", "-1"], ["--lr"]),
+    ("IL", ["--scenario", "intersection", "--goal", "left", "--restore", "--policy-dir", "nowhere"],
+     ["no saved policy at nowhere", "without --restore"]),
+    ("CoIL", ["--scenario", "intersection", "--data-dir", "nowhere"], ["no demonstrations at nowhere", "collect_data.py"]),
+])
+def test_bad_arguments_are_clear_errors(tmp_path, kind, args, phrases):
+    started = time.perf_counter()
+    result = run_script(kind, *args, cwd=tmp_path)
+    assert_clean_error(result, *phrases, code=2)
+    assert time.perf_counter() - started < 20  # reported before TensorFlow is imported
+
+
+def test_restore_into_a_different_network_is_a_clear_error(runs, tmp_path):
+    import keras
+
+    folder, _ = runs["IL"]["full"]
+    shutil.copytree(folder / "data", tmp_path / "data")
+    os.makedirs(tmp_path / "policies")
+    obs = keras.Input((5,))
+    other = keras.Model(obs, keras.layers.Dense(2)(keras.layers.Dense(7)(obs)))
+    other.compile(optimizer="adam")
+    other.save(policy_file(tmp_path, "IL"))
+    result = train("IL", tmp_path, "--restore", epochs=1)
+    assert_clean_error(result, "does not fit", "without --restore", code=2)
+
+
+def test_load_policy_errors_name_the_train_command(tmp_path):
+    missing = training.policy_path(str(tmp_path), "lanechange", "right", "ILDIST")
+    with pytest.raises(FileNotFoundError, match="python train_ildist.py --scenario lanechange --goal right"):
+        training.load_policy(missing)
+    coil = training.policy_path(str(tmp_path), "intersection", "left", "CoIL")
+    assert coil.endswith("intersection_all_CoIL.keras")
+    with pytest.raises(FileNotFoundError, match=r"python train_coil.py --scenario intersection( |`)"):
+        training.load_policy(coil)
+    broken = training.policy_path(str(tmp_path), "intersection", "left", "IL")
+    with open(broken, "wb") as handle:
+        handle.write(b"not a keras file")
+    with pytest.raises(ValueError, match="cannot read the policy file"):
+        training.load_policy(broken)
+    with pytest.raises(ValueError, match="IL, ILDIST, CoIL"):
+        training.policy_path("policies", "intersection", "left", "GAIL")
+
+
+# ---- the Gaussian ---------------------------------------------------------------------------
+def random_gaussians(n, seed=0):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, 2, 2)) * rng.uniform(0.01, 1.0, size=(n, 1, 1))
+    cov = a @ np.swapaxes(a, 1, 2) + 1e-3 * np.eye(2)
+    return rng.normal(size=(n, 2)), rng.normal(size=(n, 2)), cov
+
+
+def reference_log_density(y, mean, cov):
+    """Textbook formula with NumPy's inverse and determinant."""
+    d = y - mean
+    quadratic = np.einsum("ni,nij,nj->n", d, np.linalg.inv(cov), d)
+    return -0.5 * quadratic - 0.5 * np.log(np.linalg.det(cov)) - np.log(2 * np.pi)
+
+
+def test_tensorflow_gaussian_nll_matches_numpy_reference():
+    import tensorflow as tf
+
+    y, mean, cov = random_gaussians(500)
+    nll = training.gaussian_nll(tf.constant(y), tf.constant(mean), tf.constant(cov)).numpy()
+    np.testing.assert_allclose(nll, -reference_log_density(y, mean, cov), rtol=1e-9, atol=1e-9)
+    nll32 = training.gaussian_nll(*(tf.constant(v, tf.float32) for v in (y, mean, cov))).numpy()
+    np.testing.assert_allclose(nll32, nll, rtol=1e-3, atol=1e-3)
+
+
+def test_numpy_log_density_matches_reference_and_broadcasts():
+    y, mean, cov = random_gaussians(200, seed=3)
+    np.testing.assert_allclose(training.gaussian_log_density(y, mean, cov),
+                               reference_log_density(y, mean, cov), rtol=1e-10)
+    flat = training.gaussian_log_density(y, mean, cov.reshape(-1, 4))  # as the network outputs it
+    np.testing.assert_allclose(flat, reference_log_density(y, mean, cov), rtol=1e-10)
+    goals = training.gaussian_log_density(y[:50, None, :], mean[:150].reshape(50, 3, 2),
+                                          cov[:150].reshape(50, 3, 2, 2))
+    assert goals.shape == (50, 3)
+    np.testing.assert_allclose(goals[:, 1], reference_log_density(y[:50], mean[1:150:3], cov[1:150:3]),
+                               rtol=1e-10)
+    standard = training.gaussian_log_density([0.0, 0.0], [0.0, 0.0], np.eye(2))
+    assert standard == pytest.approx(-np.log(2 * np.pi))
+
+
+def test_carlo_does_not_import_tensorflow():
+    code = "import sys, carlo, carlo.experts; print('tensorflow' in sys.modules or 'keras' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

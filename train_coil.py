@@ -1,0 +1,61 @@
+"""Conditional imitation learning (Problem 3(ii)): one branched network for every goal.
+
+    python train_coil.py --scenario intersection
+
+trains the branched network of Codevilla et al. (2018), Fig. 3b, on every goal's data of
+the scenario: a shared trunk reads the observation, one head per goal maps the trunk's
+features to [steering, throttle], and the command u (the goal index of each row) picks
+the head. Saves policies/<scenario>_all_CoIL.keras with its training log beside it. The
+model takes [obs (N, obs_size) float32, u (N,) int32] and returns (N, 2). `--restore`
+continues the saved policy with its optimizer state.
+"""
+import training
+import utils
+
+# ---- arguments and data (checked before TensorFlow's slow import) ----
+args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3)
+data = training.load_demonstrations(args)  # every goal's rows, u_train = each row's goal index
+x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
+goal_names = utils.goals[args.scenario]
+
+import keras  # noqa: E402
+import tensorflow as tf  # noqa: E402
+from keras import ops  # noqa: E402
+
+# ---- seeding ----
+training.seed_everything(args.seed)
+
+
+# ---- the network: shared trunk, one head per goal, u selects the head ----
+def build_model(x_train):
+    obs = keras.Input(shape=(x_train.shape[1],), name="obs")
+    u = keras.Input(shape=(), dtype="int32", name="u")
+    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    for width in (64, 64):  # the trunk, shared by all goals
+        h = keras.layers.Dense(width, activation="relu",
+                               kernel_initializer=keras.initializers.GlorotUniform())(h)
+    heads = []
+    for goal in goal_names:  # one branch per command
+        branch = keras.layers.Dense(32, activation="relu", name=f"{goal}_hidden",
+                                    kernel_initializer=keras.initializers.GlorotUniform())(h)
+        heads.append(keras.layers.Dense(2, name=f"{goal}_action",
+                                        kernel_initializer=keras.initializers.GlorotUniform())(branch))
+    # Every head runs on every row; the one-hot of u keeps the commanded head's action:
+    # a batched select, no per-sample Python loop.
+    all_actions = ops.stack(heads, axis=1)                             # (N, goals, 2)
+    pick = ops.expand_dims(ops.one_hot(u, len(goal_names)), axis=-1)   # (N, goals, 1)
+    action = ops.sum(all_actions * pick, axis=1)                       # (N, 2)
+    return keras.Model([obs, u], action, name=training.policy_name(args.scenario, "all", "CoIL"))
+
+
+# ---- the loss: IL's range-weighted squared error (train_il.py explains the weights) ----
+ACTION_SCALE = tf.constant([1.0 / training.STEERING_RANGE, 1.0 / training.THROTTLE_RANGE])
+
+
+def loss_fn(y_true, y_pred):
+    return tf.reduce_mean(tf.reduce_sum(tf.square((y_pred - y_true) * ACTION_SCALE), axis=1))
+
+
+# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
+model = build_model(x_train)
+training.fit(model, loss_fn, [x_train, u_train], y_train, args, batch_size=4096)

@@ -1,0 +1,51 @@
+"""Behavior cloning (Problem 2(ii)): regress the expert's action on the observation.
+
+    python train_il.py --scenario intersection --goal left
+
+trains an MLP h(o) -> [steering, throttle] on data/<scenario>_<goal>.npy by minimizing a
+range-weighted squared error, and saves policies/<scenario>_<goal>_IL.keras with its
+training log beside it. `--goal all` trains one network on every goal's data stacked
+(Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
+"""
+import training
+
+# ---- arguments and data (checked before TensorFlow's slow import) ----
+args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3)
+data = training.load_demonstrations(args)
+x_train, y_train = data["x_train"], data["y_train"]
+
+import keras  # noqa: E402
+import tensorflow as tf  # noqa: E402
+
+# ---- seeding ----
+training.seed_everything(args.seed)
+
+
+# ---- the network: raw observation -> [steering, throttle] ----
+def build_model(x_train):
+    obs = keras.Input(shape=(x_train.shape[1],), name="obs")
+    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    for width in (64, 64):
+        h = keras.layers.Dense(width, activation="relu",
+                               kernel_initializer=keras.initializers.GlorotUniform())(h)
+    action = keras.layers.Dense(2, kernel_initializer=keras.initializers.GlorotUniform(),
+                                name="action")(h)
+    return keras.Model(obs, action, name=training.policy_name(args.scenario, args.goal, "IL"))
+
+
+# ---- the loss: squared error, each action dimension divided by its range ----
+# Steering spans 1.0 (-0.5..0.5) and throttle 3.5 (-2..1.5). Unscaled, an error of 10% of
+# the range would cost 12 times more in throttle than in steering, yet steering is what
+# decides the turn and what the car is least tolerant of. Dividing each error by its
+# range weighs steering 3.5^2 = 12.25 times more per unit, so both dimensions count by how
+# far off they are relative to what the car can do.
+ACTION_SCALE = tf.constant([1.0 / training.STEERING_RANGE, 1.0 / training.THROTTLE_RANGE])
+
+
+def loss_fn(y_true, y_pred):
+    return tf.reduce_mean(tf.reduce_sum(tf.square((y_pred - y_true) * ACTION_SCALE), axis=1))
+
+
+# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
+model = build_model(x_train)
+training.fit(model, loss_fn, x_train, y_train, args, batch_size=4096)

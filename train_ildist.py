@@ -1,0 +1,70 @@
+"""Gaussian behavior cloning (Problem 2(viii)): learn pi*(a | o) as a bivariate Gaussian.
+
+    python train_ildist.py --scenario intersection --goal left
+
+trains a network h(o) -> (mean, covariance) on data/<scenario>_<goal>.npy by minimizing
+the mean negative log-likelihood of the expert's actions, and saves
+policies/<scenario>_<goal>_ILDIST.keras with its training log beside it. The network
+outputs (N, 6): the mean [steering, throttle] first, then the 2x2 covariance flattened
+row-major (S11, S12, S21, S22). `--restore` continues the saved policy with its optimizer
+state.
+"""
+import training
+
+# ---- arguments and data (checked before TensorFlow's slow import) ----
+args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3)
+data = training.load_demonstrations(args)
+x_train, y_train = data["x_train"], data["y_train"]
+
+import keras  # noqa: E402
+import tensorflow as tf  # noqa: E402
+from keras import ops  # noqa: E402
+
+# ---- seeding ----
+training.seed_everything(args.seed)
+
+# The covariance is L L^T + MIN_VARIANCE * I. Without a floor the likelihood of actions
+# the network can predict almost exactly has no upper bound (Problem 2(vii)): a variance
+# shrinking towards 0 drives the loss towards -infinity, which is where training turns
+# unstable. The floor, a standard deviation of 0.01, lies below the experts' noise.
+MIN_VARIANCE = 1e-4
+
+
+# ---- the network: raw observation -> mean (2) and covariance (2x2) ----
+def build_model(x_train):
+    obs = keras.Input(shape=(x_train.shape[1],), name="obs")
+    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    for width in (64, 64):
+        h = keras.layers.Dense(width, activation="relu",
+                               kernel_initializer=keras.initializers.GlorotUniform())(h)
+    mean = keras.layers.Dense(2, kernel_initializer=keras.initializers.GlorotUniform(),
+                              name="mean")(h)
+    # A Cholesky factor L = [[l11, 0], [l21, l22]] with a positive diagonal (softplus):
+    # Sigma = L L^T is then positive definite (Problem 2(vi): A A^T is PSD for any A).
+    factor = keras.layers.Dense(3, kernel_initializer=keras.initializers.GlorotUniform(),
+                                name="cholesky")(h)
+    l11 = ops.softplus(factor[:, 0:1])
+    l21 = factor[:, 1:2]
+    l22 = ops.softplus(factor[:, 2:3])
+    s11 = l11 * l11 + MIN_VARIANCE
+    s12 = l11 * l21
+    s22 = l21 * l21 + l22 * l22 + MIN_VARIANCE
+    covariance = ops.concatenate([s11, s12, s12, s22], axis=1)  # row-major 2x2
+    outputs = ops.concatenate([mean, covariance], axis=1)
+    return keras.Model(obs, outputs, name=training.policy_name(args.scenario, args.goal, "ILDIST"))
+
+
+# ---- the loss: mean negative log-likelihood of the expert's actions ----
+#   -1/N sum_i log N(a_i | mu_i, Sigma_i),  where
+#   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
+# in closed form for a 2x2 S (training.gaussian_nll).
+def loss_fn(y_true, y_pred):
+    mean = y_pred[:, :2]
+    covariance = tf.reshape(y_pred[:, 2:], (-1, 2, 2))
+    return tf.reduce_mean(training.gaussian_nll(y_true, mean, covariance))
+
+
+# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
+# Batches twice IL's 4096 (spec section 8): the likelihood's gradient is noisier.
+model = build_model(x_train)
+training.fit(model, loss_fn, x_train, y_train, args, batch_size=8192)

@@ -1,0 +1,471 @@
+"""The machinery the three training scripts share, and the policy files' contract.
+
+A train script (`train_il.py`, `train_ildist.py`, `train_coil.py`) reads its arguments with
+`parse_args`, seeds everything with `seed_everything`, builds its network and its loss,
+and hands them to `fit`, which runs the compiled training loop, logs every epoch and saves
+the policy. The evaluation and intent-inference scripts use `policy_path`, `load_policy`
+and `gaussian_log_density`.
+
+Policy files are `<policy_dir>/<scenario>_<goal>_<kind>.keras` (CoIL: goal "all"), with the
+training log `<same name>.csv` beside them. A policy file holds the network *and* the
+state of its Adam optimizer, so `--restore` continues a run exactly.
+
+TensorFlow is imported lazily, inside the functions that need it: a mistyped argument is
+reported at once instead of after the seconds TensorFlow takes to import. The networks are
+built from Keras layers and `keras.ops` alone, so a policy file loads in any process with
+plain `keras.models.load_model`; there are no custom layers to register.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+import utils
+
+# TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
+# without a GPU) is noise for a student; Python errors still show.
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+POLICY_KINDS = ("IL", "ILDIST", "CoIL")
+TRAIN_SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
+
+# Action ranges from the simulator's clipping (spec section 3): steering [-0.5, 0.5],
+# throttle [-2.0, 1.5]. Losses divide each action error by its range so that the two
+# dimensions count alike although throttle spans 3.5 times as much as steering.
+STEERING_RANGE = 1.0
+THROTTLE_RANGE = 3.5
+
+# Entries of each observation that are angles (spec sections 4-6): they wrap at 2 pi (a
+# right turn ends at heading 0 = 2 pi, the ring's angle goes all the way round), so the
+# networks see them as (cos, sin) pairs, which are continuous.
+ANGLE_COLUMNS = {
+    "intersection": (3,),     # [x, y, speed, heading, intersection_y]
+    "lanechange": (2,),       # [x, speed, heading]
+    "circularroad": (1, 3),   # [r, angle, speed, heading]
+}
+# Angle differences the networks also see as (cos, sin). The ring road looks the same all
+# the way round, so what the driver reacts to is the heading relative to the car's angle
+# about the centre. From the separate (cos, sin) pairs a small network learns it only
+# roughly, and its smoothed copy of the bang-bang driver then settles 0.5 m inside the
+# outer lane's tolerance; given the difference it holds the lane like the expert.
+RELATIVE_ANGLES = {"intersection": (), "lanechange": (), "circularroad": ((3, 1),)}
+
+
+class TrainingError(ValueError):
+    """A policy file that cannot be used (unreadable, foreign); a ValueError, so callers that
+    report bad input without a traceback catch it too."""
+
+
+# ---- policy files ----------------------------------------------------------------------
+def policy_name(scenario: str, goal: str, kind: str) -> str:
+    if kind not in POLICY_KINDS:
+        raise ValueError(f"unknown policy kind {kind!r}: choose one of {', '.join(POLICY_KINDS)}")
+    return f"{scenario}_{'all' if kind == 'CoIL' else goal}_{kind}"
+
+
+def policy_path(policy_dir: str, scenario: str, goal: str, kind: str) -> str:
+    """`<policy_dir>/<scenario>_<goal>_<kind>.keras`; CoIL policies are `<scenario>_all_CoIL`."""
+    return os.path.join(policy_dir, policy_name(scenario, goal, kind) + ".keras")
+
+
+def log_path(policy_file: str) -> str:
+    """The training log beside a policy file: the same name with `.csv`."""
+    return os.path.splitext(policy_file)[0] + ".csv"
+
+
+def train_command(scenario: str, goal: str, kind: str, policy_dir: str = "policies") -> str:
+    """The command line that trains the policy file of (scenario, goal, kind)."""
+    command = f"python {TRAIN_SCRIPTS[kind]} --scenario {scenario}"
+    if kind != "CoIL":
+        command += f" --goal {goal}"
+    if policy_dir != "policies":
+        command += f" --policy-dir {policy_dir}"
+    return command
+
+
+def load_policy(path: str):
+    """The Keras model saved at `path` (optimizer state left out).
+
+    A missing file is a FileNotFoundError that names the command which trains it.
+    """
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"no trained policy at {path}: {_train_hint(path)}")
+    import keras
+
+    try:
+        return keras.models.load_model(path, compile=False)
+    except Exception as err:  # a truncated or foreign file: say which and what to do
+        raise TrainingError(f"cannot read the policy file {path} ({type(err).__name__}: {err}); "
+                            f"{_train_hint(path)}") from err
+
+
+def _train_hint(path: str) -> str:
+    """'train it with `python train_x.py ...`', recovered from a policy file's name."""
+    name = os.path.splitext(os.path.basename(path))[0]
+    parts = name.split("_")
+    if len(parts) == 3 and parts[2] in POLICY_KINDS and parts[0] in utils.goals:
+        return f"train it with `{train_command(parts[0], parts[1], parts[2], os.path.dirname(path) or '.')}`"
+    return "train it with train_il.py, train_ildist.py or train_coil.py"
+
+
+# ---- the bivariate Gaussian, closed form -----------------------------------------------
+def gaussian_nll(y, mean, cov):
+    """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow.
+
+    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Closed form of the 2x2 case:
+        -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi),  d = y - mu,
+        det S = S11 S22 - S12 S21,  d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S.
+    """
+    import tensorflow as tf
+
+    d1, d2 = y[:, 0] - mean[:, 0], y[:, 1] - mean[:, 1]
+    s11, s12, s21, s22 = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 0], cov[:, 1, 1]
+    det = s11 * s22 - s12 * s21
+    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
+    return 0.5 * (quadratic + tf.math.log(det)) + math.log(2.0 * math.pi)
+
+
+def gaussian_log_density(actions, mean, cov) -> np.ndarray:
+    """log N(actions | mean, cov) in NumPy (float64): the twin of `gaussian_nll`, negated.
+
+    actions, mean: (..., 2); cov: (..., 2, 2), or flattened row-major (..., 4) as an ILDIST
+    network outputs it after the mean. Leading axes broadcast, e.g. actions (N, 1, 2)
+    against the means (N, G, 2) and covariances (N, G, 2, 2) of G goals' policies.
+    Stays finite (very negative) where the density itself would underflow to 0.
+    """
+    actions, mean, cov = (np.asarray(a, dtype=np.float64) for a in (actions, mean, cov))
+    if cov.shape[-1] == 4:
+        cov = cov.reshape(cov.shape[:-1] + (2, 2))
+    d1, d2 = actions[..., 0] - mean[..., 0], actions[..., 1] - mean[..., 1]
+    s11, s12, s21, s22 = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 0], cov[..., 1, 1]
+    det = s11 * s22 - s12 * s21
+    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
+    return -0.5 * (quadratic + np.log(det)) - np.log(2.0 * np.pi)
+
+
+# ---- arguments and seeding ---------------------------------------------------------------
+def parse_args(kind: str, description: str, epochs: int, lr: float, argv=None) -> argparse.Namespace:
+    """The course's command line for a train script of `kind`, plus --seed, --data-dir and
+    --policy-dir. An unknown scenario or goal is an argparse error listing the choices."""
+    parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
+    parser.add_argument("--scenario", required=True, choices=utils.scenario_names,
+                        help="the driving scenario")
+    if kind != "CoIL":
+        parser.add_argument("--goal", required=True,
+                            help="the goal to imitate: " + "; ".join(
+                                f"{s}: {', '.join(g + ['all'])}" for s, g in utils.goals.items()))
+    parser.add_argument("--epochs", type=int, default=epochs,
+                        help=f"epochs to train, passes over the data (default {epochs})")
+    parser.add_argument("--lr", type=float, default=lr, help=f"Adam's learning rate (default {lr})")
+    parser.add_argument("--restore", action="store_true",
+                        help="continue training the saved policy, with its optimizer state; "
+                             "the epoch count and the shuffling continue (keep the same --seed)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the initial weights and of the shuffling (default 0)")
+    parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
+    parser.add_argument("--policy-dir", default="policies",
+                        help="folder the policy and its training log go to (default policies)")
+    args = parser.parse_args(argv)
+    if kind == "CoIL":
+        args.goal = "all"
+    else:
+        valid = utils.goals[args.scenario] + ["all"]
+        if args.goal not in valid:
+            parser.error(f"argument --goal: invalid choice: {args.goal!r} for scenario "
+                         f"{args.scenario!r} (choose from {', '.join(valid)})")
+    policy_file = policy_path(args.policy_dir, args.scenario, args.goal, kind)
+    if args.restore and not os.path.exists(policy_file):
+        parser.error(f"--restore: no saved policy at {policy_file} to continue; train it first "
+                     f"without --restore: `{train_command(args.scenario, args.goal, kind, args.policy_dir)}`")
+    if args.epochs < 1:
+        parser.error(f"argument --epochs: must be at least 1, got {args.epochs}")
+    if not (math.isfinite(args.lr) and args.lr > 0):
+        parser.error(f"argument --lr: must be a positive number, got {args.lr}")
+    args.kind = kind
+    args.policy_file = policy_file
+    return args
+
+
+def seed_everything(seed: int):
+    """Seed Python, NumPy and TensorFlow and make TensorFlow's ops deterministic, so one
+    seed gives one set of weights (and N + N restored epochs equal 2N)."""
+    import keras
+    import tensorflow as tf
+
+    keras.utils.set_random_seed(seed)
+    tf.config.experimental.enable_op_determinism()
+
+
+def load_demonstrations(args) -> dict:
+    """utils.load_data for the script's arguments, with a missing or bad file as a clear exit."""
+    try:
+        return utils.load_data(args.scenario, args.goal, args.data_dir)
+    except (FileNotFoundError, ValueError) as err:
+        fail(str(err))
+
+
+def fail(message: str, code: int = 2):
+    """Print `<script>: error: message` and exit: for errors the user can fix."""
+    print(f"{os.path.basename(sys.argv[0])}: error: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
+# ---- what the networks share ----------------------------------------------------------
+def observation_features(obs, scenario: str, x_train: np.ndarray):
+    """The normalized features of raw observations `obs` (a keras.Input), inside the model.
+
+    Angle entries become (cos, sin); then a keras Normalization layer, adapted on the
+    training observations, scales every feature to zero mean and unit variance. A saved
+    policy therefore takes raw observations.
+    """
+    import keras
+
+    normalize = keras.layers.Normalization(name="normalize")
+    normalize.adapt(_angle_features(keras.ops.convert_to_tensor(x_train), scenario))
+    return normalize(_angle_features(obs, scenario))
+
+
+def _angle_features(obs, scenario: str):
+    from keras import ops
+
+    columns = []
+    for k in range(obs.shape[-1]):
+        column = obs[:, k:k + 1]
+        columns += [ops.cos(column), ops.sin(column)] if k in ANGLE_COLUMNS[scenario] else [column]
+    for a, b in RELATIVE_ANGLES[scenario]:
+        difference = obs[:, a:a + 1] - obs[:, b:b + 1]
+        columns += [ops.cos(difference), ops.sin(difference)]
+    return ops.concatenate(columns, axis=1)
+
+
+# ---- the fit loop --------------------------------------------------------------------
+def fit(model, loss_fn, inputs, targets, args, batch_size: int):
+    """Train `model` on `loss_fn(targets, model(inputs))` with Adam, then save it.
+
+    inputs: an array or a list of arrays of N rows; targets: (N, 2). Each epoch shuffles
+    the rows with a generator seeded by (seed, epoch) and runs one compiled tf.function
+    over all its batches. The policy and its log are saved atomically at the end, or when
+    Ctrl-C stops training; a NaN or infinite loss stops it with an error and saves nothing.
+    With `args.restore` the saved weights and optimizer state are loaded first and the
+    epoch count continues, so N epochs plus N restored epochs equal 2N in one run.
+    """
+    import keras
+    import tensorflow as tf
+
+    inputs = list(inputs) if isinstance(inputs, (list, tuple)) else [inputs]
+    num_rows = len(targets)
+    if num_rows == 0:
+        fail(f"no demonstrations to train on in {args.data_dir}")
+    steps_per_epoch = math.ceil(num_rows / batch_size)
+
+    optimizer = keras.optimizers.Adam(learning_rate=args.lr)
+    model.compile(optimizer=optimizer)  # so that model.save keeps the optimizer's state
+    optimizer.build(model.trainable_variables)
+    log_rows, first_epoch, seconds_before = [], 0, 0.0
+    if args.restore:
+        first_epoch = _restore(model, optimizer, args, steps_per_epoch)
+        log_rows = _read_log(args.policy_file, first_epoch)
+        seconds_before = float(log_rows[-1]["seconds"]) if log_rows else 0.0
+    optimizer.learning_rate.assign(args.lr)  # --restore --lr 1e-4 continues at a lower rate
+
+    data = [tf.constant(array) for array in inputs]
+    target = tf.constant(targets)
+
+    @tf.function
+    def train_epoch(order):
+        """One pass over the data in batches, in the order given; the mean loss."""
+        total = tf.constant(0.0)
+        for step in tf.range(steps_per_epoch):
+            rows = order[step * batch_size:(step + 1) * batch_size]
+            batch = [tf.gather(array, rows) for array in data]
+            with tf.GradientTape() as tape:
+                prediction = model(batch if len(batch) > 1 else batch[0], training=True)
+                loss = loss_fn(tf.gather(target, rows), prediction)
+            gradients = tape.gradient(loss, model.trainable_variables)
+            optimizer.apply_gradients(zip(gradients, model.trainable_variables))
+            total += loss * tf.cast(tf.shape(rows)[0], tf.float32)
+        return total / num_rows
+
+    last_epoch = first_epoch + args.epochs
+    progress = ProgressBar(first_epoch, last_epoch, os.path.basename(args.policy_file))
+    start = time.perf_counter()
+    epoch = first_epoch
+    with _StopOnCtrlC() as ctrl_c:
+        while epoch < last_epoch and not ctrl_c.requested:
+            order = np.random.default_rng([args.seed, epoch]).permutation(num_rows).astype(np.int32)
+            loss = float(train_epoch(tf.constant(order)))
+            if not math.isfinite(loss):
+                progress.close()
+                fail(f"the loss became {loss} in epoch {epoch + 1}: training diverged. The "
+                     f"previous policy file, if any, is left as it was. Lower --lr (now "
+                     f"{args.lr:g}) or check the data in {args.data_dir}.", code=1)
+            epoch += 1
+            log_rows.append({"epoch": epoch, "loss": loss, "lr": args.lr,
+                             "seconds": round(seconds_before + time.perf_counter() - start, 3),
+                             "batch_size": batch_size, "seed": args.seed})
+            progress.update(epoch, loss)
+    progress.close()
+    if ctrl_c.requested and epoch == first_epoch:
+        print("interrupted before the first epoch ended: nothing saved", file=sys.stderr)
+        sys.exit(130)
+    _save(model, args.policy_file, log_rows)
+    if ctrl_c.requested:
+        print(f"interrupted: saved the policy after epoch {epoch} to {args.policy_file} "
+              "(continue with --restore)", file=sys.stderr)
+        sys.exit(130)
+    print(f"saved {args.policy_file} after epoch {epoch}: loss {log_rows[-1]['loss']:.5g}, "
+          f"{time.perf_counter() - start:.1f} s of training")
+    return log_rows
+
+
+class _StopOnCtrlC:
+    """Turns the first Ctrl-C (SIGINT) into a request to stop after the current epoch, so
+    that what is saved is a whole epoch's weights with the matching optimizer state. A
+    second Ctrl-C raises KeyboardInterrupt at once (nothing is saved)."""
+
+    def __enter__(self):
+        self.requested = False
+        self.previous = None
+        if threading.current_thread() is threading.main_thread():
+            self.previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nCtrl-C: stopping after this epoch and saving (press again to quit without saving)",
+              file=sys.stderr)
+
+    def __exit__(self, *exc):
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+        return False
+
+
+def _restore(model, optimizer, args, steps_per_epoch: int) -> int:
+    """Load the saved weights and optimizer state into `model`; the epochs done so far."""
+    import keras
+
+    path = args.policy_file
+    if not os.path.exists(path):
+        fail(f"--restore: no saved policy at {path} to continue; train it first without "
+             f"--restore: `{train_command(args.scenario, args.goal, args.kind, args.policy_dir)}`")
+    try:
+        saved = keras.models.load_model(path)
+    except Exception as err:
+        fail(f"--restore: cannot read {path} ({type(err).__name__}: {err}); train it again "
+             "without --restore")
+    mine, theirs = _architecture(model), _architecture(saved)
+    if mine != theirs:
+        fail(f"--restore: the network saved in {path} does not fit the one this script "
+             f"builds.\n  saved:  {theirs}\n  script: {mine}\nTrain without --restore to "
+             "start over with the new network.")
+    model.set_weights(saved.get_weights())
+    saved_optimizer = getattr(saved, "optimizer", None)
+    saved_variables = list(saved_optimizer.variables) if saved_optimizer is not None else []
+    if [tuple(v.shape) for v in saved_variables] != [tuple(v.shape) for v in optimizer.variables]:
+        fail(f"--restore: {path} holds no Adam state for this network (was it saved by "
+             f"{TRAIN_SCRIPTS[args.kind]}?); train without --restore")
+    for variable, value in zip(optimizer.variables, saved_variables):
+        variable.assign(value)
+    steps = int(optimizer.iterations.numpy())
+    if steps % steps_per_epoch:
+        fail(f"--restore: the saved optimizer has taken {steps} steps, not a whole number of "
+             f"epochs of {steps_per_epoch} batches: the data in {args.data_dir} changed since "
+             "it was saved. Train without --restore.")
+    return steps // steps_per_epoch
+
+
+def _architecture(model) -> list:
+    """What must match for saved weights to fit: inputs, outputs, and each layer's kind and
+    weight shapes."""
+    layers = [f"{type(layer).__name__}{[tuple(w.shape) for w in layer.weights]}"
+              for layer in model.layers if layer.weights]
+    shapes = lambda tensors: [tuple(t.shape) for t in tensors]  # noqa: E731
+    return [f"inputs {shapes(model.inputs)}", f"outputs {shapes(model.outputs)}"] + layers
+
+
+def _read_log(policy_file: str, epochs_done: int) -> list:
+    """The saved log's rows up to `epochs_done`, to continue it (empty if there is none)."""
+    path = log_path(policy_file)
+    if not os.path.exists(path):
+        return []
+    import pandas as pd
+
+    try:
+        log = pd.read_csv(path)
+    except Exception:
+        return []
+    return log[log["epoch"] <= epochs_done].to_dict("records")
+
+
+def _save(model, policy_file: str, log_rows: list):
+    """Save the policy (with its optimizer state) and its log, each atomically."""
+    import pandas as pd
+
+    bad = [w.path for w in model.weights if not np.all(np.isfinite(w.numpy()))]
+    if bad:
+        fail(f"the weights {', '.join(bad)} are not finite: not saving; the previous policy "
+             "file is left as it was. Lower --lr.", code=1)
+    folder = os.path.dirname(policy_file) or "."
+    os.makedirs(folder, exist_ok=True)
+    stem = os.path.basename(policy_file)
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{stem}.", suffix=".keras")
+    os.close(handle)
+    try:
+        model.save(temporary)
+        os.replace(temporary, policy_file)
+    finally:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{stem}.", suffix=".csv")
+    os.close(handle)
+    try:
+        pd.DataFrame(log_rows).to_csv(temporary, index=False)
+        os.replace(temporary, log_path(policy_file))
+    finally:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr with each epoch's loss; on a terminal it redraws
+    in place (at most 10 times a second), elsewhere it prints a line every 10%."""
+
+    def __init__(self, first: int, last: int, label: str, width: int = 30):
+        self.first, self.last, self.label, self.width = first, last, label, width
+        self.interactive = sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.shown_at = -1.0
+        self.next_line = first
+        self.text = ""
+
+    def update(self, epoch: int, loss: float):
+        now = time.perf_counter()
+        done = (epoch - self.first) / max(self.last - self.first, 1)
+        filled = int(round(self.width * done))
+        self.text = (f"{self.label} epoch {epoch}/{self.last} [{'=' * filled}{' ' * (self.width - filled)}]"
+                     f" loss {loss:.5g} {now - self.start:.1f}s")
+        if self.interactive:
+            if now - self.shown_at >= 0.1 or epoch == self.last:
+                sys.stderr.write("\r" + self.text)
+                sys.stderr.flush()
+                self.shown_at = now
+        elif epoch >= self.next_line or epoch == self.last:
+            sys.stderr.write(self.text + "\n")
+            self.next_line = epoch + max((self.last - self.first) // 10, 1)
+
+    def close(self):
+        if self.interactive and self.text:
+            sys.stderr.write("\r" + self.text + "\n")
+            sys.stderr.flush()
+            self.text = ""
