@@ -416,22 +416,24 @@ def _save(model, policy_file: str, log_rows: list):
     if bad:
         fail(f"the weights {', '.join(bad)} are not finite: not saving; the previous policy "
              "file is left as it was. Lower --lr.", code=1)
-    folder = os.path.dirname(policy_file) or "."
+    _write_atomically(policy_file, ".keras", model.save)
+    _write_atomically(log_path(policy_file), ".csv",
+                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False))
+
+
+def _write_atomically(path: str, suffix: str, write):
+    """write(temporary path) in the same folder, then os.replace it onto `path`: a reader
+    sees the old file or the new one, never half of one."""
+    folder = os.path.dirname(path) or "."
     os.makedirs(folder, exist_ok=True)
-    stem = os.path.basename(policy_file)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{stem}.", suffix=".keras")
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=suffix)
     os.close(handle)
     try:
-        model.save(temporary)
-        os.replace(temporary, policy_file)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{stem}.", suffix=".csv")
-    os.close(handle)
-    try:
-        pd.DataFrame(log_rows).to_csv(temporary, index=False)
-        os.replace(temporary, log_path(policy_file))
+        write(temporary)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would hide the policy from others
+        os.replace(temporary, path)
     finally:
         if os.path.exists(temporary):
             os.remove(temporary)

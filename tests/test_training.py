@@ -135,6 +135,9 @@ def test_script_trains_saves_and_logs(runs, kind):
     path = policy_file(folder, kind)
     assert os.path.exists(path)
     assert not [name for name in os.listdir(os.path.dirname(path)) if name.startswith(".")]  # no temp files left
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's private 0600
     log = pd.read_csv(training.log_path(path))
     assert list(log["epoch"]) == [1, 2]
     assert {"epoch", "loss", "lr", "seconds"} <= set(log.columns)
