@@ -18,14 +18,13 @@ seeded by (seed, round), so the same seed gives a byte-identical file.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import time
 
 import numpy as np
 
 import carlo
+from carlo.files import write_atomically
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import data_path, goals, scenario_names
@@ -135,20 +134,7 @@ def evaluate(scenario: str, goal: str, episodes: int, seed: int = 0) -> float:
 
 def save_atomically(path: str, data: np.ndarray):
     """np.save to a temporary file beside `path`, then rename it into place."""
-    folder = os.path.dirname(path) or "."
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=".tmp_", suffix=".npy")
-    try:
-        with os.fdopen(handle, "wb") as file:
-            np.save(file, data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it private; data files are not
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-        raise
+    write_atomically(path, lambda temporary: np.save(temporary, data), ".npy")
 
 
 def parse_args(argv=None):

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from dataclasses import dataclass, field
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
@@ -30,6 +29,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
+from carlo.files import write_atomically
 from carlo.drivers import DRIVERS, HEADING_INDEX, make_driver
 from carlo.scenarios.base import DT
 from carlo.scenarios.intersection import approaching_intersection
@@ -237,17 +237,8 @@ def episode_texts(result: IntentResult, i: int) -> list[str]:
 # ---- pictures ----------------------------------------------------------------------------
 def save_figure(figure, path: str) -> str:
     """Save a matplotlib figure as PNG atomically (a temporary file, then a rename)."""
-    folder = os.path.dirname(path) or "."
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".png")
-    os.close(handle)
-    try:
-        figure.savefig(temporary, format="png", dpi=100)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-    return path
+    return write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=100),
+                            ".png")
 
 
 def plot_intents(result: IntentResult, path: str, episodes: int = PLOT_EPISODES) -> str:

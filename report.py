@@ -26,7 +26,6 @@ import argparse
 import math
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 
@@ -36,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 import carlo
+from carlo.files import write_atomically
 import evaluation
 from carlo.agents import CAR_FRICTION, CAR_SIZE
 from carlo.entities import bicycle_step
@@ -139,33 +139,17 @@ def markdown_table(frame: pd.DataFrame) -> str:
 # ---- files --------------------------------------------------------------------------------
 def write_text(path: str, text: str):
     """Write `text` atomically: a temporary file beside `path`, then a rename."""
-    folder = os.path.dirname(path) or "."
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
+    def write(temporary):
+        with open(temporary, "w", encoding="utf-8") as file:
             file.write(text)
-        make_readable(temporary)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+    write_atomically(path, write)
 
 
 def save_png(figure, path: str) -> str:
-    """Save a matplotlib figure as a PNG atomically (`intent_inference.save_figure`: a
-    temporary file, then a rename)."""
+    """Save a matplotlib figure as a PNG atomically (`intent_inference.save_figure`)."""
     from intent_inference import save_figure
 
-    return make_readable(save_figure(figure, path))
-
-
-def make_readable(path: str) -> str:
-    """mkstemp creates files only their owner can read; a report is for everyone (umask)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(path, 0o666 & ~umask)
-    return path
+    return save_figure(figure, path)
 
 
 # ---- policies -----------------------------------------------------------------------------
@@ -706,7 +690,7 @@ def plot_intent_runs(runs: list[IntentRun], out: str) -> list[tuple[str, str]]:
         if run.result is None:
             continue
         name = f"intent_{run.scenario}_{run.driver}.png"
-        make_readable(plot_intents(run.result, os.path.join(out, name)))
+        plot_intents(run.result, os.path.join(out, name))
         counted = ("the steps approaching the intersection (shaded) count"
                    if run.scenario == "intersection" else "every step counts")
         figures.append((name, f"P(g | o, a) over time, {run.scenario}, {run.driver} driver, the "
@@ -808,7 +792,7 @@ def plot_assistance_runs(runs: list[AssistanceRun], out: str) -> list[tuple[str,
         for run in done:
             suffix = "" if run.model == "policies" else "_human_model"
             name = f"shared_autonomy_{scenario}_{run.driver}{suffix}.png"
-            make_readable(plot_assistance(run.result, os.path.join(out, name)))
+            plot_assistance(run.result, os.path.join(out, name))
             figures.append((name, f"Shared autonomy, {scenario}, {run.driver} driver"
                                   f"{'' if run.model == 'policies' else ' (human model)'}: P_g and the "
                                   "human's and robot's steering over time, assisted runs."))

@@ -43,6 +43,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
+from carlo.files import write_atomically
 from carlo.drivers import DRIVERS, HEADING_INDEX, CommonRandomNumbers, make_driver
 from carlo.experts import get_expert
 from carlo.scenarios.base import DT
@@ -325,17 +326,7 @@ def record_demonstrations(scenario: str, driver_name: str, episodes: int, seed: 
 
 def save_array(path: str, array: np.ndarray):
     """np.save, atomically: to a temporary file beside `path`, then a rename."""
-    import tempfile
-
-    handle, temporary = tempfile.mkstemp(dir=os.path.dirname(path) or ".",
-                                         prefix=f".{os.path.basename(path)}.", suffix=".npy")
-    os.close(handle)
-    try:
-        np.save(temporary, array)
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+    write_atomically(path, lambda temporary: np.save(temporary, array), ".npy")
 
 
 # ---- you at the keyboard -----------------------------------------------------------------

@@ -22,13 +22,13 @@ import math
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 
 import numpy as np
 
 import utils
+from carlo.files import write_atomically
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -416,27 +416,9 @@ def _save(model, policy_file: str, log_rows: list):
     if bad:
         fail(f"the weights {', '.join(bad)} are not finite: not saving; the previous policy "
              "file is left as it was. Lower --lr.", code=1)
-    _write_atomically(policy_file, ".keras", model.save)
-    _write_atomically(log_path(policy_file), ".csv",
-                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False))
-
-
-def _write_atomically(path: str, suffix: str, write):
-    """write(temporary path) in the same folder, then os.replace it onto `path`: a reader
-    sees the old file or the new one, never half of one."""
-    folder = os.path.dirname(path) or "."
-    os.makedirs(folder, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=suffix)
-    os.close(handle)
-    try:
-        write(temporary)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp's 0600 would hide the policy from others
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
+    write_atomically(policy_file, model.save, ".keras")
+    write_atomically(log_path(policy_file),
+                     lambda path: pd.DataFrame(log_rows).to_csv(path, index=False), ".csv")
 
 
 class ProgressBar:

@@ -1,8 +1,6 @@
 """The things a CARLO world is made of (spec section 1)."""
 from __future__ import annotations
 
-import numpy as np
-
 from .entities import CircleEntity, RectangleEntity, RingEntity
 from .geometry import Point
 

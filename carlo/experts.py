@@ -24,7 +24,7 @@ import numpy as np
 
 from .agents import CAR_FRICTION, CAR_SIZE
 from .scenarios.base import DT, MAP_HEIGHT, MAP_WIDTH, STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
-from .scenarios.circularroad import LANE_RADII, RING_CENTER
+from .scenarios.circularroad import LANE_RADII
 from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X
 from .scenarios.lanechange import LEFT_LANE_X as LANECHANGE_LEFT_X
 from .scenarios.lanechange import RIGHT_LANE_X as LANECHANGE_RIGHT_X

@@ -14,10 +14,11 @@ from __future__ import annotations
 import os
 import re
 import sys
-import tempfile
 import time
 
 import numpy as np
+
+from .files import write_atomically
 
 DPI = 100  # figure inches * DPI = pixels; any value works, 100 keeps the sizes readable
 
@@ -354,15 +355,10 @@ def save_animation(frames, path: str, fps: float = 20) -> str:
     figure = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
     FigureCanvasAgg(figure)
     image = figure.figimage(first)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    # Pillow picks the format from the extension, so the temporary name ends in .gif too.
-    fd, tmp_path = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp.gif",
-                                    dir=folder)
-    os.close(fd)
-    try:
+
+    def write(temporary):
         writer = PillowWriter(fps=fps)
-        writer.setup(figure, tmp_path, dpi=DPI)
+        writer.setup(figure, temporary, dpi=DPI)
         for index, frame in enumerate(frames):
             frame = np.asarray(frame)
             if frame.shape != first.shape or frame.dtype != np.uint8:
@@ -371,12 +367,6 @@ def save_animation(frames, path: str, fps: float = 20) -> str:
             image.set_data(frame)
             writer.grab_frame()
         writer.finish()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp made it private; give it a file's usual mode
-        os.replace(tmp_path, path)
-    except BaseException:
-        if os.path.exists(tmp_path):
-            os.unlink(tmp_path)
-        raise
-    return path
+
+    # Pillow picks the format from the extension, so the temporary name ends in .gif too.
+    return write_atomically(path, write, ".tmp.gif")

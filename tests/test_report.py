@@ -14,7 +14,7 @@ import evaluation
 import report
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
-from utils import goals, obs_sizes
+from utils import goals
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SECTIONS = ["## Imitation policies", "## Training", "## Experts and demonstrations",

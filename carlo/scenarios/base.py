@@ -20,7 +20,7 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from ..agents import CAR_FRICTION, CAR_SIZE, Car
-from ..entities import TWO_PI, bicycle_step, speed_of
+from ..entities import TWO_PI, bicycle_step, speed_of  # noqa: F401  (TWO_PI: shared with the scenarios)
 from ..geometry import (Point, local_rectangle_box_overlap, local_rectangle_distance,
                         local_rectangle_farthest, points_in_frame, rectangle_corners)
 

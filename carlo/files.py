@@ -1,0 +1,28 @@
+"""Writing files so that nothing is lost: a reader sees the old file or the new one."""
+from __future__ import annotations
+
+import os
+import tempfile
+
+
+def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
+    """Call write(temporary path) in `path`'s folder, then rename the result onto `path`.
+
+    `suffix` ends the temporary name (some writers pick the format from it). The file gets
+    the usual permissions of a new file (mkstemp's would be private). Returns `path`.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.",
+                                         suffix=suffix)
+    os.close(handle)
+    try:
+        write(temporary)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)
+        os.replace(temporary, path)
+    finally:
+        if os.path.exists(temporary):
+            os.remove(temporary)
+    return path
