@@ -30,10 +30,11 @@ import numpy as np
 
 import carlo
 from carlo.files import write_atomically
+from training import fail
 from carlo.drivers import DRIVERS, HEADING_INDEX, make_driver
 from carlo.scenarios.base import DT
 from carlo.scenarios.intersection import approaching_intersection
-from utils import goal_posterior, goals, obs_sizes, scenario_names, steering_lims
+from utils import goal_posterior, goals, obs_sizes, scenario_names
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times
 HEADLESS_EPISODES = 100
@@ -78,11 +79,6 @@ def load_policies_or_exit(scenario: str, policy_dir: str, hint: str = "") -> Goa
         if type(err).__name__ != "TrainingError":
             raise
         fail(str(err) + hint)
-
-
-def fail(message: str, code: int = 2):
-    print(f"{os.path.basename(sys.argv[0])}: error: {message}", file=sys.stderr)
-    sys.exit(code)
 
 
 # ---- N episodes in lockstep, each with its own goal ---------------------------------------
@@ -313,18 +309,16 @@ def show_intents(result: IntentResult, gif: str, episodes: int = VISUALIZE_EPISO
 def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     """The course's interactive intent inference: one window, `args.episodes` episodes."""
     from carlo.experts import get_expert
-    from carlo.keyboard import KeyboardController
-    from carlo.rendering import NoDisplayError, WorldRenderer
+    from carlo.keyboard import open_driving_window
+    from carlo.rendering import NoDisplayError
 
     scenario, names = args.scenario, goals[args.scenario]
     env = carlo.SCENARIOS[scenario](goal="all")
     env.reset(seed=args.seed)
     try:
-        renderer = WorldRenderer(env.world, mode="human", fps=PLAYBACK_FPS,
-                                 title=f"Intent inference: {scenario}")
+        renderer, keyboard = open_driving_window(env, f"Intent inference: {scenario}", PLAYBACK_FPS)
     except NoDisplayError as err:
         fail(f"{err}; or run without a window: --driver expert", code=2)
-    keyboard = KeyboardController(renderer.figure, steering_lims[scenario])
     scripted_throttle = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
     went, predicted, records = [], [], []

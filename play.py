@@ -13,8 +13,8 @@ import argparse
 import sys
 
 import carlo
-from carlo.keyboard import KeyboardController
-from carlo.rendering import NoDisplayError, WorldRenderer
+from carlo.keyboard import open_driving_window
+from carlo.rendering import NoDisplayError
 
 SPEEDUP = 2  # each step of dt = 0.1 s is shown for 0.05 s
 
@@ -61,12 +61,10 @@ def main(argv=None) -> int:
     env = carlo.SCENARIOS[args.scenario](args.goal)
     env.reset(seed=args.seed)
     try:
-        renderer = WorldRenderer(env.world, mode="human", fps=SPEEDUP / env.dt,
-                                 title=f"CARLO: {args.scenario}")
+        renderer, controller = open_driving_window(env, f"CARLO: {args.scenario}", SPEEDUP / env.dt)
     except NoDisplayError as err:
         print(f"play.py: {err}", file=sys.stderr)
         return 2
-    controller = KeyboardController(renderer.figure, env.keyboard_steering_limit)
     total_steps, episode = 0, 0
     try:
         while not controller.closed and (args.episodes == 0 or episode < args.episodes):

@@ -723,8 +723,6 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
         for model_name, model_dir in models:
             policies, status = goal_policies(scenario, model_dir)
             for driver in ASSISTANCE_DRIVERS:
-                if model_name == "human" and driver != "noisy":
-                    continue
                 run = AssistanceRun(scenario, driver, model_name, status)
                 if policies is not None:
                     episode_goals = np.random.default_rng(args.seed).integers(len(goals[scenario]), size=args.episodes)

@@ -52,7 +52,7 @@ step python train_coil.py --scenario intersection --data-dir "$data" --policy-di
 if [ -d policies/human ]; then
     for scenario in lanechange circularroad; do
         if ls policies/human/"$scenario"_*_ILDIST.keras > /dev/null 2>&1; then
-            step python shared_autonomy.py --scenario "$scenario" --driver noisy --record "$out/human_data"
+            step python shared_autonomy.py --scenario "$scenario" --driver noisy --record "$out/human_data" --episodes 400
             for goal in $(python -c "from utils import goals; print(' '.join(goals['$scenario']))"); do
                 step python train_ildist.py --scenario "$scenario" --goal "$goal" \
                     --data-dir "$out/human_data" --policy-dir "$policies/human"

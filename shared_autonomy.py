@@ -20,15 +20,18 @@ human alone and the human with the robot's help, and the script prints
 `Success Rate (human alone) = X` and `Success Rate (with assistance) = Y`, with the
 lane-keeping figures that explain them.
 
-The robot's model of the human is whatever --policy-dir holds. The default, policies/, is
-the course's: networks trained on the expert's demonstrations. For them E[a_H | o, g] is
-about m(g, o), so a_robot is only what the networks got wrong. A model of the keyboard
-human is trained the same way on that human's own driving:
+The robot's model of the human is whatever --policy-dir holds. The default,
+policies/human, holds ILDIST networks trained on the simulated keyboard human's own
+driving (`carlo.drivers`, the noisy driver); they ship with the repository and are remade by
 
     python shared_autonomy.py --scenario lanechange --driver noisy --record data/human --episodes 400
     python train_ildist.py --scenario lanechange --goal left --data-dir data/human --policy-dir policies/human
     python train_ildist.py --scenario lanechange --goal right --data-dir data/human --policy-dir policies/human
-    python shared_autonomy.py --scenario lanechange --driver noisy --policy-dir policies/human
+
+(likewise circularroad, goals inner and outer). `--policy-dir policies` gives the course's
+set-up instead: networks trained on the expert's demonstrations. For them E[a_H | o, g] is
+about m(g, o), so a_robot is only what the networks got wrong, and the assistance does
+not help (see the README).
 """
 from __future__ import annotations
 
@@ -52,8 +55,7 @@ from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
 from intent_inference import (END_PAUSE_FRAMES, OUT_DIR, PLAYBACK_FPS, PLOT_EPISODES,
                               VISUALIZE_EPISODES, GoalBatchEnv, GoalPolicies, fail,
                               load_policies_or_exit, replay, save_figure)
-from utils import (ROBOT_STEERING_LIMIT, goal_posterior, goals, robot_action, scenario_names,
-                   steering_lims)
+from utils import ROBOT_STEERING_LIMIT, goal_posterior, goals, robot_action, scenario_names
 
 SCENARIOS = tuple(HEADING_INDEX)  # lanechange, circularroad: the human only steers
 POSTERIOR_WINDOW = 100  # steps: P_g is the mean of the last 100 posteriors (spec section 8)
@@ -331,18 +333,16 @@ def save_array(path: str, array: np.ndarray):
 
 # ---- you at the keyboard -----------------------------------------------------------------
 def drive_by_keyboard(args, policies: GoalPolicies) -> int:
-    from carlo.keyboard import KeyboardController
-    from carlo.rendering import NoDisplayError, WorldRenderer
+    from carlo.keyboard import open_driving_window
+    from carlo.rendering import NoDisplayError
 
     scenario, names = args.scenario, goals[args.scenario]
     env = carlo.SCENARIOS[scenario](goal="all")
     env.reset(seed=args.seed)
     try:
-        renderer = WorldRenderer(env.world, mode="human", fps=PLAYBACK_FPS,
-                                 title=f"Shared autonomy: {scenario}")
+        renderer, keyboard = open_driving_window(env, f"Shared autonomy: {scenario}", PLAYBACK_FPS)
     except NoDisplayError as err:
         fail(f"{err}; or run without a window: --driver noisy", code=2)
-    keyboard = KeyboardController(renderer.figure, steering_lims[scenario])
     expert = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
     successes = 0
@@ -402,7 +402,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                              "model of that driver with train_ildist.py --data-dir DIR")
     parser.add_argument("--no-assistance", action="store_true",
                         help="at the keyboard: drive without the robot's help, to compare")
-    parser.add_argument("--policy-dir", default="policies", help="where the ILDIST policies are")
+    parser.add_argument("--policy-dir", default=os.path.join("policies", "human"),
+                        help="where the robot's ILDIST models of the human are (default "
+                             "policies/human, trained on the simulated keyboard human; "
+                             "policies: the course's, trained on the expert)")
     parser.add_argument("--plot", action="store_true",
                         help=f"with --driver: save a PNG of P_g and of the steering over time "
                              f"for the first {PLOT_EPISODES} assisted episodes (in --out-dir)")
@@ -443,21 +446,21 @@ def parse_args(argv=None) -> argparse.Namespace:
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario, names = args.scenario, goals[args.scenario]
+    hint = ("" if os.path.normpath(args.policy_dir) == "policies" else
+            f" (for a model of the simulated human, first record its driving: `python "
+            f"shared_autonomy.py --scenario {scenario} --driver noisy --record data/human "
+            f"--episodes 400`, and train with --data-dir data/human)")
     if args.driver is None:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
         if not display_available():  # say so before the seconds TensorFlow takes to load
             fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver noisy", code=2)
-        return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir))
+        return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir, hint))
 
     if args.record is not None:
         print("\n".join(record_demonstrations(scenario, args.driver, args.episodes, args.seed,
                                               args.record)))
         return 0
-    hint = ("" if os.path.normpath(args.policy_dir) == "policies" else
-            f" (for a model of the simulated human, first record its driving: `python "
-            f"shared_autonomy.py --scenario {scenario} --driver noisy --record data/human "
-            f"--episodes 400`, and train with --data-dir data/human)")
     policies = load_policies_or_exit(scenario, args.policy_dir, hint)
     if args.goal is not None:
         episode_goals = np.full(args.episodes, names.index(args.goal))

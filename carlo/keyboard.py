@@ -149,3 +149,13 @@ class GoalController(_FigureKeys):
     def key_pressed(self, key):
         if key in self.KEY_GOALS:
             self._goal = min(self.KEY_GOALS[key], self.num_goals - 1)
+
+
+def open_driving_window(env, title: str, fps: float):
+    """A window on `env`'s world (reset it first) driven by the arrow keys at the
+    scenario's keyboard limits: (renderer, KeyboardController). Raises
+    `carlo.rendering.NoDisplayError` where no window can be opened."""
+    from .rendering import WorldRenderer
+
+    renderer = WorldRenderer(env.world, mode="human", fps=fps, title=title)
+    return renderer, KeyboardController(renderer.figure, env.keyboard_steering_limit)

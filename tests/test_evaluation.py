@@ -2,7 +2,6 @@
 Wilson interval against hand-computed values, and each script end to end on tiny Keras
 policies whose weights are set by hand to a known controller."""
 import os
-import shutil
 import subprocess
 import sys
 
@@ -355,28 +354,6 @@ def test_coil_visualize_headless_cycles_the_goals(policy_dir, tmp_path):
     assert gif_frames(tmp_path / gif) > 2
     # Episode 0 commands left (the head that crashes), episode 1 straight.
     assert success_line(done.stdout) == ["Success Rate = 0.5"]
-
-
-@pytest.fixture
-def xvfb_display():
-    missing = [tool for tool in ("Xvfb", "xdotool") if shutil.which(tool) is None]
-    if missing:
-        pytest.skip(f"{' and '.join(missing)} not installed (Debian: apt-get install xvfb "
-                    "xdotool): no virtual display to press keys in")
-    read_end, write_end = os.pipe()
-    server = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0",
-                               "800x800x24", "-nolisten", "tcp"], pass_fds=[write_end],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(write_end)
-    with os.fdopen(read_end) as pipe:  # Xvfb writes the display number it picked
-        number = pipe.readline().strip()
-    if not number:
-        server.kill()
-        server.wait()
-        pytest.skip("Xvfb did not start a display")
-    yield f":{number}"
-    server.terminate()
-    server.wait(timeout=10)
 
 
 def test_coil_visualize_in_a_window_takes_the_branch_from_the_arrow_keys(tmp_path, xvfb_display):
