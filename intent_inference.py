@@ -31,7 +31,7 @@ import numpy as np
 import carlo
 from carlo.files import write_atomically
 from training import fail
-from carlo.drivers import DRIVERS, HEADING_INDEX, make_driver
+from carlo.drivers import DRIVERS, HEADING_INDEX, draw_episode_goals, make_driver
 from carlo.scenarios.base import DT
 from carlo.scenarios.intersection import approaching_intersection
 from utils import goal_posterior, goals, obs_sizes, scenario_names
@@ -453,7 +453,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    scenario, names = args.scenario, goals[args.scenario]
+    scenario = args.scenario
     if args.driver is None:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
@@ -462,10 +462,7 @@ def main(argv=None) -> int:
         return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir))
 
     policies = load_policies_or_exit(scenario, args.policy_dir)
-    if args.goal is not None:
-        episode_goals = np.full(args.episodes, names.index(args.goal))
-    else:
-        episode_goals = np.random.default_rng(args.seed).integers(len(names), size=args.episodes)
+    episode_goals = draw_episode_goals(scenario, args.episodes, args.seed, args.goal)
     driver = make_driver(args.driver, scenario, episode_goals, np.random.default_rng([args.seed, 1]))
     seeds = np.arange(args.seed, args.seed + args.episodes)
     try:

@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 import carlo
+from carlo.drivers import draw_episode_goals
 from carlo.files import write_atomically
 import evaluation
 from carlo.agents import CAR_FRICTION, CAR_SIZE
@@ -636,7 +637,7 @@ def evaluate_intents(args, progress) -> list[IntentRun]:
         policies, status = goal_policies(scenario, args.policy_dir)
         run = IntentRun(scenario, driver, status)
         if policies is not None:
-            episode_goals = np.random.default_rng(args.seed).integers(len(goals[scenario]), size=args.episodes)
+            episode_goals = draw_episode_goals(scenario, args.episodes, args.seed)
             seeds = np.arange(args.seed, args.seed + args.episodes)
             simulated = make_driver(driver, scenario, episode_goals, np.random.default_rng([args.seed, 1]))
             try:
@@ -725,7 +726,7 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
             for driver in ASSISTANCE_DRIVERS:
                 run = AssistanceRun(scenario, driver, model_name, status)
                 if policies is not None:
-                    episode_goals = np.random.default_rng(args.seed).integers(len(goals[scenario]), size=args.episodes)
+                    episode_goals = draw_episode_goals(scenario, args.episodes, args.seed)
                     seeds = np.arange(args.seed, args.seed + args.episodes)
                     try:
                         run.result = run_shared_autonomy(scenario, driver, policies, episode_goals, seeds,

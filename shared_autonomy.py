@@ -47,7 +47,8 @@ import numpy as np
 
 import carlo
 from carlo.files import write_atomically
-from carlo.drivers import DRIVERS, HEADING_INDEX, CommonRandomNumbers, make_driver
+from carlo.drivers import (DRIVERS, HEADING_INDEX, CommonRandomNumbers, draw_episode_goals,
+                           make_driver)
 from carlo.experts import get_expert
 from carlo.scenarios.base import DT
 from carlo.scenarios.circularroad import LANE_RADII
@@ -445,7 +446,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    scenario, names = args.scenario, goals[args.scenario]
+    scenario = args.scenario
     hint = ("" if os.path.normpath(args.policy_dir) == "policies" else
             f" (for a model of the simulated human, first record its driving: `python "
             f"shared_autonomy.py --scenario {scenario} --driver noisy --record data/human "
@@ -462,10 +463,7 @@ def main(argv=None) -> int:
                                               args.record)))
         return 0
     policies = load_policies_or_exit(scenario, args.policy_dir, hint)
-    if args.goal is not None:
-        episode_goals = np.full(args.episodes, names.index(args.goal))
-    else:
-        episode_goals = np.random.default_rng(args.seed).integers(len(names), size=args.episodes)
+    episode_goals = draw_episode_goals(scenario, args.episodes, args.seed, args.goal)
     seeds = np.arange(args.seed, args.seed + args.episodes)
     try:
         result = run_shared_autonomy(scenario, args.driver, policies, episode_goals, seeds,

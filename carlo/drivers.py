@@ -168,3 +168,12 @@ def make_driver(name: str, scenario: str, goals, rng, **options):
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}: choose one of {', '.join(SCENARIOS)}")
     return DRIVERS[name](scenario, goals, rng, **options)
+
+
+def draw_episode_goals(scenario: str, episodes: int, seed: int, goal: str | None = None) -> np.ndarray:
+    """The simulated driver's goal index in each episode: `goal` in every one, or drawn
+    per episode from a generator seeded by `seed` (the scripts' and the report's rule)."""
+    names = SCENARIOS[scenario].goals
+    if goal is not None:
+        return np.full(episodes, names.index(goal))
+    return np.random.default_rng(seed).integers(len(names), size=episodes)
