@@ -1,18 +1,27 @@
-"""Regenerate the demonstrations in data/ with the scripted experts (carlo.experts).
+"""Regenerate the demonstrations in data/ with the course's demonstrators (carlo.drivers).
 
     python collect_data.py                                   # all seven files
     python collect_data.py --scenario intersection --goal left [--episodes 400] [--seed 0]
+    python collect_data.py --scenario intersection --driver human --out data/human
     python collect_data.py --scenario lanechange --goal right --evaluate --episodes 1000
 
-Each file `<out>/<scenario>_<goal>.npy` is one float64 matrix, a row per time step: the
-observation, then `[steering, throttle]` as the car applied it (clipped to the action
-limits), episodes one after another in seed order. That is the course's format.
+Who drives: `--driver expert` (the default) is the course's scripted driver in lanechange
+and circularroad and our path tracker in the intersection; `--driver human` is the
+simulated keyboard human (`carlo.drivers`), who in the intersection presses the keys as the
+course's demonstrators did:
 
-How episodes are run: the expert drives `carlo.CarloVectorEnv` with one sub-env per
+    python collect_data.py --scenario intersection --driver human --out data/human
+
+Each file `<out>/<scenario>_<goal>.npy` is one float64 matrix, a row per time step: the
+observation, then `[steering, throttle]` as the driver gave it (the scripted drivers stay
+within the action limits; the keyboard human's noisy keys may pass them, and the car clips
+them), episodes one after another in seed order. That is the course's format.
+
+How episodes are run: the driver drives `carlo.CarloVectorEnv` with one sub-env per
 episode, seeded `seed, seed + 1, ...`, in lockstep until every sub-env has ended; only each
 sub-env's first episode is kept. Failed episodes (a collision, or the time limit without
 success) are dropped and replaced by the next seeds until `--episodes` successful ones are
-in hand; the script says how many it dropped. The expert's noise comes from a generator
+in hand; the script says how many it dropped. The driver's noise comes from a generator
 seeded by (seed, round), so the same seed gives a byte-identical file.
 """
 from __future__ import annotations
@@ -25,7 +34,7 @@ import numpy as np
 
 import carlo
 from carlo.files import write_atomically
-from carlo.experts import get_expert
+from carlo.drivers import DRIVERS, make_driver
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import data_path, goals, scenario_names
 
@@ -57,14 +66,23 @@ class ProgressBar:
             sys.stderr.flush()
 
 
+# Who drives by default: the scripted drivers (spec sections 5 and 6; in the intersection
+# our path tracker), whose drives the shipped policies learnt from. The course's
+# intersection demonstrator was a person at the keyboard: `--driver human` (its drives are
+# data/human/intersection_*.npy); it becomes the default once the training recipe learns
+# from it (issue 9).
+DEFAULT_DRIVERS = {"intersection": "expert", "lanechange": "expert", "circularroad": "expert"}
+
+
 def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: int,
-                       rng: np.random.Generator, progress=None):
-    """Roll the expert through `num_episodes` envs seeded first_seed, first_seed + 1, ...
+                       rng: np.random.Generator, progress=None, driver_name: str = "expert"):
+    """Let the driver drive `num_episodes` envs seeded first_seed, first_seed + 1, ...
 
     Returns (episodes, successes): a list of (length, obs_size + 2) float64 arrays, one per
-    seed in order, and a bool array of whether each succeeded.
+    seed in order, and a bool array of whether each succeeded. The rows hold the action as
+    the driver gave it (a keyboard human's noisy keys may pass the limits; the env clips).
     """
-    expert = get_expert(scenario)
+    driver = make_driver(driver_name, scenario, np.full(num_episodes, goal), rng)
     env = carlo.CarloVectorEnv(scenario, num_envs=num_episodes, goal=goal)
     obs, _ = env.reset(seed=first_seed)
     active = np.ones(num_episodes, dtype=bool)
@@ -72,10 +90,10 @@ def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: 
     lengths = np.zeros(num_episodes, dtype=int)
     steps = []
     while active.any():
-        actions = expert(obs, goal, rng)
+        actions = driver.act(obs)
         applied = np.stack([np.clip(actions[:, 0], -STEERING_LIMIT, STEERING_LIMIT),
                             np.clip(actions[:, 1], THROTTLE_MIN, THROTTLE_MAX)], axis=1)
-        steps.append(np.concatenate([obs, applied], axis=1))
+        steps.append(np.concatenate([obs, actions], axis=1))
         lengths[active] += 1
         obs, _, terminated, truncated, info = env.step(applied)
         ended = active & (terminated | truncated)
@@ -87,25 +105,28 @@ def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: 
     return [rows[i, :lengths[i]] for i in range(num_episodes)], success
 
 
-def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbose: bool = True):
-    """`episodes` successful demonstrations as one (rows, obs_size + 2) float64 matrix.
+def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbose: bool = True,
+            driver: str | None = None):
+    """`episodes` successful demonstrations as one (rows, obs_size + 2) float64 matrix, by
+    `driver` (default: the course's demonstrator of the scenario, DEFAULT_DRIVERS).
 
     Returns (data, info) with info = {"dropped", "seeds_tried", "lengths"}.
     """
     goal_index = goals[scenario].index(goal)
+    driver = driver or DEFAULT_DRIVERS[scenario]
     kept, lengths, dropped, tried, round_index = [], [], 0, 0, 0
     bar = ProgressBar(f"{scenario} {goal}", episodes)
     while len(kept) < episodes:
         if tried >= MAX_ATTEMPTS_FACTOR * episodes:
             bar.close()
-            raise RuntimeError(f"{scenario} {goal}: only {len(kept)} of {tried} expert episodes "
-                               f"succeeded; the expert is broken")
+            raise RuntimeError(f"{scenario} {goal}: only {len(kept)} of {tried} {driver} episodes "
+                               f"succeeded; the driver is broken")
         missing = episodes - len(kept)
         rng = np.random.default_rng([seed, round_index])  # not the envs' streams
         done_before = len(kept)
         episode_rows, success = run_first_episodes(
             scenario, goal_index, seed + tried, missing, rng,
-            progress=lambda n: bar.update(done_before + n))
+            progress=lambda n: bar.update(done_before + n), driver_name=driver)
         for rows, ok in zip(episode_rows, success):
             if ok:
                 kept.append(rows)
@@ -116,18 +137,19 @@ def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbos
     bar.close()
     data = np.concatenate(kept, axis=0).astype(np.float64)
     if verbose:
-        print(f"{scenario} {goal}: {episodes} demonstrations, {len(data)} rows "
+        print(f"{scenario} {goal}: {episodes} {driver} demonstrations, {len(data)} rows "
               f"(episodes of {min(lengths)}-{max(lengths)} steps); dropped {dropped} failed "
               f"episode{'s' if dropped != 1 else ''} of {tried} seeds")
     return data, {"dropped": dropped, "seeds_tried": tried, "lengths": np.array(lengths)}
 
 
-def evaluate(scenario: str, goal: str, episodes: int, seed: int = 0) -> float:
-    """The expert's success rate over episodes seeded seed .. seed + episodes - 1."""
+def evaluate(scenario: str, goal: str, episodes: int, seed: int = 0, driver: str | None = None) -> float:
+    """The driver's success rate over episodes seeded seed .. seed + episodes - 1."""
     goal_index = goals[scenario].index(goal)
     bar = ProgressBar(f"{scenario} {goal}", episodes)
     _, success = run_first_episodes(scenario, goal_index, seed, episodes,
-                                    np.random.default_rng([seed, 0]), progress=bar.update)
+                                    np.random.default_rng([seed, 0]), progress=bar.update,
+                                    driver_name=driver or DEFAULT_DRIVERS[scenario])
     bar.close()
     return float(np.mean(success))
 
@@ -145,10 +167,14 @@ def parse_args(argv=None):
     parser.add_argument("--episodes", type=int, default=400,
                         help="successful demonstrations per file, or episodes to evaluate")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
+    parser.add_argument("--driver", choices=list(DRIVERS), default=None,
+                        help="who drives: 'expert' (the scripted driver; in the intersection "
+                             "a path tracker; the default) or 'human' (a simulated person at the "
+                             "keyboard; 'noisy' is its old name)")
     parser.add_argument("--out", default="data", help="folder the .npy files go to")
     parser.add_argument("--all", action="store_true", help="all seven files (the default)")
     parser.add_argument("--evaluate", action="store_true",
-                        help="only print the expert's success rate; write nothing")
+                        help="only print the driver's success rate; write nothing")
     args = parser.parse_args(argv)
     if args.all and (args.scenario or args.goal):
         parser.error("--all regenerates every file: give it without --scenario and --goal")
@@ -171,11 +197,11 @@ def main(argv=None):
     started = time.perf_counter()
     for scenario, goal in jobs:
         if args.evaluate:
-            rate = evaluate(scenario, goal, args.episodes, args.seed)
+            rate = evaluate(scenario, goal, args.episodes, args.seed, args.driver)
             prefix = f"{scenario} {goal}: " if len(jobs) > 1 else ""
             print(f"{prefix}Success Rate = {rate}")
         else:
-            data, _ = collect(scenario, goal, args.episodes, args.seed)
+            data, _ = collect(scenario, goal, args.episodes, args.seed, driver=args.driver)
             path = data_path(scenario, goal, args.out)
             save_atomically(path, data)
             print(f"  wrote {path}")

@@ -2,20 +2,40 @@
 
     python intent_inference.py --scenario intersection             # you drive: 15 episodes
     python intent_inference.py --scenario lanechange --driver expert --episodes 100 [--plot]
+    python intent_inference.py --scenario intersection --driver human --rule loglik
+    python intent_inference.py --scenario intersection --demonstrations data
 
 Each goal g has a Gaussian policy P(a | o, g), the ILDIST network of Problem 2. By Bayes'
 rule with a uniform prior, P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'), which
 `utils.goal_posterior` computes in log space. While the car approaches the intersection
-the window shows the most likely goal and its probability, and each step's probabilities
-are added to a running score; the goal with the highest score is the overall prediction.
-Lanechange and circularroad have no intersection: there every step of the episode counts.
+the window shows the most likely goal and its probability, and each step adds to a running
+score; the goal with the highest score is the overall prediction. Lanechange and
+circularroad have no intersection: there every step of the episode counts.
 
-You drive with the arrow keys: in the intersection you steer and accelerate; in the other
-scenarios you steer and the scripted driver gives the throttle, as in the course. With
-`--driver expert` (or `noisy`, the simulated keyboard human of shared_autonomy.py, in
-lanechange and circularroad) a simulated driver goes for a goal drawn per episode, or for
-`--goal`; no display is needed, all episodes run at once, and the script prints a confusion
-table and `Accuracy = X`, the share of episodes whose overall prediction is the driver's goal.
+How the steps add up, `--rule` (the functions are in intent.py):
+- `posterior` (the course's, the default): the score of g is the sum of P(g | o, a) over
+  the counted steps, an equal-weight vote of the steps.
+- `loglik`: the score of g is the sum of log P(a | o, g), the log of the Bayes posterior of
+  a goal that stays fixed through the drive (uniform prior, steps independent given the
+  goal), up to a constant shared by the goals. A telling step weighs more than a vague one.
+
+Who drives:
+- you, with the arrow keys (no --driver, no --demonstrations): in the intersection you
+  steer and accelerate; in the other scenarios you steer and the scripted driver gives the
+  throttle, as in the course.
+- `--driver expert` (the scripted expert) or `--driver human` (a simulated keyboard human,
+  carlo.drivers; `noisy` is the same driver under its older name), in every scenario: the
+  driver goes for a goal drawn per episode, or for `--goal`; no display is needed, all
+  episodes run at once.
+- `--demonstrations DIR`: the recorded drives of DIR/intersection_<goal>.npy, each file's
+  goal the true goal of its drives (the files have no episode column; a position jump of
+  more than 3 m starts a new drive, so only intersection files can be split). All rows go
+  through the policies at once.
+Headless, the script prints a confusion table, `Accuracy = X` (the share of drives whose
+overall prediction is their goal) and, in the intersection, how early the rule knows the
+goal: the median over drives of y - iy (metres past the crossing's centre, negative before
+it) at the first counted step from which the running prediction stays the true goal, and
+the share of drives that know it 5 m or more before the crossing.
 """
 from __future__ import annotations
 
@@ -31,10 +51,11 @@ import numpy as np
 import carlo
 from carlo.files import write_atomically
 from training import fail
-from carlo.drivers import DRIVERS, HEADING_INDEX, draw_episode_goals, make_driver
+import intent
+from carlo.drivers import DRIVERS, draw_episode_goals, make_driver
 from carlo.scenarios.base import DT
-from carlo.scenarios.intersection import approaching_intersection
-from utils import goal_posterior, goals, obs_sizes, scenario_names
+from intent import RULES, scored_steps  # noqa: F401  (scored_steps: kept importable from here)
+from utils import goals, obs_sizes, scenario_names
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times
 HEADLESS_EPISODES = 100
@@ -44,6 +65,9 @@ PLAYBACK_FPS = 20  # steps of 0.1 s shown at twice real time, as the course drew
 GIF_FRAME_STRIDE = 2  # a GIF keeps every 2nd step (at half the fps): the same speed, smaller
 END_PAUSE_FRAMES = 20  # how long the overall prediction stays on screen after an episode
 OUT_DIR = "out"
+# The simulated drivers: carlo.drivers' own, and 'human' (the keyboard human, 'noisy' its
+# older name) even before carlo.drivers offers it under that name (make_driver says so).
+DRIVER_CHOICES = list(dict.fromkeys(["expert", "human", "noisy", *DRIVERS]))
 
 
 # ---- the goals' Gaussian policies --------------------------------------------------------
@@ -127,14 +151,6 @@ class GoalBatchEnv:
         return poses
 
 
-def scored_steps(scenario: str, obs: np.ndarray) -> np.ndarray:
-    """Which observations count towards the overall prediction: in the intersection those
-    approaching it (spec section 4); the other scenarios have none, so every step counts."""
-    if scenario == "intersection":
-        return approaching_intersection(obs[:, 0], obs[:, 1], obs[:, 4])
-    return np.ones(len(obs), dtype=bool)
-
-
 # ---- headless intent inference -----------------------------------------------------------
 @dataclass
 class IntentResult:
@@ -142,48 +158,92 @@ class IntentResult:
     goals: np.ndarray  # (N,) the driver's goal per episode
     seeds: np.ndarray
     predictions: np.ndarray  # (N,) argmax of the score; -1 where no step was scored
-    scores: np.ndarray  # (N, G) the summed posteriors
+    scores: np.ndarray  # (N, G) the scores of `rule` (the summed posteriors by default)
     steps: np.ndarray  # (N,) episode lengths
     reached_goal: np.ndarray  # (N,) the target reached (-1: none)
     posteriors: np.ndarray = field(repr=False)  # (steps, N, G): P(g | o_t, a_t)
     scored: np.ndarray = field(repr=False)  # (steps, N) bool
     poses: np.ndarray = field(repr=False)  # (steps + 1, N, 3)
+    log_likelihoods: np.ndarray | None = field(default=None, repr=False)  # (steps, N, G)
+    offsets: np.ndarray | None = field(default=None, repr=False)  # (steps, N) y - iy
+    rule: str = "posterior"
 
     @property
     def accuracy(self) -> float:
         return float(np.mean(self.predictions == self.goals))
 
+    def knowing_positions(self, rule: str | None = None) -> np.ndarray:
+        """(N,) y - iy where each episode comes to know its goal under `rule` (default the
+        result's): intent.knowing_positions over the counted steps; NaN if never."""
+        steps, n, num_goals = self.log_likelihoods.shape
+        return intent.knowing_positions(
+            self.log_likelihoods.reshape(steps * n, num_goals), np.tile(np.arange(n), steps),
+            self.goals, self.offsets.reshape(-1), self.scored.reshape(-1), rule or self.rule)
+
 
 def run_intent_inference(scenario: str, driver, policies: GoalPolicies, episode_goals,
-                         seeds) -> IntentResult:
-    """Drive N episodes with `driver` in lockstep, inferring each step's P(g | o, a)."""
+                         seeds, rule: str = "posterior") -> IntentResult:
+    """Drive N episodes with `driver` in lockstep, inferring each step's P(g | o, a); the
+    overall prediction by `rule` (intent.RULES) over the counted steps."""
     env = GoalBatchEnv(scenario, episode_goals, seeds)
     obs = env.reset()
     n, num_goals = env.num_envs, len(goals[scenario])
     running = np.ones(n, dtype=bool)
-    score = np.zeros((n, num_goals))
-    counted = np.zeros(n, dtype=np.int64)
     steps = np.zeros(n, dtype=np.int64)
     reached = np.full(n, -1, dtype=np.int64)
-    posteriors, scored, poses = [], [], [env.poses()]
+    log_likelihoods, scored, offsets, poses = [], [], [], [env.poses()]
     while running.any():
         actions = driver.act(obs)
         means, covariances = policies.gaussians(obs)
-        posterior = goal_posterior(actions, means, covariances)
-        counts = running & scored_steps(scenario, obs)
-        score += posterior * counts[:, None]
-        counted += counts
-        posteriors.append(posterior)
-        scored.append(counts)
+        log_likelihoods.append(intent.log_likelihoods(actions, means, covariances))
+        scored.append(running & scored_steps(scenario, obs))
+        offsets.append(intent.crossing_offsets(scenario, obs))
         obs, terminated, truncated, info = env.step(np.where(running[:, None], actions, 0.0))
         poses.append(env.poses())
         steps += running
         ended = running & (terminated | truncated)
         reached[ended] = info["reached_goal"][ended]
         running &= ~ended
-    predictions = np.where(counted > 0, np.argmax(score, axis=1), -1)
+    log_likelihoods, scored = np.array(log_likelihoods), np.array(scored)
+    flat = log_likelihoods.reshape(-1, num_goals)
+    posteriors = intent.step_scores(flat, "posterior").reshape(log_likelihoods.shape)
+    score, predictions = intent.drive_scores(flat, np.tile(np.arange(n), len(scored)),
+                                             scored.reshape(-1), n, rule)
     return IntentResult(scenario, env.goals, env.seeds, predictions, score, steps, reached,
-                        np.array(posteriors), np.array(scored), np.array(poses))
+                        posteriors, scored, np.array(poses), log_likelihoods,
+                        np.array(offsets), rule)
+
+
+@dataclass
+class DemonstrationResult:
+    """Intent inference over recorded drives (`--demonstrations`)."""
+    scenario: str
+    goals: np.ndarray  # (D,) each drive's goal: the goal of its file
+    predictions: np.ndarray  # (D,) -1 where no step was scored
+    scores: np.ndarray  # (D, G)
+    knowing: np.ndarray  # (D,) intent.knowing_positions: y - iy, NaN if never
+    files: dict  # {path: drives read from it}
+    rule: str
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.mean(self.predictions == self.goals))
+
+
+def infer_demonstrations(scenario: str, policies: GoalPolicies, data: np.ndarray,
+                         drive: np.ndarray, true_goals: np.ndarray, files: dict,
+                         rule: str = "posterior") -> DemonstrationResult:
+    """The goal of every recorded drive (rows `data`, drive index `drive`): the counted rows
+    of all drives go through the policies together, one call per goal."""
+    n_obs = obs_sizes[scenario]
+    obs, actions = data[:, :n_obs], data[:, n_obs:]
+    counted = scored_steps(scenario, obs)
+    log_likelihood = intent.counted_log_likelihoods(policies.gaussians, obs, actions, counted,
+                                                    len(goals[scenario]))
+    scores, predictions = intent.drive_scores(log_likelihood, drive, counted, len(true_goals), rule)
+    knowing = intent.knowing_positions(log_likelihood, drive, true_goals,
+                                       intent.crossing_offsets(scenario, obs), counted, rule)
+    return DemonstrationResult(scenario, true_goals, predictions, scores, knowing, files, rule)
 
 
 def confusion_lines(scenario: str, true_goals, predictions) -> list[str]:
@@ -219,11 +279,13 @@ def episode_texts(result: IntentResult, i: int) -> list[str]:
     """The overlay of each step of episode i (one per pose, the start included)."""
     names = goals[result.scenario]
     score = np.zeros(len(names))
+    added = (result.posteriors[:, i] if result.rule == "posterior" or result.log_likelihoods is None
+             else intent.step_scores(result.log_likelihoods[:, i], result.rule))
     texts, counted = [], False
     for t in range(result.steps[i]):
         counting = bool(result.scored[t, i])
         if counting:
-            score = score + result.posteriors[t, i]
+            score = score + added[t]
         counted |= counting
         texts.append(overlay_text(names, result.posteriors[t, i], score, counting, counted and not counting))
     final = overlay_text(names, result.posteriors[result.steps[i] - 1, i], score, False, counted)
@@ -333,9 +395,11 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                             else scripted_throttle(obs, 0, rng)[0, 1])      # change the throttle
                 action = np.array([keyboard.steering, throttle])
                 means, covariances = policies.gaussians(obs[None])
-                posterior = goal_posterior(action, means[0], covariances[0])
+                log_likelihood = intent.log_likelihoods(action[None], means, covariances)
+                posterior = intent.step_scores(log_likelihood, "posterior")[0]
                 counting = bool(scored_steps(scenario, obs[None])[0])
-                score += posterior * counting
+                if counting:
+                    score += intent.step_scores(log_likelihood, args.rule)[0]
                 counted |= counting
                 renderer.write(overlay_text(names, posterior, score, counting, counted and not counting))
                 obs, _, terminated, truncated, info = env.step(action)
@@ -407,12 +471,27 @@ def plot_keyboard_intents(scenario: str, records, path: str) -> str:
 
 # ---- the command line --------------------------------------------------------------------
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="--rule posterior (default) sums P(g | o, a) over the counted steps, the "
+               "course's equal-weight vote; --rule loglik sums log P(a | o, g), the Bayes "
+               "posterior of a goal fixed through the drive. Headless runs print a confusion "
+               "table, 'Accuracy = X' and, in the intersection, how far before the crossing "
+               "(y - iy) the running prediction settles on the true goal.")
     parser.add_argument("--scenario", required=True, choices=scenario_names, help="the driving scenario")
-    parser.add_argument("--driver", choices=list(DRIVERS), default=None,
-                        help="a simulated driver instead of you at the keyboard: 'expert' (the "
-                             "scripted expert) or 'noisy' (a keyboard human; lanechange and "
-                             "circularroad); runs headless")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--driver", choices=DRIVER_CHOICES, default=None,
+                        help="a simulated driver instead of you at the keyboard, in every "
+                             "scenario: 'expert' (the scripted expert) or 'human' (a simulated "
+                             "keyboard human; 'noisy' is the same driver); runs headless")
+    source.add_argument("--demonstrations", metavar="DIR", default=None,
+                        help="infer the goal of every recorded drive in DIR/<scenario>_<goal>.npy "
+                             "(each file's goal is its drives' true goal; the drives are told "
+                             "apart by position jumps, so intersection only); runs headless")
+    parser.add_argument("--rule", choices=RULES, default="posterior",
+                        help="how the counted steps add up to the overall prediction: "
+                             "'posterior' (default, the course's) sums P(g | o, a); 'loglik' "
+                             "sums log P(a | o, g)")
     parser.add_argument("--goal", default=None,
                         help="the simulated driver's goal in every episode (default: drawn per "
                              "episode from --seed)")
@@ -438,9 +517,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         if args.goal not in names:
             parser.error(f"argument --goal: invalid choice: {args.goal!r} for scenario "
                          f"{args.scenario!r} (choose from {', '.join(names)})")
-    if args.driver == "noisy" and args.scenario not in HEADING_INDEX:
-        parser.error(f"argument --driver: the noisy keyboard driver only steers, so it drives "
-                     f"in {' and '.join(HEADING_INDEX)}, not in {args.scenario!r}")
+    if args.demonstrations is not None:
+        for flag, given in (("--episodes", args.episodes is not None), ("--plot", args.plot),
+                            ("--visualize", args.visualize)):
+            if given:
+                parser.error(f"argument {flag}: not with --demonstrations (it reads every "
+                             "recorded drive and draws nothing)")
+        return args
     if args.visualize and args.driver is None:
         parser.error("argument --visualize: the keyboard mode always shows its window; "
                      "--visualize replays --driver episodes")
@@ -451,9 +534,37 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
+def counted_text(scenario: str) -> str:
+    return "the steps approaching the intersection" if scenario == "intersection" else "every step"
+
+
+def report_demonstrations(args) -> int:
+    """--demonstrations DIR: the goal of every recorded drive, by args.rule."""
+    scenario = args.scenario
+    try:  # before loading TensorFlow: a missing or unsplittable file is said at once
+        data, drive, true_goals, files = intent.read_demonstrations(scenario, args.demonstrations)
+    except (FileNotFoundError, ValueError) as err:
+        fail(str(err), code=2)
+    policies = load_policies_or_exit(scenario, args.policy_dir)
+    try:
+        result = infer_demonstrations(scenario, policies, data, drive, true_goals, files, args.rule)
+    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
+        fail(str(err), code=1)
+    read = ", ".join(f"{count} from {path}" for path, count in files.items())
+    print(f"Intent inference, {scenario}, {len(true_goals)} recorded drives ({read}); the "
+          f"score {intent.RULE_DESCRIPTIONS[args.rule]} over {counted_text(scenario)}")
+    print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
+    print(f"Accuracy = {round(result.accuracy, 4)}")
+    if scenario == "intersection":
+        print(intent.knowing_line(result.knowing))
+    return 0
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario = args.scenario
+    if args.demonstrations is not None:
+        return report_demonstrations(args)
     if args.driver is None:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
@@ -461,19 +572,24 @@ def main(argv=None) -> int:
             fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver expert", code=2)
         return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir))
 
-    policies = load_policies_or_exit(scenario, args.policy_dir)
     episode_goals = draw_episode_goals(scenario, args.episodes, args.seed, args.goal)
-    driver = make_driver(args.driver, scenario, episode_goals, np.random.default_rng([args.seed, 1]))
+    try:  # before loading TensorFlow: a driver that cannot drive here is said at once
+        driver = make_driver(args.driver, scenario, episode_goals, np.random.default_rng([args.seed, 1]))
+    except ValueError as err:
+        fail(f"argument --driver: {err}", code=2)
+    policies = load_policies_or_exit(scenario, args.policy_dir)
     seeds = np.arange(args.seed, args.seed + args.episodes)
     try:
-        result = run_intent_inference(scenario, driver, policies, episode_goals, seeds)
+        result = run_intent_inference(scenario, driver, policies, episode_goals, seeds, args.rule)
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         fail(str(err), code=1)
-    counted = "the steps approaching the intersection" if scenario == "intersection" else "every step"
     print(f"Intent inference, {scenario}, {args.driver} driver, {args.episodes} episodes "
-          f"(seeds {seeds[0]}..{seeds[-1]}); the score sums P(g | o, a) over {counted}")
+          f"(seeds {seeds[0]}..{seeds[-1]}); the score {intent.RULE_DESCRIPTIONS[args.rule]} "
+          f"over {counted_text(scenario)}")
     print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
     print(f"Accuracy = {round(result.accuracy, 4)}")
+    if scenario == "intersection":
+        print(intent.knowing_line(result.knowing_positions()))
     if args.plot:
         path = plot_intents(result, os.path.join(args.out_dir, f"intent_inference_{scenario}.png"))
         print(f"Goal probabilities plotted to {path}")

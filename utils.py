@@ -45,6 +45,33 @@ def _load_file(scenario: str, goal: str, data_dir: str) -> np.ndarray:
     return data
 
 
+# A demonstration file has no episode column: a new drive starts where the car's position
+# jumps by more than this between two rows (a step moves it at most 30 m/s * 0.1 s = 3 m).
+DRIVE_JUMP = 3.0
+
+
+def positions(scenario: str, obs: np.ndarray) -> np.ndarray:
+    """The car's (x, y) in each observation row. Only the intersection's observation holds
+    both; in the others a drive's end and the next drive's start can lie closer than
+    DRIVE_JUMP (lanechange has no y; the ring's drives start anywhere on it), so stacked
+    drives cannot be told apart there (ValueError)."""
+    if scenario != "intersection":
+        raise ValueError(f"{scenario} drives cannot be told apart in a stacked demonstration "
+                         "file (its observation does not pin the position down): only "
+                         "intersection files can be split into drives")
+    return np.asarray(obs, dtype=np.float64)[:, 0:2]
+
+
+def split_drives(scenario: str, data: np.ndarray) -> list[np.ndarray]:
+    """The drives stacked in a demonstration matrix (rows of observation, then action): a new
+    drive starts where the position jumps by more than DRIVE_JUMP metres."""
+    data = np.asarray(data)
+    if len(data) == 0:
+        return []
+    jumps = np.linalg.norm(np.diff(positions(scenario, data), axis=0), axis=1) > DRIVE_JUMP
+    return np.split(data, np.flatnonzero(jumps) + 1)
+
+
 def load_data(scenario: str, goal: str, data_dir: str = "data") -> dict:
     """The demonstrations as float32 `x_train` (observations) and `y_train` (actions).
 

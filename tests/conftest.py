@@ -2,6 +2,7 @@
 import os
 import shutil
 import subprocess
+import time
 
 import pytest
 
@@ -37,3 +38,32 @@ def xvfb_display():
     yield f":{number}"
     server.terminate()
     server.wait(timeout=10)
+
+
+# ---- driving a real window (under the xvfb_display fixture) ---------------------------
+def headless_env() -> dict:
+    """The environment without a display, for scripts that must run headless."""
+    return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+
+
+def xdotool(display, *args, timeout=60):
+    return subprocess.run(["xdotool", *args], env={**os.environ, "DISPLAY": display},
+                          capture_output=True, text=True, timeout=timeout, check=True).stdout
+
+
+def focus_window(display, name: str, proc, timeout: float) -> str:
+    """Find the window titled `name` and give it the keyboard focus; fail at once, with the
+    process's stderr, if the process ends before its window appears."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise AssertionError(f"exited with {proc.returncode} before its window opened:\n"
+                                 f"{proc.stderr.read()[-2000:]}")
+        found = subprocess.run(["xdotool", "search", "--name", name],
+                               env={**os.environ, "DISPLAY": display},
+                               capture_output=True, text=True, timeout=20).stdout.split()
+        if found:
+            xdotool(display, "windowfocus", "--sync", found[0])
+            return found[0]
+        time.sleep(0.2)
+    raise AssertionError(f"no window {name!r} within {timeout} s")

@@ -21,20 +21,33 @@ def run(*args, cwd):
 
 def test_file_format(tmp_path):
     result = run("--scenario", "intersection", "--goal", "right", "--episodes", "4",
-                 "--out", "demos", cwd=tmp_path)
+                 "--driver", "human", "--out", "demos", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     path = tmp_path / "demos" / "intersection_right.npy"
     data = np.load(path)
     assert data.dtype == np.float64 and data.ndim == 2
     assert data.shape[1] == obs_sizes["intersection"] + 2
     assert 4 * 50 < len(data) < 4 * 200  # four episodes of the course's lengths
+    # The keyboard human's recorded keys: 0 or +-0.5 and 0 or +-1.5, plus bounded noise
+    # (the course's files: steering within +-0.6, throttle within +-1.8; the env clips).
     steering, throttle = data[:, -2], data[:, -1]
-    assert np.all(np.abs(steering) <= 0.5) and np.all((throttle >= -2.0) & (throttle <= 1.5))
+    assert np.all(np.abs(steering) <= 0.65) and np.all(np.abs(throttle) <= 1.9)
+    assert np.mean(np.abs(steering) < 0.1) > 0.5 and np.mean(np.abs(throttle - 1.5) < 0.4) > 0.3
     assert np.all(np.isfinite(data))
     assert os.listdir(tmp_path / "demos") == ["intersection_right.npy"]  # no temporary left
     # Episodes follow each other: each has its own intersection height.
     starts = np.flatnonzero(np.diff(data[:, 4]) != 0)
     assert len(starts) == 3
+
+
+def test_the_path_tracker_stays_within_the_action_limits(tmp_path):
+    result = run("--scenario", "intersection", "--goal", "left", "--episodes", "3", "--driver",
+                 "expert", "--out", "demos", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = np.load(tmp_path / "demos" / "intersection_left.npy")
+    steering, throttle = data[:, -2], data[:, -1]
+    assert np.all(np.abs(steering) <= 0.5) and np.all((throttle >= -2.0) & (throttle <= 1.5))
+    assert 0 < np.mean(np.abs(steering) > 0.1) and np.mean((throttle > 0.3) & (throttle < 1.2)) > 0.05
 
 
 def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
@@ -81,12 +94,17 @@ def test_bad_arguments_are_clear_errors(tmp_path, args, words):
 def test_failed_episodes_are_dropped_and_replaced(monkeypatch):
     """An expert that drives into the left building whenever it is left of the road's
     centre line: those episodes fail; their seeds are replaced by later ones."""
-    def crashing_expert(obs, goal, rng, noise=True):
-        actions = lanechange_expert(obs, goal, rng, noise)
-        actions[obs[:, 0] < 40.0] = [0.5, 1.5]
-        return actions
+    class CrashingExpert:
+        def __init__(self, goals, rng):
+            self.goals, self.rng = goals, rng
 
-    monkeypatch.setattr(collect_data, "get_expert", lambda scenario: crashing_expert)
+        def act(self, obs):
+            actions = lanechange_expert(obs, self.goals, self.rng)
+            actions[obs[:, 0] < 40.0] = [0.5, 1.5]
+            return actions
+
+    monkeypatch.setattr(collect_data, "make_driver",
+                        lambda name, scenario, goals, rng: CrashingExpert(goals, rng))
     data, info = collect_data.collect("lanechange", "right", episodes=10, seed=0, verbose=False)
     assert info["dropped"] > 0
     assert info["seeds_tried"] == 10 + info["dropped"]

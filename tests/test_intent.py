@@ -9,11 +9,14 @@ import pytest
 
 import carlo
 from carlo.experts import get_expert
+import intent
+import intent_inference
 from intent_inference import GoalBatchEnv
-from utils import gaussian_log_density, goal_posterior, goals, obs_sizes
+from utils import gaussian_log_density, goal_posterior, goals, obs_sizes, split_drives
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHIPPED_POLICIES = os.path.join(ROOT, "policies")
+SHIPPED_DATA = os.path.join(ROOT, "data")
 
 
 # ---- the posterior -----------------------------------------------------------------------
@@ -217,7 +220,9 @@ def test_keyboard_mode_without_a_display_says_so_and_exits_2():
 
 @pytest.mark.parametrize("args, expected", [
     (["--scenario", "intersection", "--driver", "expert", "--goal", "up"], "choose from left, straight, right"),
-    (["--scenario", "intersection", "--driver", "noisy"], "lanechange and circularroad"),
+    (["--scenario", "intersection", "--demonstrations", "data", "--driver", "expert"], "not allowed with"),
+    (["--scenario", "intersection", "--demonstrations", "data", "--episodes", "5"], "not with --demonstrations"),
+    (["--scenario", "intersection", "--driver", "expert", "--rule", "vote"], "invalid choice: 'vote'"),
     (["--scenario", "highway", "--driver", "expert"], "invalid choice: 'highway'"),
     (["--scenario", "lanechange", "--goal", "left"], "use it with --driver"),
     (["--scenario", "lanechange", "--driver", "expert", "--episodes", "0"], "at least 1"),
@@ -233,4 +238,238 @@ def test_a_missing_policy_names_the_command_that_trains_it(tmp_path):
                         "--policy-dir", str(tmp_path), timeout=120)
     assert result.returncode == 2
     assert "train_ildist.py --scenario lanechange --goal left" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+@pytest.mark.parametrize("scenario", ["intersection", "lanechange", "circularroad"])
+@pytest.mark.parametrize("driver", ["human", "noisy"])
+def test_the_simulated_human_is_accepted_in_every_scenario(scenario, driver):
+    args = intent_inference.parse_args(["--scenario", scenario, "--driver", driver])
+    assert args.driver == driver and args.rule == "posterior"
+    assert args.episodes == intent_inference.HEADLESS_EPISODES
+
+
+# ---- the rules (intent.py) ---------------------------------------------------------------
+def test_the_vote_and_the_log_likelihood_sum_disagree_on_a_telling_step():
+    # One step is all but certain for goal 0 (10 nats); three mildly favour goal 1 (1 nat).
+    # Vote: goal 0 gets 1 + 3 sigmoid(-1) = 1.81, goal 1 gets 3 sigmoid(1) = 2.19: goal 1.
+    # Log-likelihood sum: goal 0 -3, goal 1 -10: goal 0 (posterior e^7 : 1).
+    log_likelihood = np.array([[0.0, -10.0], [-1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]])
+    drive = np.zeros(4, dtype=int)
+    sigmoid = lambda z: 1 / (1 + np.exp(-z))  # noqa: E731
+    scores, predictions = intent.drive_scores(log_likelihood, drive, rule="posterior")
+    assert scores[0] == pytest.approx([sigmoid(10) + 3 * sigmoid(-1), sigmoid(-10) + 3 * sigmoid(1)])
+    assert predictions.tolist() == [1]
+    scores, predictions = intent.drive_scores(log_likelihood, drive, rule="loglik")
+    assert scores[0] == pytest.approx([-3.0, -10.0])
+    assert predictions.tolist() == [0]
+    # the posterior steps are utils.goal_posterior's exactly
+    means = np.array([[[0.1, 0.0], [-0.1, 0.0]]] * 4)
+    covariances = np.tile(np.eye(2) * 0.01, (4, 2, 1, 1))
+    actions = np.random.default_rng(0).normal(size=(4, 2)) * 0.1
+    np.testing.assert_array_equal(
+        intent.step_scores(intent.log_likelihoods(actions, means, covariances)),
+        goal_posterior(actions, means, covariances))
+
+
+def test_drive_scores_count_only_the_counted_steps_of_each_drive():
+    rng = np.random.default_rng(2)
+    log_likelihood = rng.normal(size=(12, 3)) * 3
+    drive = np.array([0, 1, 0, 1, 0, 1, 2, 2, 0, 1, 0, 1])  # interleaved, drive 3 has no rows
+    counted = np.array([1, 1, 0, 1, 1, 1, 0, 0, 1, 0, 1, 1], dtype=bool)  # drive 2: none counted
+    for rule in intent.RULES:
+        scores, predictions = intent.drive_scores(log_likelihood, drive, counted, 4, rule)
+        steps = intent.step_scores(log_likelihood, rule)
+        for d in range(4):
+            rows = (drive == d) & counted
+            assert scores[d] == pytest.approx(steps[rows].sum(axis=0))
+        assert predictions[2] == predictions[3] == -1
+        assert predictions[:2].tolist() == np.argmax(scores[:2], axis=1).tolist()
+        rows, running = intent.running_predictions(log_likelihood, drive, counted, 4, rule)
+        last = [running[np.flatnonzero(drive[rows] == d)[-1]] for d in (0, 1)]
+        assert last == predictions[:2].tolist()
+    with pytest.raises(ValueError, match="rule"):
+        intent.drive_scores(log_likelihood, drive, counted, 4, "vote")
+
+
+def test_where_each_drive_comes_to_know_its_goal():
+    # Drive 0 (true goal 0), by the log-likelihood sum, with its counted steps at
+    # y - iy = -10, -8, -6, -4, -2: running sums (-1, 0) (-1, -2) (-3, -2) (-3, -5) (-3, -5),
+    # predictions 1 0 1 0 0: it knows from the step at -4 on (the one at -8 does not count,
+    # the prediction changes again after it).
+    rows = [  # (drive, counted, log-likelihoods, y - iy)
+        (0, True, [-1.0, 0.0], -10.0), (1, True, [0.0, -1.0], -9.5),
+        (0, True, [0.0, -2.0], -8.0), (0, False, [-50.0, 0.0], -7.0),  # not counted
+        (1, True, [0.0, -1.0], -7.5), (0, True, [-2.0, 0.0], -6.0),
+        (2, True, [0.0, -1.0], -6.5), (2, True, [-3.0, 0.0], -5.5),  # drive 2 ends wrong
+        (0, True, [0.0, -3.0], -4.0), (0, True, [0.0, 0.0], -2.0),
+        (3, False, [0.0, -1.0], -3.0),  # drive 3: nothing counted
+    ]
+    drive = np.array([r[0] for r in rows])
+    counted = np.array([r[1] for r in rows])
+    log_likelihood = np.array([r[2] for r in rows])
+    where = np.array([r[3] for r in rows])
+    true_goals = np.array([0, 0, 0, 0])
+    knows = intent.knowing_positions(log_likelihood, drive, true_goals, where, counted, "loglik")
+    assert knows[0] == -4.0
+    assert knows[1] == -9.5  # right from its first counted step
+    assert np.isnan(knows[2]) and np.isnan(knows[3])
+    median, share, never = intent.knowing_summary(knows)
+    assert median == np.inf and share == pytest.approx(0.25) and never == 2  # -9.5 -4 inf inf
+    median, share, never = intent.knowing_summary(knows[:3])
+    assert median == -4.0 and share == pytest.approx(1 / 3) and never == 1
+    line = intent.knowing_line(knows[:3])
+    assert "median y - iy = -4.00 m" in line and "0.3333 of drives" in line and "1 never" in line
+    # the posterior vote: each step's (0, -k) or (-k, 0) is a vote of sigmoid(k) : sigmoid(-k)
+    knows = intent.knowing_positions(log_likelihood, drive, true_goals, where, counted, "posterior")
+    assert knows[1] == -9.5 and np.isnan(knows[3])
+
+
+class LinearPolicies:
+    """Stand-in goal policies in NumPy: goal g's mean steering is 0.05 (1 - g) + 0.001 x,
+    throttle 0.5; fixed covariances. Counts its calls."""
+
+    def __init__(self, num_goals: int = 3):
+        self.num_goals, self.calls = num_goals, 0
+
+    def gaussians(self, obs):
+        self.calls += 1
+        obs = np.asarray(obs, dtype=np.float64)
+        n, g = len(obs), np.arange(self.num_goals)
+        means = np.empty((n, self.num_goals, 2))
+        means[..., 0] = 0.05 * (1 - g)[None] + 0.001 * obs[:, :1]
+        means[..., 1] = 0.5
+        covariances = np.tile(np.array([[0.01, 0.002], [0.002, 0.04]]), (n, self.num_goals, 1, 1))
+        return means, covariances
+
+
+def test_recorded_drives_go_through_the_policies_in_one_batch():
+    rng = np.random.default_rng(4)
+    drives = []
+    for d in range(5):
+        n = 60 + 7 * d
+        drive = np.zeros((n, 7))
+        drive[:, 0] = 42.45 + rng.normal(size=n) * 0.2
+        drive[:, 1] = np.linspace(5.0, 70.0, n)  # straight up through the crossing at iy = 50
+        drive[:, 3], drive[:, 4] = np.pi / 2, 50.0
+        drive[:, 5:] = rng.normal(size=(n, 2)) * [0.1, 0.3]
+        drives.append(drive)
+    data = np.concatenate(drives)
+    drive_index = np.concatenate([np.full(len(d), i) for i, d in enumerate(drives)])
+    true_goals = np.array([0, 1, 2, 1, 0])
+    for rule in intent.RULES:
+        policies = LinearPolicies()
+        result = intent_inference.infer_demonstrations("intersection", policies, data, drive_index,
+                                                       true_goals, {"x": 5}, rule)
+        assert policies.calls == 1
+        for i, rows in enumerate(drives):
+            counted = intent.scored_steps("intersection", rows)
+            assert counted.any() and not counted.all()
+            means, covariances = LinearPolicies().gaussians(rows[counted, :5])
+            if rule == "posterior":
+                expected = goal_posterior(rows[counted, 5:], means, covariances).sum(axis=0)
+            else:
+                expected = gaussian_log_density(rows[counted, None, 5:], means, covariances).sum(axis=0)
+            assert result.scores[i] == pytest.approx(expected, rel=1e-12)
+        assert result.predictions.tolist() == np.argmax(result.scores, axis=1).tolist()
+        assert result.knowing.shape == (5,)
+        known = result.knowing[~np.isnan(result.knowing)]
+        assert np.all((known > -12) & (known < 3))  # inside the approach, around iy
+
+
+def test_simulated_episodes_score_by_either_rule():
+    episode_goals, seeds = np.array([0, 1, 2, 1]), np.arange(4)
+    from carlo.drivers import make_driver
+
+    results = {}
+    for rule in intent.RULES:
+        driver = make_driver("expert", "intersection", episode_goals, np.random.default_rng(1))
+        results[rule] = intent_inference.run_intent_inference(
+            "intersection", driver, LinearPolicies(), episode_goals, seeds, rule)
+    posterior, loglik = results["posterior"], results["loglik"]
+    np.testing.assert_array_equal(posterior.log_likelihoods, loglik.log_likelihoods)
+    summed = (posterior.posteriors * posterior.scored[..., None]).sum(axis=0)
+    assert posterior.scores == pytest.approx(summed)
+    summed = (loglik.log_likelihoods * loglik.scored[..., None]).sum(axis=0)
+    assert loglik.scores == pytest.approx(summed)
+    for result in results.values():
+        assert result.predictions.tolist() == np.argmax(result.scores, axis=1).tolist()
+        assert result.knowing_positions().shape == (4,)
+    texts = intent_inference.episode_texts(loglik, 0)
+    assert len(texts) == loglik.steps[0] + 1
+
+
+# ---- --demonstrations, end to end --------------------------------------------------------
+def cut_demonstrations(folder, names, drives_per_goal: int = 20) -> int:
+    """The first drives of each shipped intersection file, saved stacked in `folder`."""
+    os.makedirs(folder, exist_ok=True)
+    for name in names:
+        data = np.load(os.path.join(SHIPPED_DATA, f"intersection_{name}.npy"))
+        drives = split_drives("intersection", data)[:drives_per_goal]
+        np.save(os.path.join(folder, f"intersection_{name}.npy"), np.concatenate(drives))
+    return drives_per_goal * len(names)
+
+
+def parse_demonstration_run(stdout: str):
+    lines = stdout.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["goal", "left"])
+    columns = lines[header].split()[1:]
+    table = np.array([[int(v) for v in lines[header + 1 + k].split()[1:]] for k in range(3)])
+    accuracy = float(re.search(r"^Accuracy = ([0-9.]+)$", stdout, re.M).group(1))
+    knows = re.search(r"^Knows the goal .*median y - iy = ([-+0-9.]+ m|never[^;]*); "
+                      r"([0-9.]+) of drives know it 5 m or more before the crossing; (\d+) never$",
+                      stdout, re.M)
+    assert knows, stdout
+    return columns, table, accuracy, knows
+
+
+@pytest.mark.skipif(not (shipped("intersection") and all(
+    os.path.exists(os.path.join(SHIPPED_DATA, f"intersection_{g}.npy")) for g in goals["intersection"])),
+    reason="needs the shipped intersection policies and demonstrations")
+def test_recorded_drives_end_to_end(tmp_path):
+    folder = tmp_path / "demos"
+    drives = cut_demonstrations(folder, goals["intersection"])
+    headless = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""}
+    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                        str(folder), env=headless)
+    assert result.returncode == 0, result.stderr
+    read = ", ".join(f"20 from {folder / f'intersection_{g}.npy'}" for g in goals["intersection"])
+    assert f"{drives} recorded drives ({read})" in result.stdout
+    assert "sums P(g | o, a)" in result.stdout
+    columns, table, accuracy, knows = parse_demonstration_run(result.stdout)
+    assert columns[:3] == goals["intersection"]
+    assert table.sum() == drives and table.sum(axis=1).tolist() == [20, 20, 20]
+    assert accuracy == pytest.approx(np.trace(table) / drives, abs=1e-4)
+    assert 0 <= float(knows.group(2)) <= 1
+
+    # One goal's file missing, the other rule: its row is empty, the rest as read.
+    partial = tmp_path / "partial"
+    drives = cut_demonstrations(partial, ["left", "right"], 10)
+    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                        str(partial), "--rule", "loglik", env=headless)
+    assert result.returncode == 0, result.stderr
+    assert f"{drives} recorded drives (10 from {partial / 'intersection_left.npy'}, 10 from " \
+           f"{partial / 'intersection_right.npy'})" in result.stdout
+    assert "sums log P(a | o, g)" in result.stdout
+    columns, table, accuracy, knows = parse_demonstration_run(result.stdout)
+    assert table.sum() == drives and table.sum(axis=1).tolist() == [10, 0, 10]
+    assert accuracy == pytest.approx(np.trace(table) / drives, abs=1e-4)
+
+
+def test_missing_or_unsplittable_demonstrations_are_one_line_errors(tmp_path):
+    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                        str(tmp_path), timeout=60)
+    assert result.returncode == 2
+    message = result.stderr.strip().splitlines()
+    assert len(message) == 1 and "intersection_left.npy" in message[0] and str(tmp_path) in message[0]
+    np.save(tmp_path / "lanechange_left.npy", np.zeros((10, 5)))
+    result = run_script("intent_inference.py", "--scenario", "lanechange", "--demonstrations",
+                        str(tmp_path), timeout=60)
+    assert result.returncode == 2
+    message = result.stderr.strip().splitlines()
+    assert len(message) == 1 and "cannot be told apart" in message[0]
+    np.save(tmp_path / "intersection_left.npy", np.zeros((10, 4)))
+    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                        str(tmp_path), timeout=60)
+    assert result.returncode == 2 and "shape (10, 4)" in result.stderr
     assert "Traceback" not in result.stderr

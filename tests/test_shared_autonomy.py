@@ -95,9 +95,14 @@ def test_common_random_numbers_pair_rows():
     assert np.array_equal(actions[:2], actions[2:])
 
 
-def test_the_noisy_driver_only_drives_where_humans_only_steer():
+def test_the_steering_human_only_drives_where_humans_only_steer():
+    """The human who only steers (the scripted driver gives the throttle) has no
+    intersection; there the keyboard human steers and throttles."""
     with pytest.raises(ValueError, match="lanechange and circularroad"):
-        make_driver("noisy", "intersection", [0], np.random.default_rng(0))
+        NoisyHumanDriver("intersection", [0], np.random.default_rng(0))
+    actions = make_driver("noisy", "intersection", [0, 2], np.random.default_rng(0)).act(
+        np.array([[42.45, 10.0, 3.0, np.pi / 2, 50.0]] * 2))
+    assert actions.shape == (2, 2)
 
 
 # ---- the script --------------------------------------------------------------------------

@@ -1,0 +1,62 @@
+"""The simulated keyboard human of the intersection (carlo.drivers.IntersectionKeyboardHuman):
+seeded, batched, pressing keys as the course's demonstrators did, and fallible."""
+import numpy as np
+import pytest
+
+import carlo
+from carlo.drivers import IntersectionKeyboardHuman, NoisyHumanDriver, make_driver
+
+GOALS = ("left", "straight", "right")
+
+
+def drive(goal: int, episodes: int, seed: int):
+    """Roll the human through `episodes` seeded episodes; (recorded actions, success)."""
+    env = carlo.CarloVectorEnv("intersection", num_envs=episodes, goal=goal)
+    obs, _ = env.reset(seed=seed)
+    human = make_driver("human", "intersection", np.full(episodes, goal),
+                        np.random.default_rng(seed))
+    running = np.ones(episodes, dtype=bool)
+    success = np.zeros(episodes, dtype=bool)
+    recorded = []
+    while running.any():
+        actions = human.act(obs)
+        recorded.append(actions[running])
+        obs, _, terminated, truncated, info = env.step(actions)
+        ended = running & (terminated | truncated)
+        success[ended] = info["is_success"][ended]
+        running &= ~ended
+    return np.concatenate(recorded), success
+
+
+def test_human_is_the_intersection_driver_and_noisy_its_old_name():
+    rng = np.random.default_rng(0)
+    assert isinstance(make_driver("human", "intersection", [0, 1], rng), IntersectionKeyboardHuman)
+    assert isinstance(make_driver("noisy", "intersection", [0, 1], rng), IntersectionKeyboardHuman)
+    assert isinstance(make_driver("human", "lanechange", [0, 1], rng), NoisyHumanDriver)
+
+
+def test_the_same_seed_drives_the_same():
+    first, _ = drive(2, 20, seed=3)
+    again, _ = drive(2, 20, seed=3)
+    other, _ = drive(2, 20, seed=4)
+    assert np.array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
+
+
+@pytest.mark.parametrize("goal", range(3))
+def test_keys_with_noise_and_a_person_s_success(goal):
+    """Steering is 0 or +-0.5 and throttle 0 or +-1.5, each with bounded noise; steps in
+    between are the ones where a key went down or up part-way through. People mostly make
+    it and fail sometimes (measured, 400 drives a goal: 0.95 left, 0.92 straight, 0.91
+    right)."""
+    actions, success = drive(goal, 150, seed=100 + goal)
+    steering, throttle = actions[:, 0], actions[:, 1]
+    near_key = lambda values, level, width: np.min(  # noqa: E731
+        np.abs(values[:, None] - np.array([-level, 0.0, level])), axis=1) < width
+    assert np.mean(near_key(steering, 0.5, 0.15)) > 0.9
+    assert np.mean(near_key(throttle, 1.5, 0.4)) > 0.9
+    assert np.all(np.abs(steering) < 0.65) and np.all(np.abs(throttle) < 1.9)
+    assert np.mean(throttle > 1.0) > 0.3  # Up is held for much of a drive
+    turning = np.mean(steering >= 0.3) if goal == 0 else np.mean(steering <= -0.3)
+    assert (turning > 0.1) if goal != 1 else (np.mean(np.abs(steering) >= 0.3) < 0.02)
+    assert 0.75 <= success.mean() < 1.0, success.mean()
