@@ -2,15 +2,15 @@
 
     python collect_data.py                                   # all seven files
     python collect_data.py --scenario intersection --goal left [--episodes 400] [--seed 0]
-    python collect_data.py --scenario intersection --driver human --out data/human
+    python collect_data.py --scenario intersection --driver expert --out data/expert
     python collect_data.py --scenario lanechange --goal right --evaluate --episodes 1000
 
-Who drives: `--driver expert` (the default) is the course's scripted driver in lanechange
-and circularroad and our path tracker in the intersection; `--driver human` is the
-simulated keyboard human (`carlo.drivers`), who in the intersection presses the keys as the
-course's demonstrators did:
+Who drives, as in the course: in the intersection a person at the keyboard, the simulated
+keyboard human of `carlo.drivers` (`--driver human`); in lanechange and circularroad the
+course's scripted drivers (`--driver expert`). `--driver expert` in the intersection is our
+path tracker, whose smooth drives are kept for comparison:
 
-    python collect_data.py --scenario intersection --driver human --out data/human
+    python collect_data.py --scenario intersection --driver expert --out data/expert
 
 Each file `<out>/<scenario>_<goal>.npy` is one float64 matrix, a row per time step: the
 observation, then `[steering, throttle]` as the driver gave it (the scripted drivers stay
@@ -66,12 +66,9 @@ class ProgressBar:
             sys.stderr.flush()
 
 
-# Who drives by default: the scripted drivers (spec sections 5 and 6; in the intersection
-# our path tracker), whose drives the shipped policies learnt from. The course's
-# intersection demonstrator was a person at the keyboard: `--driver human` (its drives are
-# data/human/intersection_*.npy); it becomes the default once the training recipe learns
-# from it (issue 9).
-DEFAULT_DRIVERS = {"intersection": "expert", "lanechange": "expert", "circularroad": "expert"}
+# Who drives by default: the course's demonstrators, a person at the keyboard in the
+# intersection and the scripted drivers (spec sections 5 and 6) elsewhere.
+DEFAULT_DRIVERS = {"intersection": "human", "lanechange": "expert", "circularroad": "expert"}
 
 
 def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: int,
@@ -168,9 +165,10 @@ def parse_args(argv=None):
                         help="successful demonstrations per file, or episodes to evaluate")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
     parser.add_argument("--driver", choices=list(DRIVERS), default=None,
-                        help="who drives: 'expert' (the scripted driver; in the intersection "
-                             "a path tracker; the default) or 'human' (a simulated person at the "
-                             "keyboard; 'noisy' is its old name)")
+                        help="who drives: 'human' (a simulated person at the keyboard; 'noisy' "
+                             "is its old name) or 'expert' (the scripted driver; in the "
+                             "intersection a path tracker). Default: the course's demonstrator, "
+                             "the human in the intersection and the scripted drivers elsewhere")
     parser.add_argument("--out", default="data", help="folder the .npy files go to")
     parser.add_argument("--all", action="store_true", help="all seven files (the default)")
     parser.add_argument("--evaluate", action="store_true",

@@ -7,22 +7,33 @@ Headless and seeded, through the other scripts' public functions (no text parsin
 
 - the shipped policies (IL, ILDIST, CoIL): `evaluation.rollout`, the loop of test_il.py,
   test_ildist.py and test_coil.py, on seeds seed .. seed+episodes-1 and on held-out starts;
-- the scripted experts of `carlo.experts` (the drivers behind data/), as
-  `collect_data.py --evaluate` scores them;
-- intent inference with simulated drivers (`intent_inference.run_intent_inference`);
+  next to each intersection policy the same kind trained on the path tracker's
+  demonstrations, from `<policy-dir>/expert` (the same default commands, run with
+  `--data-dir <data-dir>/expert --policy-dir <policy-dir>/expert`), "not shipped" where absent;
+- the drivers of `carlo.drivers` as `collect_data.py --driver D --evaluate` scores them:
+  the scripted experts (the path tracker in the intersection) and the simulated keyboard
+  human, whose drives are the intersection's demonstrations;
+- the demonstrations of `<data-dir>` and, in the intersection, the path tracker's of
+  `<data-dir>/expert`;
+- intent inference with simulated drivers (`intent_inference.run_intent_inference`), and
+  over the recorded intersection drives (`intent.py`), each by both rules of `intent.RULES`
+  (summed posteriors, the course's; summed log-likelihoods) with how far before the
+  crossing each knows the goal;
 - shared autonomy, each episode alone and assisted (`shared_autonomy.run_shared_autonomy`).
 
 It writes `<out>/results.md` (tables with 95% Wilson intervals, built with pandas) and the
-PNG figures it links to: the demonstrations' paths, the policies' and experts' rollouts
+PNG figures it links to: the demonstrations' paths, the policies' and drivers' rollouts
 over the map (successes and failures apart), the training-loss curves from
-`<policy-dir>/*.csv`, goal probabilities over time, and the shared-autonomy paths alone
-and assisted. A policy that is absent is reported as "not trained". Every file is written
-atomically, and the same arguments give the same files (no clock time goes into them;
-progress and timings go to stderr). `--quick` runs 20 episodes everywhere, for a smoke test.
+`<policy-dir>/*.csv`, goal probabilities over time, when each intent rule knows the goal,
+and the shared-autonomy paths alone and assisted. A policy that is absent is reported as
+"not trained". Every file is written atomically, and the same arguments give the same
+files (no clock time goes into them; progress and timings go to stderr). `--quick` runs 20
+episodes everywhere, for a smoke test.
 """
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import os
 import sys
@@ -38,11 +49,12 @@ import carlo
 from carlo.drivers import draw_episode_goals
 from carlo.files import write_atomically
 import evaluation
+import intent
 from carlo.agents import CAR_FRICTION, CAR_SIZE
 from carlo.entities import bicycle_step
 from carlo.experts import get_expert
-from carlo.scenarios.base import (BUILDING_WIDTH, CAR_REAR_DIST, DT, EGO_MAX_SPEED, EGO_MIN_SPEED,
-                                  MAP_HEIGHT, MAP_WIDTH)
+from carlo.scenarios.base import (ACTION_HIGH, ACTION_LOW, BUILDING_WIDTH, CAR_REAR_DIST, DT,
+                                  EGO_MAX_SPEED, EGO_MIN_SPEED, MAP_HEIGHT, MAP_WIDTH)
 from carlo.scenarios.circularroad import OUTER_RADIUS, RING_CENTER
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
 from utils import goals, obs_sizes
@@ -77,14 +89,30 @@ POLICIES = [
     ("CoIL", "intersection", "straight", 0.98),
     ("CoIL", "intersection", "right", 0.98),
 ]
+# Issue 9: the intersection's demonstrations come from the simulated keyboard human; the
+# same kinds trained on the path tracker's drives (<data-dir>/expert) are kept in
+# <policy-dir>/expert for comparison. Lanechange and circularroad keep the course's
+# scripted drivers, so their policies have no comparison row.
+COMPARISON_FOLDER = "expert"
+COMPARED_SCENARIOS = ("intersection",)
+SHIPPED_TRAINED_ON = {"intersection": "keyboard human"}  # elsewhere: "scripted driver"
+COMPARISON_TRAINED_ON = "path tracker"
 # Issue 5: intent-inference accuracy of the expert driver, and what assistance may do to
-# the success rate: lift the noisy human by at least 0.15, cost the expert at most 0.02.
-INTENT_TARGETS = {("intersection", "expert"): 0.95, ("lanechange", "expert"): 0.95}
-INTENT_RUNS = [("intersection", "expert"), ("lanechange", "expert"), ("circularroad", "expert"),
-               ("lanechange", "noisy"), ("circularroad", "noisy")]
-ASSISTANCE_TARGETS = {"noisy": ("lift", 0.15), "expert": ("cost", 0.02)}
+# the success rate: lift the human by at least 0.15, cost the expert at most 0.02. Issue 9:
+# the simulated keyboard human is read right >= 0.95 of the time in every scenario. The
+# targets are the default rule's ("posterior", the course's).
+# In the intersection the shipped ILDIST networks model the keyboard human (issue 9), so
+# the path tracker is no longer the driver they are meant to read (its models, in
+# policies/expert, read its drives in the rules table below).
+INTENT_TARGETS = {("lanechange", "expert"): 0.95,
+                  ("intersection", "human"): 0.95, ("lanechange", "human"): 0.95,
+                  ("circularroad", "human"): 0.95}
+INTENT_RUNS = [("intersection", "expert"), ("intersection", "human"),
+               ("lanechange", "expert"), ("lanechange", "human"),
+               ("circularroad", "expert"), ("circularroad", "human")]
+ASSISTANCE_TARGETS = {"human": ("lift", 0.15), "expert": ("cost", 0.02)}
 ASSISTANCE_SCENARIOS = ("lanechange", "circularroad")
-ASSISTANCE_DRIVERS = ("noisy", "expert")
+ASSISTANCE_DRIVERS = ("human", "expert")  # "human": carlo.drivers' keyboard human ("noisy")
 
 # Where speed and heading sit in each scenario's observation (spec sections 4-6); with
 # the action they predict the next row's, which is how episodes are told apart in data/.
@@ -159,20 +187,25 @@ class PolicyRun:
     kind: str
     scenario: str
     goal: str
-    target: float
-    status: str  # "ok", "not trained", or why the file could not be used
+    target: float | None  # None: a comparison row, which has no target
+    status: str  # "ok", "not trained", "not shipped", or why the file could not be used
     result: evaluation.RolloutResult | None = None
     held_out: evaluation.RolloutResult | None = None
+    trained_on: str = "scripted driver"  # whose demonstrations the policy learnt from
+
+    @property
+    def comparison(self) -> bool:
+        return self.target is None
 
 
-def policy_act(kind: str, scenario: str, goal: str, policy_dir: str):
+def policy_act(kind: str, scenario: str, goal: str, policy_dir: str, missing: str = "not trained"):
     """(act, status): the saved policy as an act function, as the test scripts build it,
-    or None and the reason ("not trained" for a missing file)."""
+    or None and the reason (`missing` for a missing file)."""
     import training
 
     path = training.policy_path(policy_dir, scenario, goal, kind)
     if not os.path.exists(path):
-        return None, "not trained"
+        return None, missing
     try:
         model = training.load_policy(path)
         evaluation.check_model(model, scenario, kind, path)
@@ -185,19 +218,40 @@ def policy_act(kind: str, scenario: str, goal: str, policy_dir: str):
     return evaluation.coil_act(model, scenario, goals[scenario].index(goal)), "ok"
 
 
+def comparison_dir(folder: str) -> str:
+    """<folder>/expert: where the path tracker's demonstrations, or the policies trained on
+    them, are kept."""
+    return os.path.join(folder, COMPARISON_FOLDER)
+
+
+def policy_runs() -> list[tuple[str, str, str, float | None, str]]:
+    """(kind, scenario, goal, target, trained on) of every row of the policy table: each
+    shipped policy, and after each one of COMPARED_SCENARIOS its path-tracker twin (no target)."""
+    rows = []
+    for kind, scenario, goal, target in POLICIES:
+        rows.append((kind, scenario, goal, target, SHIPPED_TRAINED_ON.get(scenario, "scripted driver")))
+        if scenario in COMPARED_SCENARIOS:
+            rows.append((kind, scenario, goal, None, COMPARISON_TRAINED_ON))
+    return rows
+
+
 def evaluate_policies(args, progress) -> list[PolicyRun]:
     runs = []
-    for kind, scenario, goal, target in POLICIES:
-        act, status = policy_act(kind, scenario, goal, args.policy_dir)
-        run = PolicyRun(kind, scenario, goal, target, status)
+    for kind, scenario, goal, target, trained_on in policy_runs():
+        if target is None:
+            act, status = policy_act(kind, scenario, goal, comparison_dir(args.policy_dir), "not shipped")
+        else:
+            act, status = policy_act(kind, scenario, goal, args.policy_dir)
+        run = PolicyRun(kind, scenario, goal, target, status, trained_on=trained_on)
+        name = f"{kind} {scenario} {goal} ({trained_on})"
         if act is not None:
             run.result = evaluation.rollout(scenario, goal, act, args.episodes, args.seed, record=True)
             run.held_out = evaluation.rollout(scenario, goal, act, args.episodes,
                                               HELD_OUT_SEED_OFFSET + args.seed)
-            progress(f"{kind} {scenario} {goal}: success {run.result.success_rate:.3f} "
+            progress(f"{name}: success {run.result.success_rate:.3f} "
                      f"(held-out {run.held_out.success_rate:.3f}) over {args.episodes} episodes")
         else:
-            progress(f"{kind} {scenario} {goal}: {status}")
+            progress(f"{name}: {status}")
         runs.append(run)
     return runs
 
@@ -206,15 +260,18 @@ def policy_table(runs: list[PolicyRun]) -> pd.DataFrame:
     rows = []
     for run in runs:
         row = {"policy": run.kind, "scenario": run.scenario,
-               "goal": run.goal + (" (command u)" if run.kind == "CoIL" else "")}
+               "goal": run.goal + (" (command u)" if run.kind == "CoIL" else ""),
+               "trained on": run.trained_on}
+        target = "" if run.comparison else f">= {run.target:.2f}"
         if run.result is None:
             row.update({"success rate": run.status, "95% interval": "", "episodes": "",
-                        "target": f">= {run.target:.2f}", "meets target": ""})
+                        "target": target, "meets target": ""})
         else:
             rate, interval = rate_cells(run.result.successes, run.result.episodes)
+            meets = "" if run.comparison else (
+                "yes" if run.result.success_rate >= run.target else "**no**")
             row.update({"success rate": rate, "95% interval": interval,
-                        "episodes": run.result.episodes, "target": f">= {run.target:.2f}",
-                        "meets target": "yes" if run.result.success_rate >= run.target else "**no**"})
+                        "episodes": run.result.episodes, "target": target, "meets target": meets})
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -227,6 +284,7 @@ def held_out_table(runs: list[PolicyRun]) -> pd.DataFrame:
         rate, interval = rate_cells(run.held_out.successes, run.held_out.episodes)
         seen, _ = rate_cells(run.result.successes, run.result.episodes)
         rows.append({"policy": run.kind, "scenario": run.scenario, "goal": run.goal,
+                     "trained on": run.trained_on,
                      "success, held-out starts": rate, "95% interval": interval,
                      "success, default seeds": seen})
     return pd.DataFrame(rows)
@@ -239,7 +297,8 @@ def targets_reached_table(runs: list[PolicyRun]) -> pd.DataFrame:
         if run.goal != "all" or run.result is None:
             continue
         names = goals[run.scenario]
-        row = {"policy": run.kind, "scenario": run.scenario, "episodes": run.result.episodes}
+        row = {"policy": run.kind, "scenario": run.scenario, "trained on": run.trained_on,
+               "episodes": run.result.episodes}
         for k, name in enumerate(names):
             row[f"reached {name}"] = int(np.sum(run.result.reached_goal == k))
         row["reached none"] = int(np.sum(run.result.reached_goal < 0))
@@ -247,10 +306,10 @@ def targets_reached_table(runs: list[PolicyRun]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-# ---- experts ------------------------------------------------------------------------------
+# ---- experts and the keyboard human -----------------------------------------------------
 def evaluate_experts(args, progress) -> dict:
     """Each scenario's scripted expert per goal: seeds seed.., its noise from a generator
-    seeded [seed, 0], so the rates equal `collect_data.py --evaluate`'s."""
+    seeded [seed, 0], so the rates equal `collect_data.py --driver expert --evaluate`'s."""
     results = {}
     for scenario in goals:
         expert = get_expert(scenario)
@@ -263,6 +322,24 @@ def evaluate_experts(args, progress) -> dict:
     return results
 
 
+def evaluate_humans(args, progress) -> dict:
+    """The simulated keyboard human (carlo.drivers, 'human') per scenario and goal, as
+    `collect_data.py --driver human --evaluate` scores it: seeds seed.., every episode
+    going for the goal, the driver's randomness from a generator seeded [seed, 0]."""
+    from carlo.drivers import make_driver
+
+    results = {}
+    for scenario in goals:
+        for g, goal in enumerate(goals[scenario]):
+            driver = make_driver("human", scenario, np.full(args.episodes, g),
+                                 np.random.default_rng([args.seed, 0]))
+            results[scenario, goal] = evaluation.rollout(scenario, goal, driver.act, args.episodes,
+                                                         args.seed, record=True)
+            progress(f"keyboard human {scenario} {goal}: success "
+                     f"{results[scenario, goal].success_rate:.3f}")
+    return results
+
+
 def expert_table(results: dict) -> pd.DataFrame:
     rows = []
     for (scenario, goal), result in results.items():
@@ -272,6 +349,17 @@ def expert_table(results: dict) -> pd.DataFrame:
                      "collisions": int(result.collision.sum()),
                      "mean steps": f"{result.steps.mean():.1f}"})
     return pd.DataFrame(rows)
+
+
+def human_sentence(results: dict) -> str:
+    """'... 0.950 (left), 0.920 (straight) and 0.910 (right) ...': the intersection's rates."""
+    rates = [f"{results[key].success_rate:.3f} ({key[1]})" for key in results if key[0] == "intersection"]
+    if not rates:
+        return ""
+    listed = ", ".join(rates[:-1]) + (" and " if len(rates) > 1 else "") + rates[-1]
+    return (f"People fail sometimes: in the intersection the keyboard human reaches its goal in "
+            f"{listed} of its drives. `collect_data.py` keeps only the drives that reach the "
+            "goal, as the course made its files, so the demonstrations hold no failed drive.")
 
 
 # ---- demonstrations -----------------------------------------------------------------------
@@ -297,8 +385,12 @@ def _step(rows: np.ndarray, scenario: str, x, y):
     """The bicycle model applied to each row's speed, heading and action from (x, y)."""
     speed_col, heading_col = SPEED_HEADING_COLUMNS[scenario]
     n_obs = obs_sizes[scenario]
-    return bicycle_step(x, y, rows[:, heading_col], rows[:, speed_col], rows[:, n_obs],
-                        rows[:, n_obs + 1], lr=CAR_REAR_DIST, friction=CAR_FRICTION,
+    # The files hold the actions as the driver gave them: a keyboard human's noisy keys may
+    # pass the limits, and the car clips them (carlo.scenarios.base.clip_actions).
+    steering = np.clip(rows[:, n_obs], ACTION_LOW[0], ACTION_HIGH[0])
+    throttle = np.clip(rows[:, n_obs + 1], ACTION_LOW[1], ACTION_HIGH[1])
+    return bicycle_step(x, y, rows[:, heading_col], rows[:, speed_col], steering, throttle,
+                        lr=CAR_REAR_DIST, friction=CAR_FRICTION,
                         min_speed=EGO_MIN_SPEED, max_speed=EGO_MAX_SPEED, dt=DT)
 
 
@@ -321,29 +413,50 @@ def demonstration_path(episode: np.ndarray, scenario: str) -> np.ndarray:
     return RING_CENTER + radius[:, None] * np.stack([np.cos(episode[:, 1]), np.sin(episode[:, 1])], axis=1)
 
 
-def load_demonstrations(args, progress) -> dict:
-    """{(scenario, goal): list of episodes} for the files present in --data-dir."""
+@dataclass
+class DemonstrationSet:
+    """The demonstration files of one folder: {(scenario, goal): list of episodes}."""
+    folder: str
+    comparison: bool  # True: <data-dir>/expert, the path tracker's intersection drives
+    demos: dict
+
+    def driver(self, scenario: str) -> str:
+        if self.comparison:
+            return COMPARISON_TRAINED_ON
+        return SHIPPED_TRAINED_ON.get(scenario, "scripted driver")
+
+
+def load_demonstrations(args, progress) -> list[DemonstrationSet]:
+    """The files present in --data-dir, and the intersection's in <data-dir>/expert."""
     from utils import data_path
 
-    demos = {}
-    for scenario in goals:
-        for goal in goals[scenario]:
-            path = data_path(scenario, goal, args.data_dir)
-            if not os.path.exists(path):
-                progress(f"demonstrations {path}: missing")
-                continue
-            demos[scenario, goal] = split_episodes(np.load(path), scenario)
-            progress(f"demonstrations {path}: {len(demos[scenario, goal])} episodes")
-    return demos
+    sets = []
+    for folder, comparison, scenarios in ((args.data_dir, False, list(goals)),
+                                          (comparison_dir(args.data_dir), True, COMPARED_SCENARIOS)):
+        demos = {}
+        for scenario in scenarios:
+            for goal in goals[scenario]:
+                path = data_path(scenario, goal, folder)
+                if not os.path.exists(path):
+                    progress(f"demonstrations {path}: missing")
+                    continue
+                demos[scenario, goal] = split_episodes(np.load(path), scenario)
+                progress(f"demonstrations {path}: {len(demos[scenario, goal])} episodes")
+        sets.append(DemonstrationSet(folder, comparison, demos))
+    return sets
 
 
-def demonstration_table(demos: dict) -> pd.DataFrame:
+def demonstration_table(sets: list[DemonstrationSet]) -> pd.DataFrame:
     rows = []
-    for (scenario, goal), episodes in demos.items():
-        lengths = np.array([len(e) for e in episodes])
-        rows.append({"file": f"{scenario}_{goal}.npy", "episodes": len(episodes),
-                     "rows": int(lengths.sum()),
-                     "steps per episode": f"{lengths.min()}-{lengths.max()} (mean {lengths.mean():.0f})"})
+    for demo_set in sets:
+        for (scenario, goal), episodes in demo_set.demos.items():
+            lengths = np.array([len(e) for e in episodes])
+            throttle = np.concatenate([e[:, obs_sizes[scenario] + 1] for e in episodes])
+            rows.append({"folder": f"{demo_set.folder}/", "file": f"{scenario}_{goal}.npy",
+                         "driver": demo_set.driver(scenario), "episodes": len(episodes),
+                         "rows": int(lengths.sum()),
+                         "steps per episode": f"{lengths.min()}-{lengths.max()} (mean {lengths.mean():.0f})",
+                         "braking rows": f"{np.mean(throttle < 0):.3f}"})
     return pd.DataFrame(rows)
 
 
@@ -453,12 +566,15 @@ def view_note(scenario: str) -> str:
 
 
 def plot_policy_rollouts(runs: list[PolicyRun], out: str) -> list[tuple[str, str]]:
-    """One figure per (kind, scenario); returns [(file name, caption)]."""
+    """One figure per (kind, scenario), and one per kind for the path-tracker comparison
+    where any of those is shipped; returns [(file name, caption)]."""
     figures = []
     groups = {}
     for run in runs:
-        groups.setdefault((run.kind, run.scenario), []).append(run)
-    for (kind, scenario), group in groups.items():
+        groups.setdefault((run.kind, run.scenario, run.comparison), []).append(run)
+    for (kind, scenario, comparison), group in groups.items():
+        if comparison and all(run.result is None for run in group):
+            continue  # nothing shipped to compare with: the table says so
         figure, axes = new_figure(len(group), scenario)
         for ax, run in zip(axes, group):
             title = f"{kind} {scenario} {run.goal}"
@@ -466,29 +582,40 @@ def plot_policy_rollouts(runs: list[PolicyRun], out: str) -> list[tuple[str, str
                 not_available(ax, scenario, title, run.status)
             else:
                 draw_outcomes(ax, scenario, rollout_paths(run.result), run.result.success, title)
-        figure.suptitle(f"{kind} policies, {scenario}: rollouts", fontsize=10)
-        name = f"rollouts_{kind}_{scenario}.png"
+        trained_on = group[0].trained_on
+        figure.suptitle(f"{kind} policies, {scenario}, trained on the {trained_on}'s drives: rollouts",
+                        fontsize=10)
+        name = f"rollouts_{kind}_{scenario}{'_' + COMPARISON_FOLDER if comparison else ''}.png"
         save_png(figure, os.path.join(out, name))
-        figures.append((name, f"{kind} policies in {scenario}: the paths of the first {PATHS_DRAWN} evaluated episodes, "
+        figures.append((name, f"{kind} policies in {scenario}, trained on the {trained_on}'s "
+                              f"demonstrations: the paths of the first {PATHS_DRAWN} evaluated episodes, "
                               f"successes green, failures red (x: where a failure ended){view_note(scenario)}."))
     return figures
 
 
-def plot_expert_rollouts(results: dict, out: str) -> list[tuple[str, str]]:
+def plot_driver_rollouts(results: dict, out: str, driver: str = "expert") -> list[tuple[str, str]]:
+    """One figure per scenario of a driver's rollouts (`evaluate_experts`, `evaluate_humans`)."""
+    label = "scripted expert" if driver == "expert" else "simulated keyboard human"
     figures = []
     for scenario in goals:
-        names = goals[scenario]
+        names = [g for g in goals[scenario] if (scenario, g) in results]
+        if not names:
+            continue
         figure, axes = new_figure(len(names), scenario)
         for ax, goal in zip(axes, names):
             result = results[scenario, goal]
-            draw_outcomes(ax, scenario, rollout_paths(result), result.success, f"expert {scenario} {goal}")
-        name = f"rollouts_expert_{scenario}.png"
+            draw_outcomes(ax, scenario, rollout_paths(result), result.success, f"{driver} {scenario} {goal}")
+        name = f"rollouts_{driver}_{scenario}.png"
         save_png(figure, os.path.join(out, name))
-        figures.append((name, f"The scripted expert in {scenario}, successes green, failures red{view_note(scenario)}."))
+        figures.append((name, f"The {label} in {scenario}, successes green, failures red{view_note(scenario)}."))
     return figures
 
 
-def plot_demonstrations(demos: dict, out: str, quick: bool) -> list[tuple[str, str]]:
+def plot_expert_rollouts(results: dict, out: str) -> list[tuple[str, str]]:
+    return plot_driver_rollouts(results, out, "expert")
+
+
+def plot_demonstrations(sets: list[DemonstrationSet], out: str, quick: bool) -> list[tuple[str, str]]:
     notes = {
         "intersection": "(x, y) as recorded, shifted with the crossing to "
                         f"iy = {REFERENCE_INTERSECTION_Y:g}",
@@ -499,33 +626,42 @@ def plot_demonstrations(demos: dict, out: str, quick: bool) -> list[tuple[str, s
                         "width) from the ring's centre",
     }
     figures = []
-    for scenario in goals:
-        names = [g for g in goals[scenario] if (scenario, g) in demos]
-        if not names:
-            continue
-        figure, axes = new_figure(len(names), scenario)
-        for ax, goal, color in zip(axes, names, GOAL_COLORS):
-            episodes = demos[scenario, goal]
-            shown = episodes[:DEMONSTRATIONS_DRAWN_QUICK] if quick else episodes
-            draw_map(ax, scenario)
-            draw_paths(ax, [demonstration_path(e, scenario) for e in shown], color, _alpha(len(shown), 0.6), 0.8)
-            ax.set_title(f"{scenario} {goal}: {len(shown)} of {len(episodes)} demonstrations", fontsize=8)
-        name = f"demonstrations_{scenario}.png"
-        save_png(figure, os.path.join(out, name))
-        figures.append((name, f"Demonstrations in data/ for {scenario}, one line per episode: "
-                              f"{notes[scenario]}{view_note(scenario) if scenario == 'lanechange' else ''}."))
+    for demo_set in sets:
+        for scenario in goals:
+            names = [g for g in goals[scenario] if (scenario, g) in demo_set.demos]
+            if not names:
+                continue
+            driver = demo_set.driver(scenario)
+            figure, axes = new_figure(len(names), scenario)
+            for ax, goal, color in zip(axes, names, GOAL_COLORS):
+                episodes = demo_set.demos[scenario, goal]
+                shown = episodes[:DEMONSTRATIONS_DRAWN_QUICK] if quick else episodes
+                draw_map(ax, scenario)
+                draw_paths(ax, [demonstration_path(e, scenario) for e in shown], color,
+                           _alpha(len(shown), 0.6), 0.8)
+                ax.set_title(f"{scenario} {goal}: {len(shown)} of {len(episodes)} demonstrations",
+                             fontsize=8)
+            figure.suptitle(f"{driver} demonstrations, {demo_set.folder}/", fontsize=9)
+            suffix = f"_{COMPARISON_FOLDER}" if demo_set.comparison else ""
+            name = f"demonstrations_{scenario}{suffix}.png"
+            save_png(figure, os.path.join(out, name))
+            figures.append((name, f"Demonstrations in {demo_set.folder}/ for {scenario} ({driver}), one "
+                                  f"line per episode: {notes[scenario]}"
+                                  f"{view_note(scenario) if scenario == 'lanechange' else ''}."))
     return figures
 
 
 # ---- training logs ------------------------------------------------------------------------
 def training_logs(policy_dir: str) -> dict:
-    """{(kind, scenario, goal): log DataFrame} for the shipped policies' CSV logs."""
+    """{(kind, scenario, goal, trained on): log DataFrame} for the shipped policies' CSV logs
+    and those of their path-tracker twins in <policy-dir>/expert."""
     import training
 
     logs = {}
-    for kind, scenario, goal, _ in POLICIES:
-        key = (kind, scenario, "all" if kind == "CoIL" else goal)
-        path = training.log_path(training.policy_path(policy_dir, scenario, goal, kind))
+    for kind, scenario, goal, target, trained_on in policy_runs():
+        folder = policy_dir if target is not None else comparison_dir(policy_dir)
+        key = (kind, scenario, "all" if kind == "CoIL" else goal, trained_on)
+        path = training.log_path(training.policy_path(folder, scenario, goal, kind))
         if key in logs or not os.path.exists(path):
             continue
         try:
@@ -562,8 +698,8 @@ def training_seconds(log: pd.DataFrame) -> float:
 
 def training_table(logs: dict) -> pd.DataFrame:
     rows = []
-    for (kind, scenario, goal), log in logs.items():
-        rows.append({"policy": kind, "scenario": scenario, "goal": goal,
+    for (kind, scenario, goal, trained_on), log in logs.items():
+        rows.append({"policy": kind, "scenario": scenario, "goal": goal, "trained on": trained_on,
                      "epochs": int(log["epoch"].iloc[-1]),
                      "learning rate x epochs": schedule(log),
                      "batch size": ", ".join(str(int(b)) for b in pd.unique(log["batch_size"]))
@@ -582,8 +718,9 @@ def plot_training(logs: dict, out: str) -> list[tuple[str, str]]:
     figure = Figure(figsize=(13, 4), layout="constrained")
     axes = figure.subplots(1, len(kinds))
     for ax, kind in zip(axes, kinds):
-        mine = {key: log for key, log in logs.items() if key[0] == kind}
-        for (_, scenario, goal), log in mine.items():
+        mine = {key: log for key, log in logs.items()
+                if key[0] == kind and key[3] != COMPARISON_TRAINED_ON}
+        for (_, scenario, goal, _), log in mine.items():
             line, = ax.plot(log["epoch"], log["loss"], lw=1.2, label=f"{scenario} {goal}")
             changes = np.flatnonzero(log["lr"].to_numpy()[1:] != log["lr"].to_numpy()[:-1])
             for k in changes:
@@ -600,8 +737,8 @@ def plot_training(logs: dict, out: str) -> list[tuple[str, str]]:
     axes[0].set_ylabel("training loss (epoch mean)")
     name = "training_loss.png"
     save_png(figure, os.path.join(out, name))
-    return [(name, "Training loss per epoch from the policies' CSV logs; a dotted line marks "
-                   "a change of learning rate.")]
+    return [(name, "Training loss per epoch from the shipped policies' CSV logs; a dotted line "
+                   "marks a change of learning rate.")]
 
 
 # ---- intent inference ---------------------------------------------------------------------
@@ -671,13 +808,17 @@ def intent_table(runs: list[IntentRun]) -> pd.DataFrame:
                                "target", "meets target"]]
 
 
-def confusion_table(run: IntentRun) -> pd.DataFrame:
-    """Rows: the driver's goal; columns: the overall prediction ('none': no step scored)."""
-    names = goals[run.scenario]
+def confusion_table(run) -> pd.DataFrame:
+    """Rows: the driver's goal; columns: the overall prediction ('none': no step scored).
+    `run` is an IntentRun or a RuleResult."""
+    scenario, true_goals, predictions = (
+        (run.scenario, run.result.goals, run.result.predictions) if isinstance(run, IntentRun)
+        else (run.scenario, run.true_goals, run.predictions))
+    names = goals[scenario]
     label = lambda k: names[k] if k >= 0 else "none"  # noqa: E731
-    truth = pd.Categorical([label(k) for k in run.result.goals], categories=names)
-    columns = names + (["none"] if np.any(run.result.predictions < 0) else [])
-    predicted = pd.Categorical([label(k) for k in run.result.predictions], categories=columns)
+    truth = pd.Categorical([label(k) for k in true_goals], categories=names)
+    columns = names + (["none"] if np.any(predictions < 0) else [])
+    predicted = pd.Categorical([label(k) for k in predictions], categories=columns)
     table = pd.crosstab(truth, predicted, rownames=["goal"], colnames=["predicted"], dropna=False)
     table = table.reindex(index=names, columns=columns, fill_value=0)
     return table.reset_index().rename(columns={"goal": "driver's goal \\ predicted"})
@@ -699,6 +840,179 @@ def plot_intent_runs(runs: list[IntentRun], out: str) -> list[tuple[str, str]]:
     return figures
 
 
+# ---- the two intent rules side by side ----------------------------------------------------
+@dataclass
+class RuleResult:
+    """One set of drives scored by one rule of intent.RULES."""
+    drives: str  # what was driven: "simulated keyboard human", "keyboard human demonstrations, data/"
+    scenario: str
+    models: str  # whose drives the goals' ILDIST networks learnt from
+    rule: str
+    status: str
+    true_goals: np.ndarray | None = None
+    predictions: np.ndarray | None = None
+    knowing: np.ndarray | None = None  # (D,) y - iy where it knows the goal (intersection)
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.mean(self.predictions == self.true_goals))
+
+
+SIMULATED_DRIVERS = {"expert": "simulated expert", "human": "simulated keyboard human"}
+
+
+def simulated_rule_results(runs: list[IntentRun]) -> list[RuleResult]:
+    """Both rules over each simulated-driver run: the same steps' log-likelihoods, summed
+    the two ways (intent.drive_scores), no second drive."""
+    results = []
+    for run in runs:
+        drives = SIMULATED_DRIVERS.get(run.driver, run.driver)
+        models = SHIPPED_TRAINED_ON.get(run.scenario, "scripted driver")
+        for rule in intent.RULES:
+            entry = RuleResult(drives, run.scenario, models, rule, run.status)
+            result = run.result
+            if result is not None:
+                steps, n, num_goals = result.log_likelihoods.shape
+                _, entry.predictions = intent.drive_scores(
+                    result.log_likelihoods.reshape(-1, num_goals), np.tile(np.arange(n), steps),
+                    result.scored.reshape(-1), n, rule)
+                entry.true_goals = result.goals
+                if run.scenario == "intersection":
+                    entry.knowing = result.knowing_positions(rule)
+            results.append(entry)
+    return results
+
+
+def evaluate_intent_demonstrations(args, progress) -> list[RuleResult]:
+    """`intent_inference.py --scenario intersection --demonstrations DIR [--rule R]` over the
+    intersection drives of --data-dir and <data-dir>/expert, with the shipped ILDIST
+    networks and those trained on the path tracker's drives (<policy-dir>/expert), by
+    every rule: intent.read_demonstrations, then one pass of the counted rows through the
+    networks per pair, and each rule's sum of them."""
+    scenario = "intersection"
+    n_obs = obs_sizes[scenario]
+    policy_sets = [(args.policy_dir, SHIPPED_TRAINED_ON[scenario], "not trained"),
+                   (comparison_dir(args.policy_dir), COMPARISON_TRAINED_ON, "not shipped")]
+    loaded = {}
+    results = []
+    for folder, comparison in ((args.data_dir, False), (comparison_dir(args.data_dir), True)):
+        driver = COMPARISON_TRAINED_ON if comparison else SHIPPED_TRAINED_ON[scenario]
+        drives = f"{driver} demonstrations, {folder}/"
+        try:
+            data, drive, true_goals, files = intent.read_demonstrations(scenario, folder)
+        except (FileNotFoundError, ValueError) as err:
+            progress(f"intent rules over {folder}/: {err}")
+            continue
+        obs, actions = data[:, :n_obs], data[:, n_obs:]
+        counted = intent.scored_steps(scenario, obs)
+        offsets = intent.crossing_offsets(scenario, obs)
+        for policy_dir, models, missing in policy_sets:
+            if policy_dir not in loaded:
+                policies, status = goal_policies(scenario, policy_dir)
+                loaded[policy_dir] = (policies, missing if status == "not trained" else status)
+            policies, status = loaded[policy_dir]
+            log_likelihood = None
+            if policies is not None:
+                try:
+                    log_likelihood = intent.counted_log_likelihoods(
+                        policies.gaussians, obs, actions, counted, len(goals[scenario]))
+                    status = "ok"
+                except ValueError as err:  # e.g. a covariance that is not positive definite
+                    status = f"failed: {err}"
+            for rule in intent.RULES:
+                entry = RuleResult(drives, scenario, models, rule, status)
+                if log_likelihood is not None:
+                    _, entry.predictions = intent.drive_scores(log_likelihood, drive, counted,
+                                                               len(true_goals), rule)
+                    entry.true_goals = true_goals
+                    entry.knowing = intent.knowing_positions(log_likelihood, drive, true_goals,
+                                                             offsets, counted, rule)
+                    median, share, _ = intent.knowing_summary(entry.knowing)
+                    progress(f"intent over {folder}/ ({len(true_goals)} drives), ILDIST of the "
+                             f"{models}, {rule}: accuracy {entry.accuracy:.3f}, knows the goal at "
+                             f"median y - iy {median_cell(median)}, {share:.3f} of drives "
+                             f">= {intent.KNOWS_EARLY:g} m before")
+                else:
+                    progress(f"intent over {folder}/, ILDIST of the {models}: {status}")
+                results.append(entry)
+    return results
+
+
+def median_cell(median: float) -> str:
+    """intent.knowing_summary's median as a cell: '-11.29 m', or 'never' where most drives
+    never settle on their goal (the median is then a drive that never knows)."""
+    return "never (most drives)" if np.isinf(median) else f"{median:+.2f} m"
+
+
+def rule_table(results: list[RuleResult]) -> pd.DataFrame:
+    early = f"knows it >= {intent.KNOWS_EARLY:g} m before"
+    rows = []
+    for entry in results:
+        row = {"drives": entry.drives, "scenario": entry.scenario,
+               "ILDIST trained on": entry.models,
+               "rule": entry.rule + (" (default)" if entry.rule == "posterior" else "")}
+        if entry.predictions is None:
+            row.update({"accuracy": entry.status, "95% interval": "", "count": "",
+                        "knows the goal: median y - iy": "", early: "", "never knows": ""})
+        else:
+            correct = int(np.sum(entry.predictions == entry.true_goals))
+            accuracy, interval = rate_cells(correct, len(entry.true_goals))
+            row.update({"accuracy": accuracy, "95% interval": interval, "count": len(entry.true_goals)})
+            if entry.knowing is None:
+                row.update({"knows the goal: median y - iy": "(no crossing)", early: "", "never knows": ""})
+            else:
+                median, share, never = intent.knowing_summary(entry.knowing)
+                row.update({"knows the goal: median y - iy": median_cell(median),
+                            early: f"{share:.3f}", "never knows": never})
+        rows.append(row)
+    return pd.DataFrame(rows).rename(columns={"count": "drives counted"})
+
+
+def plot_knowing(results: list[RuleResult], out: str) -> list[tuple[str, str]]:
+    """For each intersection set of drives: the share of drives whose running prediction has
+    settled on the true goal by each y - iy, one line per rule."""
+    from matplotlib.figure import Figure
+
+    groups = {}
+    for entry in results:
+        if entry.scenario == "intersection" and entry.knowing is not None:
+            groups.setdefault((entry.drives, entry.models), []).append(entry)
+    if not groups:
+        return []
+    columns = min(len(groups), 3)
+    rows = math.ceil(len(groups) / columns)
+    figure = Figure(figsize=(4.2 * columns, 3.3 * rows), layout="constrained")
+    axes = figure.subplots(rows, columns, squeeze=False)
+    for ax in axes.ravel()[len(groups):]:
+        ax.set_axis_off()
+    for ax, ((drives, models), entries) in zip(axes.ravel(), groups.items()):
+        known_all = np.concatenate([e.knowing[~np.isnan(e.knowing)] for e in entries])
+        left, right = ((known_all.min() - 1.0, max(known_all.max(), 0.0) + 1.0) if len(known_all)
+                       else (-intent.KNOWS_EARLY - 1.0, 1.0))
+        for entry, color in zip(entries, GOAL_COLORS):
+            known = np.sort(entry.knowing[~np.isnan(entry.knowing)])
+            share = np.arange(1, len(known) + 1) / len(entry.knowing)
+            last = share[-1:] if len(share) else [0.0]
+            ax.step(np.concatenate([[left], known, [right]]), np.concatenate([[0.0], share, last]),
+                    where="post", color=color, lw=1.4, label=f"{entry.rule} ({entry.accuracy:.3f} right)")
+        ax.axvline(-intent.KNOWS_EARLY, color="0.5", ls=":", lw=0.9)
+        ax.set_title(f"{drives}\nILDIST of the {models}", fontsize=8)
+        ax.set_xlabel("y - iy (m; the crossing's centre at 0)", fontsize=8)
+        ax.set_xlim(left, right)
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("share of drives that know the goal", fontsize=8)
+    figure.suptitle("When each intent rule knows the goal, intersection", fontsize=10)
+    name = "intent_rules_intersection.png"
+    save_png(figure, os.path.join(out, name))
+    return [(name, "Intent rules in the intersection: the share of drives whose running prediction "
+                   "has settled on the true goal (and stays there to the end of the approach) by "
+                   f"each y - iy; the dotted line is {intent.KNOWS_EARLY:g} m before the crossing. "
+                   "Drives the rule gets wrong never count.")]
+
+
 # ---- shared autonomy ----------------------------------------------------------------------
 @dataclass
 class AssistanceRun:
@@ -712,7 +1026,7 @@ class AssistanceRun:
 def evaluate_assistance(args, progress) -> list[AssistanceRun]:
     """shared_autonomy.py --driver D --episodes N --seed S for each scenario and driver:
     goals from default_rng(seed), the driver's noise from default_rng([seed, 1]). Where
-    <policy-dir>/human holds models of the noisy human, it is also run with those."""
+    <policy-dir>/human holds models of the keyboard human, it is also run with those."""
     from shared_autonomy import run_shared_autonomy
 
     runs = []
@@ -747,7 +1061,7 @@ def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
         kind, bound = ASSISTANCE_TARGETS[run.driver]
         target = f"lift >= {bound:.2f}" if kind == "lift" else f"cost <= {bound:.2f}"
         row = {"scenario": run.scenario, "driver": run.driver, "robot's model of the human":
-               "ILDIST (expert data)" if run.model == "policies" else "ILDIST (noisy-human data)"}
+               "ILDIST (expert data)" if run.model == "policies" else "ILDIST (keyboard-human data)"}
         if run.result is None:
             row.update({"alone": run.status, "alone 95%": "", "assisted": "", "assisted 95%": "",
                         "change [95%]": "", "saved / lost": "", "episodes": "", "target": target,
@@ -808,6 +1122,7 @@ def figure_lines(figures) -> list[str]:
 
 def build_markdown(args, command: str, sections: dict) -> str:
     s = sections
+    policy_cmp, data_cmp = comparison_dir(args.policy_dir), comparison_dir(args.data_dir)
     lines = [
         "# Results",
         "",
@@ -815,9 +1130,12 @@ def build_markdown(args, command: str, sections: dict) -> str:
         "from running the simulator, seeded, through the scripts' own functions; the same "
         "command gives the same file.",
         "",
-        f"- Episodes: {args.episodes} per row of every table, episode i seeded {args.seed} + i "
-        f"(what `python test_il.py --episodes {args.episodes} --seed {args.seed}` runs).",
-        f"- Policies from `{args.policy_dir}/`, demonstrations from `{args.data_dir}/`.",
+        f"- Episodes: {args.episodes} per row of every table of simulated drives, episode i "
+        f"seeded {args.seed} + i (what `python test_il.py --episodes {args.episodes} --seed "
+        f"{args.seed}` runs); the recorded demonstrations are counted whole.",
+        f"- Policies from `{args.policy_dir}/`, demonstrations from `{args.data_dir}/`; for "
+        f"comparison, intersection policies from `{policy_cmp}/` and demonstrations from "
+        f"`{data_cmp}/` (the path tracker's).",
         "- Intervals: 95% Wilson score intervals, except the change in shared autonomy "
         "(a paired normal-approximation interval).",
     ]
@@ -832,6 +1150,13 @@ def build_markdown(args, command: str, sections: dict) -> str:
         "CoIL with the command u set to the goal. A success is reaching the goal's target "
         "without a collision within 200 steps (circularroad: in the goal lane at the end, "
         "no collision); for IL 'all' any target counts.",
+        "",
+        f"The intersection's shipped policies (`{args.policy_dir}/`) learnt from the keyboard "
+        f"human's demonstrations; lanechange and circularroad keep the course's scripted drivers. "
+        f"Under each intersection policy, a comparison row without a target: the same kind, "
+        f"trained with the same default command on the path tracker's demonstrations "
+        f"(`--data-dir {data_cmp} --policy-dir {policy_cmp}`); 'not shipped' where that file "
+        "is absent.",
         "",
         markdown_table(s["policies"]),
         "",
@@ -851,29 +1176,62 @@ def build_markdown(args, command: str, sections: dict) -> str:
               "continued a saved run with its optimizer state.", ""]
     lines += [markdown_table(s["training"]), ""] if len(s["training"]) else ["No training logs found.", ""]
     lines += figure_lines(s["training_figures"])
-    lines += ["## Experts and demonstrations", "",
-              "The scripted experts of `carlo.experts`, which recorded `data/`, scored as "
-              f"`python collect_data.py --evaluate --episodes {args.episodes} --seed {args.seed}` "
-              "scores them:", "",
-              markdown_table(s["experts"]), ""]
+    lines += ["## Drivers and demonstrations", "",
+              "The scripted experts of `carlo.experts` (in the intersection the path tracker, "
+              f"whose drives are in `{data_cmp}/`; elsewhere the course's drivers, whose drives "
+              f"are in `{args.data_dir}/`), scored as "
+              f"`python collect_data.py --driver expert --evaluate --episodes {args.episodes} "
+              f"--seed {args.seed}` scores them:", "",
+              markdown_table(s["experts"]), "",
+              "The simulated keyboard human (`carlo.drivers`, `--driver human`; `noisy` is its old "
+              "name), whose drives are the intersection's demonstrations, scored as `python "
+              f"collect_data.py --driver human --evaluate --episodes {args.episodes} --seed "
+              f"{args.seed}` scores it. In the intersection it steers and throttles with the keys; "
+              "in lanechange and circularroad it steers and the scripted driver gives the throttle "
+              "(there it is the human whom shared autonomy assists, below, driving alone).",
+              "", markdown_table(s["humans"]), ""]
+    if s["human_sentence"]:
+        lines += [s["human_sentence"], ""]
     if len(s["demonstrations"]):
         lines += ["The demonstration files, split into episodes (the files have no episode "
                   "column: a row whose speed and heading the previous row's bicycle-model step "
-                  "does not predict starts an episode):", "",
+                  "does not predict starts an episode); 'braking rows' is the share of rows "
+                  "with a negative throttle:", "",
                   markdown_table(s["demonstrations"]), ""]
-    lines += figure_lines(s["demonstration_figures"]) + figure_lines(s["expert_figures"])
+    lines += (figure_lines(s["demonstration_figures"]) + figure_lines(s["expert_figures"])
+              + figure_lines(s["human_figures"]))
     lines += ["## Intent inference", "",
               "Headless `intent_inference.py --driver D`: a simulated driver goes for a goal "
-              "drawn per episode; each step's P(g | o, a) comes from the goals' ILDIST "
+              "drawn per episode; each step's P(g | o, a) comes from the goals' shipped ILDIST "
               "networks with a uniform prior, and the overall prediction is the goal with the "
               "largest summed posterior (in the intersection over the steps approaching it). "
-              "The noisy driver is the simulated keyboard human of shared autonomy (it only "
-              "steers, so it drives lanechange and circularroad).", "",
+              "The human driver is the simulated keyboard human (`noisy` is its old name).", "",
               markdown_table(s["intent"]), ""]
     for run in s["intent_runs"]:
         if run.result is not None:
             lines += [f"Confusion, {run.scenario}, {run.driver} driver:", "",
                       markdown_table(confusion_table(run)), ""]
+    rules = "; ".join(f"`{rule}` {intent.RULE_DESCRIPTIONS[rule]}" for rule in intent.RULES)
+    lines += ["### The two intent rules side by side", "",
+              f"How the counted steps add up (`--rule`): {rules} (the course's rule is the first, "
+              "the default). Each rule is scored on the same steps' log-likelihoods. 'Knows the "
+              "goal' is y - iy (metres past the crossing's centre line, negative before it) at "
+              "the first counted step from which the running prediction stays the true goal to "
+              "the end of the approach; the median counts a drive that never settles as the "
+              "latest.", "",
+              f"Over the recorded intersection drives (`python intent_inference.py --scenario "
+              f"intersection --demonstrations DIR --rule R`, DIR `{args.data_dir}` or "
+              f"`{data_cmp}`), with the shipped ILDIST networks and with those trained on the "
+              "path tracker's drives:", ""]
+    if len(s["rules_recorded"]):
+        lines += [markdown_table(s["rules_recorded"]), ""]
+    else:
+        lines += ["No intersection demonstrations found.", ""]
+    for entry in s["rule_confusions"]:
+        lines += [f"Confusion, {entry.drives}, ILDIST of the {entry.models}, {entry.rule} rule:", "",
+                  markdown_table(confusion_table(entry)), ""]
+    lines += ["Over the simulated drivers above (the same drives, both rules):", "",
+              markdown_table(s["rules_simulated"]), ""]
     lines += figure_lines(s["intent_figures"])
     lines += ["## Shared autonomy", "",
               "Headless `shared_autonomy.py --driver D`: every episode runs twice from the same "
@@ -934,6 +1292,9 @@ def command_line(args) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    # Every policy file becomes its own traced tf.function (evaluation.compiled); after a few
+    # dozen, TensorFlow's heuristic warns of "retracing", which one trace per function is not.
+    logging.getLogger("tensorflow").setLevel(logging.ERROR)
     progress = Progress()
     os.makedirs(args.out, exist_ok=True)
     progress(f"{args.episodes} episodes per evaluation, seed {args.seed}, writing to {args.out}/")
@@ -953,15 +1314,25 @@ def main(argv=None) -> int:
     experts = evaluate_experts(args, progress)
     sections["experts"] = expert_table(experts)
     sections["expert_figures"] = plot_expert_rollouts(experts, args.out)
+    humans = evaluate_humans(args, progress)
+    sections["humans"] = expert_table(humans)
+    sections["human_sentence"] = human_sentence(humans)
+    sections["human_figures"] = plot_driver_rollouts(humans, args.out, "human")
     demos = load_demonstrations(args, progress)
     sections["demonstrations"] = demonstration_table(demos)
     sections["demonstration_figures"] = plot_demonstrations(demos, args.out, args.quick)
-    progress("drew the experts and the demonstrations")
+    progress("drew the drivers and the demonstrations")
 
     intents = evaluate_intents(args, progress)
     sections["intent_runs"] = intents
     sections["intent"] = intent_table(intents)
-    sections["intent_figures"] = plot_intent_runs(intents, args.out)
+    simulated = simulated_rule_results(intents)
+    recorded = evaluate_intent_demonstrations(args, progress)
+    sections["rules_simulated"] = rule_table(simulated)
+    sections["rules_recorded"] = rule_table(recorded)
+    sections["rule_confusions"] = [e for e in recorded if e.predictions is not None and e.rule == "posterior"
+                                   and e.models == SHIPPED_TRAINED_ON["intersection"]]
+    sections["intent_figures"] = plot_intent_runs(intents, args.out) + plot_knowing(recorded + simulated, args.out)
 
     assistance = evaluate_assistance(args, progress)
     sections["assistance"] = assistance_table(assistance)

@@ -4,9 +4,11 @@
 #
 #     ./reproduce.sh [FOLDER]     # default FOLDER: reproduced
 #
-# Everything goes under FOLDER: FOLDER/data, FOLDER/policies, FOLDER/reports, and
-# FOLDER/times.txt with the seconds each step took. The shipped data/, policies/ and
-# reports/ are left alone; `./reproduce.sh .` regenerates those in place instead.
+# Everything goes under FOLDER: FOLDER/data (FOLDER/data/expert: the path tracker's
+# intersection drives), FOLDER/policies (FOLDER/policies/expert: the intersection policies
+# trained on those, the report's comparison rows), FOLDER/reports, and FOLDER/times.txt with
+# the seconds each step took. The shipped data/, policies/ and reports/ are left alone;
+# `./reproduce.sh .` regenerates those in place instead.
 # The report's tables say whether each retrained policy meets its target.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -27,12 +29,15 @@ step() {  # run a command, log how long it took
 
 started=$SECONDS
 
-# 1. The demonstrations (seeded: the same bytes as the shipped data/).
+# 1. The demonstrations (seeded: the same bytes as the shipped data/): the default drivers
+#    (in the intersection the keyboard human), then the path tracker's intersection drives.
 step python collect_data.py --out "$data"
+step python collect_data.py --scenario intersection --driver expert --out "$data/expert"
 if [ "$data" != "data" ] && [ "$data" != "./data" ]; then
-    for file in "$data"/*.npy; do
-        if cmp -s "$file" "data/$(basename "$file")"; then same="identical to"; else same="DIFFERS from"; fi
-        echo "$file is $same data/$(basename "$file")" | tee -a "$times"
+    for file in "$data"/*.npy "$data"/expert/*.npy; do
+        shipped="data/${file#"$data"/}"
+        if cmp -s "$file" "$shipped"; then same="identical to"; else same="DIFFERS from"; fi
+        echo "$file is $same $shipped" | tee -a "$times"
     done
 fi
 
@@ -47,12 +52,25 @@ for scenario_goal in intersection:left intersection:straight intersection:right 
 done
 step python train_coil.py --scenario intersection --data-dir "$data" --policy-dir "$policies"
 
+# 2b. For comparison: the intersection's policies, the same default commands, trained on
+#     the path tracker's drives (the report's rows "path tracker").
+for goal in left straight right all; do
+    step python train_il.py --scenario intersection --goal "$goal" \
+        --data-dir "$data/expert" --policy-dir "$policies/expert"
+done
+for goal in left straight right; do
+    step python train_ildist.py --scenario intersection --goal "$goal" \
+        --data-dir "$data/expert" --policy-dir "$policies/expert"
+done
+step python train_coil.py --scenario intersection --data-dir "$data/expert" --policy-dir "$policies/expert"
+
 # 3. The robot's models of the simulated keyboard human, where the checkout ships them
-#    (policies/human): record the noisy driver alone, then fit ILDIST networks to it.
+#    (policies/human): record the keyboard human ('noisy' is its old name) alone, then fit
+#    ILDIST networks to it.
 if [ -d policies/human ]; then
     for scenario in lanechange circularroad; do
         if ls policies/human/"$scenario"_*_ILDIST.keras > /dev/null 2>&1; then
-            step python shared_autonomy.py --scenario "$scenario" --driver noisy --record "$out/human_data" --episodes 400
+            step python shared_autonomy.py --scenario "$scenario" --driver human --record "$out/human_data" --episodes 400
             for goal in $(python -c "from utils import goals; print(' '.join(goals['$scenario']))"); do
                 step python train_ildist.py --scenario "$scenario" --goal "$goal" \
                     --data-dir "$out/human_data" --policy-dir "$policies/human"
@@ -61,7 +79,8 @@ if [ -d policies/human ]; then
     done
 fi
 
-# 4. The report, on what was just made.
+# 4. The report, on what was just made (it finds the comparison in $data/expert and
+#    $policies/expert).
 step python report.py --data-dir "$data" --policy-dir "$policies" --out "$out/reports"
 
 echo "$((SECONDS - started)) s in all" | tee -a "$times"

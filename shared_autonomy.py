@@ -1,7 +1,7 @@
 """Problem 4(iv)-(vii): shared autonomy, the robot adds a little steering towards your goal.
 
     python shared_autonomy.py --scenario lanechange                   # you steer: 10 episodes
-    python shared_autonomy.py --scenario lanechange --driver noisy --episodes 100 [--plot]
+    python shared_autonomy.py --scenario lanechange --driver human --episodes 100 [--plot]
 
 You steer with the left and right arrows; the scripted driver gives the throttle. Each step
 the robot infers your goal as in intent_inference.py: P_g is the mean of the last 100
@@ -14,7 +14,7 @@ E[a_H | o, g] the mean of goal g's ILDIST network, the robot's model of the huma
 gets a_human + a_robot (`utils.robot_action`). Shared autonomy is defined for lanechange
 and circularroad, the scenarios where the human only steers.
 
-With `--driver noisy|expert` a simulated human (`carlo.drivers`) goes for a goal drawn per
+With `--driver human|expert` a simulated human (`carlo.drivers`) goes for a goal drawn per
 episode; each episode runs twice from the same start and with the same random numbers, the
 human alone and the human with the robot's help, and the script prints
 `Success Rate (human alone) = X` and `Success Rate (with assistance) = Y`, with the
@@ -22,9 +22,9 @@ lane-keeping figures that explain them.
 
 The robot's model of the human is whatever --policy-dir holds. The default,
 policies/human, holds ILDIST networks trained on the simulated keyboard human's own
-driving (`carlo.drivers`, the noisy driver); they ship with the repository and are remade by
+driving (`carlo.drivers`, the keyboard human); they ship with the repository and are remade by
 
-    python shared_autonomy.py --scenario lanechange --driver noisy --record data/human --episodes 400
+    python shared_autonomy.py --scenario lanechange --driver human --record data/human --episodes 400
     python train_ildist.py --scenario lanechange --goal left --data-dir data/human --policy-dir policies/human
     python train_ildist.py --scenario lanechange --goal right --data-dir data/human --policy-dir policies/human
 
@@ -207,7 +207,7 @@ def summary_lines(result: AssistanceResult) -> list[str]:
         error = result.lane_error[:, k]
         line = (f"  {label}: collisions {int(result.collision[k].sum())}, lane error mean "
                 f"{np.nanmean(error):.2f} m, at the end {np.nanmean(_final(error)):.2f} m")
-        if result.driver == "noisy":
+        if result.driver in ("human", "noisy"):
             line += f", key presses per episode {np.mean(key_presses(result.human_steering[:, k])):.1f}"
         lines.append(line)
     robot = np.abs(result.robot_steering[:, 1])
@@ -343,7 +343,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     try:
         renderer, keyboard = open_driving_window(env, f"Shared autonomy: {scenario}", PLAYBACK_FPS)
     except NoDisplayError as err:
-        fail(f"{err}; or run without a window: --driver noisy", code=2)
+        fail(f"{err}; or run without a window: --driver human", code=2)
     expert = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
     successes = 0
@@ -387,8 +387,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--scenario", required=True, metavar="{" + ",".join(SCENARIOS) + "}",
                         help="lanechange or circularroad")
     parser.add_argument("--driver", choices=list(DRIVERS), default=None,
-                        help="a simulated human instead of you: 'noisy' (an imperfect keyboard "
-                             "driver) or 'expert' (the scripted driver); runs headless")
+                        help="a simulated human instead of you: 'human' (an imperfect keyboard "
+                             "driver; 'noisy' is its old name) or 'expert' (the scripted driver); "
+                             "runs headless")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes (default {KEYBOARD_EPISODES} at the keyboard, "
                              f"{HEADLESS_EPISODES} with --driver; each runs twice with --driver)")
@@ -449,13 +450,13 @@ def main(argv=None) -> int:
     scenario = args.scenario
     hint = ("" if os.path.normpath(args.policy_dir) == "policies" else
             f" (for a model of the simulated human, first record its driving: `python "
-            f"shared_autonomy.py --scenario {scenario} --driver noisy --record data/human "
+            f"shared_autonomy.py --scenario {scenario} --driver human --record data/human "
             f"--episodes 400`, and train with --data-dir data/human)")
     if args.driver is None:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
         if not display_available():  # say so before the seconds TensorFlow takes to load
-            fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver noisy", code=2)
+            fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver human", code=2)
         return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir, hint))
 
     if args.record is not None:

@@ -13,7 +13,10 @@ import training
 import utils
 
 # ---- arguments and data (checked before TensorFlow's slow import) ----
-args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3)
+args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25)
+# In the intersection a person's drives: those that stop on the way are left out, the
+# lane-keeping rows are also learnt mirrored and turned off course with the steering back
+# (demonstrations.learnable_drives; docs/answers.md says why).
 data = training.load_demonstrations(args)  # every goal's rows, u_train = each row's goal index
 x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
 goal_names = utils.goals[args.scenario]

@@ -10,7 +10,10 @@ training log beside it. `--goal all` trains one network on every goal's data sta
 import training
 
 # ---- arguments and data (checked before TensorFlow's slow import) ----
-args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3)
+args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3, lr_half_life=75)
+# In the intersection a person's drives: those that stop on the way are left out, the
+# lane-keeping rows are also learnt mirrored and turned off course with the steering back
+# (demonstrations.learnable_drives; docs/answers.md says why).
 data = training.load_demonstrations(args)
 x_train, y_train = data["x_train"], data["y_train"]
 

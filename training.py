@@ -29,6 +29,7 @@ import numpy as np
 
 import utils
 from carlo.files import write_atomically
+from carlo.scenarios.intersection import RIGHT_LANE_X
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -57,6 +58,15 @@ ANGLE_COLUMNS = {
 # roughly, and its smoothed copy of the bang-bang driver then settles 0.5 m inside the
 # outer lane's tolerance; given the difference it holds the lane like the expert.
 RELATIVE_ANGLES = {"intersection": (), "lanechange": (), "circularroad": ((3, 1),)}
+# Positions the networks see relative to the road, in place of the raw columns: what a
+# driver reacts to is where the car is in its lane and how far the crossing is, not where
+# the map happens to put them. The intersection's x becomes the offset from the lane's
+# centre and y the distance past the crossing (y - intersection_y); the crossing's own
+# height then says nothing more and is dropped. A network given raw y and iy must learn
+# their difference from the data, and on a person's drives it learns it only roughly.
+RELATIVE_POSITIONS = {
+    "intersection": {"offset": (0, RIGHT_LANE_X), "difference": (1, 4), "dropped": (1, 4)},
+}
 
 
 class TrainingError(ValueError):
@@ -152,7 +162,8 @@ def gaussian_log_density(actions, mean, cov) -> np.ndarray:
 
 
 # ---- arguments and seeding ---------------------------------------------------------------
-def parse_args(kind: str, description: str, epochs: int, lr: float, argv=None) -> argparse.Namespace:
+def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life: float,
+               argv=None) -> argparse.Namespace:
     """The course's command line for a train script of `kind`, plus --seed, --data-dir and
     --policy-dir. An unknown scenario or goal is an argparse error listing the choices."""
     parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
@@ -169,7 +180,12 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, argv=None) -
                         help="continue training the saved policy, with its optimizer state; "
                              "the epoch count and the shuffling continue (keep the same --seed)")
     parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the initial weights and of the shuffling (default 0)")
+                        help="seed of the initial weights, the shuffling and the recovery "
+                             "examples (default 0)")
+    parser.add_argument("--lr-half-life", type=float, default=lr_half_life,
+                        help="epochs over which Adam's learning rate halves, counted from the "
+                             f"policy's first epoch (default {lr_half_life:g}; a large number "
+                             "keeps it constant)")
     parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
     parser.add_argument("--policy-dir", default="policies",
                         help="folder the policy and its training log go to (default policies)")
@@ -189,6 +205,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, argv=None) -
         parser.error(f"argument --epochs: must be at least 1, got {args.epochs}")
     if not (math.isfinite(args.lr) and args.lr > 0):
         parser.error(f"argument --lr: must be a positive number, got {args.lr}")
+    if not args.lr_half_life > 0:
+        parser.error(f"argument --lr-half-life: must be a positive number, got {args.lr_half_life}")
     args.kind = kind
     args.policy_file = policy_file
     return args
@@ -205,11 +223,30 @@ def seed_everything(seed: int):
 
 
 def load_demonstrations(args) -> dict:
-    """utils.load_data for the script's arguments, with a missing or bad file as a clear exit."""
-    try:
-        return utils.load_data(args.scenario, args.goal, args.data_dir)
-    except (FileNotFoundError, ValueError) as err:
-        fail(str(err))
+    """The demonstrations for the script's arguments (`utils.load_data`), a missing or bad
+    file being a clear exit. In the intersection, whose demonstrations are a person's
+    drives at the keyboard, each goal's drives first go through
+    `demonstrations.learnable_drives` (what fixes stopping and drifting); it says what it
+    did in one line per file."""
+    import demonstrations
+
+    names = utils.goals[args.scenario] if args.goal == "all" else [args.goal]
+    parts = []
+    for index, name in enumerate(names):
+        try:
+            part = utils.load_data(args.scenario, name, args.data_dir)
+        except (FileNotFoundError, ValueError) as err:
+            fail(str(err))
+        if args.scenario == "intersection":
+            rng = np.random.default_rng([args.seed, index])
+            part, note = demonstrations.learnable_drives(part["x_train"], part["y_train"], name, rng)
+            print(f"{utils.data_path(args.scenario, name, args.data_dir)}: {note}")
+        parts.append(part)
+    data = {key: np.concatenate([part[key] for part in parts]) for key in ("x_train", "y_train")}
+    if args.goal == "all":
+        data["u_train"] = np.concatenate([np.full(len(part["y_train"]), g, dtype=np.int32)
+                                          for g, part in enumerate(parts)])
+    return data
 
 
 def fail(message: str, code: int = 2):
@@ -237,7 +274,14 @@ def _angle_features(obs, scenario: str):
     from keras import ops
 
     columns = []
+    relative = RELATIVE_POSITIONS.get(scenario)
+    if relative:
+        k, origin = relative["offset"]
+        a, b = relative["difference"]
+        columns += [obs[:, k:k + 1] - origin, obs[:, a:a + 1] - obs[:, b:b + 1]]
     for k in range(obs.shape[-1]):
+        if relative and k in relative["dropped"] + relative["offset"][:1]:
+            continue
         column = obs[:, k:k + 1]
         columns += [ops.cos(column), ops.sin(column)] if k in ANGLE_COLUMNS[scenario] else [column]
     for a, b in RELATIVE_ANGLES[scenario]:
@@ -301,6 +345,9 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
     with _StopOnCtrlC() as ctrl_c:
         while epoch < last_epoch and not ctrl_c.requested:
             order = np.random.default_rng([args.seed, epoch]).permutation(num_rows).astype(np.int32)
+            # The rate halves every `lr_half_life` epochs, counted from the first epoch of
+            # the policy, so a --restore run continues the same schedule.
+            optimizer.learning_rate.assign(args.lr * 0.5 ** (epoch / args.lr_half_life))
             loss = float(train_epoch(tf.constant(order)))
             if not math.isfinite(loss):
                 progress.close()

@@ -7,7 +7,6 @@ import re
 import subprocess
 import sys
 
-import pytest
 from conftest import focus_window, headless_env, xdotool
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -19,12 +18,6 @@ TIMEOUT = 100  # TensorFlow's import, then up to 3 x (200 steps at 20 fps + a 1 
 
 
 
-# Known to fail today, measured: the shipped ILDIST policies learnt from the path tracker's
-# smooth, never braking drives, and read a driver who holds Up as going left (issue 9: they
-# are to be retrained on the keyboard human's drives). strict: once it passes, this marker
-# must go.
-@pytest.mark.xfail(strict=True, reason="the shipped ILDIST policies are the path tracker's; "
-                   "issue 9 retrains them on a keyboard human's drives")
 def test_holding_up_in_the_intersection_is_predicted_straight(xvfb_display):
     env = {**headless_env(), "DISPLAY": xvfb_display, "MPLBACKEND": "TkAgg",
            "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}

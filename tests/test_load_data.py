@@ -74,5 +74,8 @@ def test_shipped_demonstrations_load(scenario):
     assert loaded["x_train"].shape[1] == obs_sizes[scenario]
     counts = np.bincount(loaded["u_train"], minlength=len(goals[scenario]))
     assert len(counts) == len(goals[scenario]) and np.all(counts > 40000)
-    assert np.all(np.abs(loaded["y_train"][:, 0]) <= 0.5)
-    assert np.all((loaded["y_train"][:, 1] >= -2.0) & (loaded["y_train"][:, 1] <= 1.5))
+    steering, throttle = loaded["y_train"][:, 0], loaded["y_train"][:, 1]
+    if scenario == "intersection":  # a keyboard human's keys, recorded with bounded noise
+        assert np.all(np.abs(steering) <= 0.65) and np.all(np.abs(throttle) <= 1.9)
+    else:  # the scripted drivers stay within the action limits
+        assert np.all(np.abs(steering) <= 0.5) and np.all((throttle >= -2.0) & (throttle <= 1.5))

@@ -17,8 +17,8 @@ from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import goals
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SECTIONS = ["## Imitation policies", "## Training", "## Experts and demonstrations",
-            "## Intent inference", "## Shared autonomy"]
+SECTIONS = ["## Imitation policies", "## Training", "## Drivers and demonstrations",
+            "## Intent inference", "### The two intent rules side by side", "## Shared autonomy"]
 
 
 # ---- the pieces ----------------------------------------------------------------------------
@@ -45,6 +45,17 @@ def test_split_episodes_finds_each_episode_of_a_demonstration_file(scenario):
     episodes = report.split_episodes(data, scenario)
     assert [len(e) for e in episodes] == info["lengths"].tolist()
     np.testing.assert_array_equal(np.concatenate(episodes), data)
+
+
+def test_split_episodes_reads_the_keyboard_humans_files():
+    """The keyboard human's recorded keys may pass the action limits (the car clips them);
+    the split must predict the next row from the clipped action."""
+    data, info = collect_data.collect("intersection", "right", episodes=8, seed=2, verbose=False,
+                                      driver="human")
+    n_obs = report.obs_sizes["intersection"]
+    assert np.abs(data[:, n_obs + 1]).max() > THROTTLE_MAX  # the noise passes the limit
+    episodes = report.split_episodes(data, "intersection")
+    assert [len(e) for e in episodes] == info["lengths"].tolist()
 
 
 def test_lanechange_path_is_the_true_path_less_its_unobserved_start():
@@ -75,7 +86,37 @@ def test_expert_rates_are_collect_data_evaluate_rates():
 
     results = report.evaluate_experts(Args, progress=lambda message: None)
     for (scenario, goal), result in results.items():
-        assert result.success_rate == collect_data.evaluate(scenario, goal, 12, seed=5), (scenario, goal)
+        expected = collect_data.evaluate(scenario, goal, 12, seed=5, driver="expert")
+        assert result.success_rate == expected, (scenario, goal)
+
+
+def test_keyboard_human_rates_are_collect_data_evaluate_rates():
+    class Args:
+        episodes, seed = 12, 5
+
+    results = report.evaluate_humans(Args, progress=lambda message: None)
+    assert set(results) == {(s, g) for s in goals for g in goals[s]}
+    for (scenario, goal), result in results.items():
+        expected = collect_data.evaluate(scenario, goal, 12, seed=5, driver="human")
+        assert result.success_rate == expected, (scenario, goal)
+    sentence = report.human_sentence(results)
+    assert sentence.startswith("People fail sometimes") and "(straight)" in sentence
+
+
+def test_policy_rows_pair_each_intersection_policy_with_its_path_tracker_twin():
+    rows = report.policy_runs()
+    shipped = [r for r in rows if r[3] is not None]
+    assert [r[:4] for r in shipped] == report.POLICIES
+    for kind, scenario, goal, target, trained_on in shipped:
+        twins = [r for r in rows if r[:3] == (kind, scenario, goal) and r[3] is None]
+        assert len(twins) == (scenario == "intersection"), (kind, scenario, goal)
+        assert trained_on == ("keyboard human" if scenario == "intersection" else "scripted driver")
+    assert all(r[4] == "path tracker" for r in rows if r[3] is None)
+
+
+def test_median_cell():
+    assert report.median_cell(-11.287) == "-11.29 m"
+    assert report.median_cell(float("inf")) == "never (most drives)"
 
 
 def test_schedule_and_time_of_a_restored_training_log():
@@ -116,37 +157,50 @@ def test_bad_arguments_are_clear_errors(tmp_path, capsys):
 
 
 # ---- end to end ----------------------------------------------------------------------------
+def linear(keras, size, kernel, bias):
+    obs = keras.Input((size,))
+    layer = keras.layers.Dense(len(bias))
+    model = keras.Model(obs, layer(obs))
+    layer.set_weights([np.asarray(kernel, np.float32), np.asarray(bias, np.float32)])
+    return model
+
+
+# The intersection lane keeper: steering = -0.5 (x - 42.45) - (heading - pi/2), throttle =
+# 1 - 0.1 speed, as a linear layer on the observation [x, y, speed, heading, iy].
+KEEPER_KERNEL = np.zeros((5, 2))
+KEEPER_KERNEL[0, 0], KEEPER_KERNEL[3, 0], KEEPER_KERNEL[2, 1] = -0.5, -1.0, -0.1
+KEEPER_BIAS = [0.5 * 42.45 + np.pi / 2, 1.0]
+
+
 @pytest.fixture(scope="module")
 def standin_policies(tmp_path_factory):
     """Linear Keras policies set by hand: IL intersection straight and all (a lane keeper),
-    ILDIST lanechange left and right (lane keepers with a fixed covariance), CoIL
-    intersection (every head the lane keeper). Everything else is absent, so the report
-    must say "not trained". A two-run training log for IL straight."""
+    ILDIST intersection per goal (the lane keeper steering 0.2 left, straight or 0.2 right,
+    a fixed covariance), ILDIST lanechange left and right (lane keepers with a fixed
+    covariance), CoIL intersection (every head the lane keeper); in expert/ (the path
+    tracker's comparison) only IL intersection straight. Everything else is absent, so the
+    report must say "not trained" or "not shipped". A two-run training log for IL straight."""
     keras = pytest.importorskip("keras")
     folder = tmp_path_factory.mktemp("policies")
+    (folder / "expert").mkdir()
 
-    def linear(size, kernel, bias):
-        obs = keras.Input((size,))
-        layer = keras.layers.Dense(len(bias))
-        model = keras.Model(obs, layer(obs))
-        layer.set_weights([np.asarray(kernel, np.float32), np.asarray(bias, np.float32)])
-        return model
-
-    # steering = -0.5 (x - 42.45) - (heading - pi/2); throttle = 1 - 0.1 speed
-    kernel = np.zeros((5, 2))
-    kernel[0, 0], kernel[3, 0], kernel[2, 1] = -0.5, -1.0, -0.1
-    bias = [0.5 * 42.45 + np.pi / 2, 1.0]
-    linear(5, kernel, bias).save(folder / "intersection_straight_IL.keras")
-    linear(5, kernel, bias).save(folder / "intersection_all_IL.keras")
+    linear(keras, 5, KEEPER_KERNEL, KEEPER_BIAS).save(folder / "intersection_straight_IL.keras")
+    linear(keras, 5, KEEPER_KERNEL, KEEPER_BIAS).save(folder / "intersection_all_IL.keras")
+    linear(keras, 5, KEEPER_KERNEL, KEEPER_BIAS).save(folder / "expert" / "intersection_straight_IL.keras")
     pd.DataFrame({"epoch": [1, 2, 3], "loss": [0.3, 0.2, 0.1], "lr": [3e-3, 3e-3, 1e-3],
                   "seconds": [1.0, 2.0, 1.0], "batch_size": 4096, "seed": 0}).to_csv(
         folder / "intersection_straight_IL.csv", index=False)
+
+    for goal, turn in (("left", 0.2), ("straight", 0.0), ("right", -0.2)):
+        kernel = np.concatenate([KEEPER_KERNEL, np.zeros((5, 4))], axis=1)
+        bias = [KEEPER_BIAS[0] + turn, KEEPER_BIAS[1], 0.05, 0.0, 0.0, 0.5]
+        linear(keras, 5, kernel, bias).save(folder / f"intersection_{goal}_ILDIST.keras")
 
     for goal, lane_x in (("left", 37.55), ("right", 42.45)):
         kernel = np.zeros((3, 6))  # obs [x, speed, heading] -> mean (2), covariance (4)
         kernel[0, 0], kernel[2, 0], kernel[1, 1] = -0.1, -1.0, -0.08
         bias = [0.1 * lane_x + np.pi / 2, 0.8, 0.01, 0.0, 0.0, 0.01]
-        linear(3, kernel, bias).save(folder / f"lanechange_{goal}_ILDIST.keras")
+        linear(keras, 3, kernel, bias).save(folder / f"lanechange_{goal}_ILDIST.keras")
 
     obs, command = keras.Input((5,)), keras.Input((), dtype="int32")
     heads = keras.layers.Dense(6)
@@ -162,29 +216,66 @@ def standin_policies(tmp_path_factory):
     return folder
 
 
-def run_report(out, policy_dir, *extra):
+DEMONSTRATIONS_PER_FILE = 5
+
+
+@pytest.fixture(scope="module")
+def standin_data(tmp_path_factory):
+    """A small data folder in the layout of issue 9: the keyboard human's intersection
+    drives, the scripted drivers' lanechange and circularroad drives, and in expert/ the
+    path tracker's intersection drives; DEMONSTRATIONS_PER_FILE drives per file."""
+    folder = tmp_path_factory.mktemp("data")
+    for scenario in goals:
+        for goal in goals[scenario]:
+            driver = "human" if scenario == "intersection" else "expert"
+            data, _ = collect_data.collect(scenario, goal, DEMONSTRATIONS_PER_FILE, seed=0,
+                                           verbose=False, driver=driver)
+            np.save(folder / f"{scenario}_{goal}.npy", data)
+    (folder / "expert").mkdir()
+    for goal in goals["intersection"]:
+        data, _ = collect_data.collect("intersection", goal, DEMONSTRATIONS_PER_FILE, seed=0,
+                                       verbose=False, driver="expert")
+        np.save(folder / "expert" / f"intersection_{goal}.npy", data)
+    return folder
+
+
+def run_report(out, policy_dir, data_dir, *extra):
     env = dict(os.environ, PYTHONPATH=REPO, MPLBACKEND="Agg", TF_CPP_MIN_LOG_LEVEL="3")
     env.pop("DISPLAY", None)
     return subprocess.run([sys.executable, os.path.join(REPO, "report.py"), "--quick", "--episodes", "6",
-                           "--policy-dir", str(policy_dir), "--data-dir", os.path.join(REPO, "data"),
+                           "--policy-dir", str(policy_dir), "--data-dir", str(data_dir),
                            "--out", str(out), *extra],
-                          cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
 
 
 def row_of(markdown, *cells):
     pattern = r"^\| " + r" \| ".join(re.escape(c) for c in cells) + r" \| (.*)$"
     match = re.search(pattern, markdown, re.M)
     assert match, f"no row {cells} in results.md"
-    return [c.strip() for c in match.group(1).rstrip(" |").split(" | ")]
+    rest = match.group(1).rstrip()
+    return [c.strip() for c in rest[:-1 if rest.endswith("|") else None].split("|")]  # empty cells kept
 
 
-def test_report_writes_every_file_it_promises(standin_policies, tmp_path):
+def script_lines(capsys, main, argv):
+    """What a script's main(argv) prints, run in this process."""
+    assert main(argv) == 0
+    return capsys.readouterr().out.splitlines()
+
+
+@pytest.fixture(scope="module")
+def report_run(standin_policies, standin_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "reports"
+    done = run_report(out, standin_policies, standin_data)
+    assert done.returncode == 0, done.stderr
+    return out, done
+
+
+def test_report_writes_every_file_it_promises(standin_policies, standin_data, report_run, tmp_path):
     from PIL import Image
 
-    out = tmp_path / "reports"
-    done = run_report(out, standin_policies)
-    assert done.returncode == 0, done.stderr
+    out, done = report_run
     assert "report [" in done.stderr  # progress on stderr
+    assert "retracing" not in done.stderr  # TensorFlow's one-trace-per-policy warning is muted
     markdown = (out / "results.md").read_text()
     for section in SECTIONS:
         assert section in markdown
@@ -192,12 +283,15 @@ def test_report_writes_every_file_it_promises(standin_policies, tmp_path):
 
     linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", markdown)
     expected = {"training_loss.png", "rollouts_IL_intersection.png", "rollouts_CoIL_intersection.png",
-                "rollouts_ILDIST_lanechange.png", "demonstrations_intersection.png",
+                "rollouts_IL_intersection_expert.png", "rollouts_ILDIST_lanechange.png",
+                "demonstrations_intersection.png", "demonstrations_intersection_expert.png",
                 "demonstrations_lanechange.png", "demonstrations_circularroad.png",
-                "rollouts_expert_circularroad.png", "intent_lanechange_expert.png",
-                "intent_lanechange_noisy.png", "shared_autonomy_paths_lanechange.png",
-                "shared_autonomy_lanechange_noisy.png"}
+                "rollouts_expert_circularroad.png", "rollouts_human_intersection.png",
+                "intent_intersection_human.png", "intent_lanechange_expert.png",
+                "intent_lanechange_human.png", "intent_rules_intersection.png",
+                "shared_autonomy_paths_lanechange.png", "shared_autonomy_lanechange_human.png"}
     assert expected <= set(linked)
+    assert "rollouts_CoIL_intersection_expert.png" not in linked  # nothing of it shipped
     for name in linked:
         path = out / name
         assert path.stat().st_size > 0
@@ -206,24 +300,87 @@ def test_report_writes_every_file_it_promises(standin_policies, tmp_path):
             assert image.format == "PNG" and min(image.size) > 100
     assert sorted(p.name for p in out.iterdir()) == sorted(set(linked) | {"results.md"})  # no temp files
 
-    # Absent policies are "not trained", present ones measured; the stand-in lane keeper
-    # drives straight, so its rate is the one evaluation.rollout gives and it never turns.
-    assert row_of(markdown, "IL", "intersection", "left")[0] == "not trained"
-    assert row_of(markdown, "ILDIST", "circularroad", "outer")[0] == "not trained"
-    assert row_of(markdown, "intersection", "expert")[0] == "not trained"  # intent: no ILDIST
+    # Absent policies are "not trained" (shipped) or "not shipped" (the path tracker's
+    # comparison), present ones measured; the stand-in lane keeper drives straight, so its
+    # rate is the one evaluation.rollout gives and it never turns.
+    assert row_of(markdown, "IL", "intersection", "left", "keyboard human")[0] == "not trained"
+    assert row_of(markdown, "IL", "intersection", "left", "path tracker")[0] == "not shipped"
+    assert row_of(markdown, "ILDIST", "circularroad", "outer", "scripted driver")[0] == "not trained"
+    assert row_of(markdown, "circularroad", "expert")[0] == "not trained"  # intent: no ILDIST
     import training
 
     model = training.load_policy(training.policy_path(str(standin_policies), "intersection", "straight", "IL"))
     direct = evaluation.rollout("intersection", "straight", evaluation.il_act(model, "intersection"), 6, 0)
-    rate, interval, episodes = row_of(markdown, "IL", "intersection", "straight")[:3]
-    assert (rate, interval) == report.rate_cells(direct.successes, 6) and episodes == "6"
-    reached = row_of(markdown, "IL", "intersection", "6")  # targets reached by goal 'all'
+    for trained_on in ("keyboard human", "path tracker"):  # the same stand-in in both folders
+        rate, interval, episodes, target, meets = row_of(markdown, "IL", "intersection", "straight", trained_on)[:5]
+        assert (rate, interval) == report.rate_cells(direct.successes, 6) and episodes == "6"
+        assert (target, meets) == ((">= 0.98", "yes" if direct.success_rate >= 0.98 else "**no**")
+                                   if trained_on == "keyboard human" else ("", ""))
+    reached = row_of(markdown, "IL", "intersection", "keyboard human", "6")  # targets reached by goal 'all'
     assert reached[0] == "0" and reached[2] == "0"  # never left, never right
-    assert row_of(markdown, "IL", "intersection", "straight", "3")[0] == "0.003 x 2, then 0.001 x 1 (--restore)"
-    assert "| policy | scenario | goal | success rate |" in done.stdout  # the main table, printed
+    assert row_of(markdown, "IL", "intersection", "straight", "keyboard human", "3")[0] == \
+        "0.003 x 2, then 0.001 x 1 (--restore)"
+    assert "| policy | scenario | goal | trained on | success rate |" in done.stdout  # the main table, printed
 
-    again = run_report(tmp_path / "again", standin_policies)
+    # The keyboard human's success rates, as collect_data.py --driver human --evaluate gives them.
+    humans = markdown.split("The simulated keyboard human (`carlo.drivers`")[1]
+    for scenario in goals:
+        for goal in goals[scenario]:
+            rate = collect_data.evaluate(scenario, goal, 6, seed=0, driver="human")
+            assert row_of(humans, scenario, goal)[:3] == [f"{rate:.3f}", *report.rate_cells(round(rate * 6), 6)[1:], "6"]
+    assert "People fail sometimes: in the intersection the keyboard human reaches its goal in" in humans
+
+    # Both demonstration folders are read and split.
+    for folder, driver in ((f"{standin_data}/", "keyboard human"), (f"{standin_data}/expert/", "path tracker")):
+        for goal in goals["intersection"]:
+            cells = row_of(markdown, folder, f"intersection_{goal}.npy", driver)
+            assert cells[0] == str(DEMONSTRATIONS_PER_FILE)
+    assert row_of(markdown, f"{standin_data}/", "lanechange_left.npy", "scripted driver")[0] == \
+        str(DEMONSTRATIONS_PER_FILE)
+
+
+def test_report_intent_rules_are_intent_inference_py_s(standin_policies, standin_data, report_run, capsys):
+    """The rules table over the recorded drives says what `intent_inference.py
+    --demonstrations DIR --rule R` prints, for both folders and both rules; over the
+    simulated drivers the default rule's row is the main intent table's."""
+    import intent_inference
+
+    out, _ = report_run
+    markdown = (out / "results.md").read_text()
+    for folder, driver in ((standin_data, "keyboard human"), (standin_data / "expert", "path tracker")):
+        for rule in ("posterior", "loglik"):
+            lines = script_lines(capsys, intent_inference.main,
+                                 ["--scenario", "intersection", "--demonstrations", str(folder),
+                                  "--rule", rule, "--policy-dir", str(standin_policies)])
+            accuracy = float(next(line for line in lines if line.startswith("Accuracy = ")).split("= ")[1])
+            knows = next(line for line in lines if line.startswith("Knows the goal"))
+            label = rule + (" (default)" if rule == "posterior" else "")
+            cells = row_of(markdown, f"{driver} demonstrations, {folder}/", "intersection", "keyboard human", label)
+            assert float(cells[0]) == pytest.approx(accuracy, abs=5e-4)
+            assert cells[2] == str(3 * DEMONSTRATIONS_PER_FILE)
+            median = re.search(r"median y - iy = (\S+ m|never)", knows).group(1)
+            assert cells[3] == median if median != "never" else cells[3].startswith("never")
+            share = float(re.search(r"; (\S+) of drives know it", knows).group(1))
+            assert float(cells[4]) == pytest.approx(share, abs=5e-4)
+            # no ILDIST trained on the path tracker's drives: said, not measured
+            cells = row_of(markdown, f"{driver} demonstrations, {folder}/", "intersection", "path tracker", label)
+            assert cells[0] == "not shipped"
+
+    for scenario, driver in (("intersection", "human"), ("lanechange", "human"), ("lanechange", "expert")):
+        main = row_of(markdown, scenario, driver)
+        name = {"human": "simulated keyboard human", "expert": "simulated expert"}[driver]
+        trained_on = "keyboard human" if scenario == "intersection" else "scripted driver"
+        default = row_of(markdown, name, scenario, trained_on, "posterior (default)")
+        assert default[:3] == main[:3]  # accuracy, interval, episodes
+        other = row_of(markdown, name, scenario, trained_on, "loglik")
+        assert other[2] == main[2]
+        assert (other[3] == "(no crossing)") == (scenario != "intersection")
+
+
+def test_report_is_the_same_to_the_byte(standin_policies, standin_data, report_run, tmp_path):
+    out, _ = report_run
+    again = run_report(tmp_path / "again", standin_policies, standin_data)
     assert again.returncode == 0, again.stderr
-    assert (tmp_path / "again" / "results.md").read_text() == markdown  # the same, to the byte
-    for name in linked:
-        assert (tmp_path / "again" / name).read_bytes() == (out / name).read_bytes(), name
+    assert (tmp_path / "again" / "results.md").read_text() == (out / "results.md").read_text()
+    for path in out.iterdir():
+        assert (tmp_path / "again" / path.name).read_bytes() == path.read_bytes(), path.name

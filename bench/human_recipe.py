@@ -1,0 +1,99 @@
+"""How the default training recipe does on a folder of intersection demonstrations.
+
+    python bench/human_recipe.py                         # data/, seeds 0 1 2, IL ILDIST CoIL
+    python bench/human_recipe.py --data-dir data/expert --seeds 0 --kinds IL
+    python bench/human_recipe.py --episodes 300 --extra "--labels recorded"
+
+For each training seed it runs the real default train commands (`train_il.py`,
+`train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--extra`) into a
+temporary folder, then rolls each policy out over `--episodes` seeded episodes (seeds
+0 ..) and prints its success rate with how the others ended: a collision, a time-out
+standing still (the car moved less than 1 m in its last 2 s: "stopped"), or another
+time-out (it drove past its target: "drifted"). The last lines give, per policy and goal,
+the median and the range over the seeds. Training seconds are the scripts' own.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+
+import evaluation  # noqa: E402
+import training  # noqa: E402
+from utils import goals  # noqa: E402
+
+SCENARIO = "intersection"
+STANDING_STEPS, STANDING_DISTANCE = 20, 1.0  # a time-out this still at its end "stopped"
+SAVED = re.compile(r"saved .* (\d+\.\d) s of training")
+
+
+def train(kind: str, goal: str, data_dir: str, policy_dir: str, seed: int, extra: list[str]) -> float:
+    """Run the default train command; its training seconds."""
+    command = [sys.executable, os.path.join(ROOT, training.TRAIN_SCRIPTS[kind]),
+               "--scenario", SCENARIO, "--data-dir", data_dir, "--policy-dir", policy_dir,
+               "--seed", str(seed), *extra]
+    if kind != "CoIL":
+        command += ["--goal", goal]
+    result = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
+    if result.returncode != 0:
+        sys.exit(f"{' '.join(command)} failed:\n{result.stderr[-2000:]}")
+    found = SAVED.search(result.stdout)
+    return float(found.group(1)) if found else float("nan")
+
+
+def score(kind: str, goal: str, policy_dir: str, episodes: int) -> dict:
+    model = training.load_policy(training.policy_path(policy_dir, SCENARIO, goal, kind))
+    act = {"IL": lambda: evaluation.il_act(model, SCENARIO),
+           "ILDIST": lambda: evaluation.ildist_act(model, SCENARIO),
+           "CoIL": lambda: evaluation.coil_act(model, SCENARIO, goals[SCENARIO].index(goal))}[kind]()
+    result = evaluation.rollout(SCENARIO, goal, act, episodes, 0, record=True)
+    timed_out = ~result.success & ~result.collision
+    still = np.array([np.hypot(*(path[-1, :2] - path[-1 - min(STANDING_STEPS, len(path) - 1), :2]))
+                      < STANDING_DISTANCE for path in result.trajectories])
+    return {"success": result.success_rate, "collision": float(result.collision.mean()),
+            "stopped": float(np.mean(timed_out & still)), "drifted": float(np.mean(timed_out & ~still))}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data-dir", default="data", help="the demonstrations (default data)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
+    parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
+                        default=list(training.POLICY_KINDS))
+    parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
+    parser.add_argument("--extra", default="", help="more flags for every train command")
+    args = parser.parse_args(argv)
+    data_dir = os.path.abspath(args.data_dir)
+    rates = {}
+    for seed in args.seeds:
+        with tempfile.TemporaryDirectory() as policy_dir:
+            for kind in args.kinds:
+                seconds = []
+                for goal in (["all"] if kind == "CoIL" else goals[SCENARIO]):
+                    seconds.append(train(kind, goal, data_dir, policy_dir, seed, args.extra.split()))
+                for goal in goals[SCENARIO]:
+                    outcome = score(kind, goal, policy_dir, args.episodes)
+                    rates.setdefault((kind, goal), []).append(outcome["success"])
+                    print(f"seed {seed} {kind:6s} {goal:8s} success {outcome['success']:.3f}  "
+                          f"collision {outcome['collision']:.3f}  stopped {outcome['stopped']:.3f}  "
+                          f"drifted {outcome['drifted']:.3f}", flush=True)
+                print(f"seed {seed} {kind:6s} trained in {', '.join(f'{s:.0f}' for s in seconds)} s",
+                      flush=True)
+    print(f"\n{args.data_dir}, {args.episodes} episodes, training seeds {args.seeds}:")
+    for (kind, goal), values in rates.items():
+        print(f"{kind:6s} {goal:8s} median {np.median(values):.3f} (range {min(values):.3f} .. "
+              f"{max(values):.3f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

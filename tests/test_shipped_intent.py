@@ -1,0 +1,36 @@
+"""Intent inference with the shipped ILDIST policies reads a person (issue 9, item 4): the
+simulated keyboard human in every scenario, and the keyboard human's demonstrations, with
+the script's own (the course's) rule. Each runs the real script, seeded."""
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
+EPISODES = 300
+TARGET = 0.95  # issue 9: right >= 0.95 of the time in every scenario, 300 episodes
+DEMONSTRATIONS_TARGET = 0.90  # issue 9's bar for a person's recorded drives
+
+
+def accuracy(*args) -> float:
+    result = subprocess.run([sys.executable, os.path.join(REPO, "intent_inference.py"), *args],
+                            capture_output=True, text=True, cwd=REPO, timeout=300,
+                            env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "3"})
+    assert result.returncode == 0, result.stderr[-2000:]
+    found = ACCURACY.search(result.stdout)
+    assert found, result.stdout
+    print(result.stdout)
+    return float(found.group(1))
+
+
+@pytest.mark.parametrize("scenario", ["intersection", "lanechange", "circularroad"])
+def test_the_simulated_keyboard_human_is_read(scenario):
+    assert accuracy("--scenario", scenario, "--driver", "human",
+                    "--episodes", str(EPISODES)) >= TARGET
+
+
+def test_the_keyboard_human_s_demonstrations_are_read():
+    assert accuracy("--scenario", "intersection", "--demonstrations", "data") >= DEMONSTRATIONS_TARGET
