@@ -9,6 +9,9 @@ driver was given, so a seeded run repeats exactly.
   demonstrations the ILDIST networks imitate.
 - `NoisyHumanDriver`: a believable imperfect human at the keyboard, for lanechange and
   circularroad (where a human only steers and the scripted driver gives the throttle).
+- `IntersectionKeyboardHuman`: a person driving the intersection with the arrow keys, as
+  the course's demonstrators did (steers and throttles; `KeyboardHuman` picks the right
+  human for a scenario, the driver named 'human', or 'noisy' by its old name).
 
 `CommonRandomNumbers` lets two rows of a batch draw the same random numbers, so that an
 episode run twice (alone and assisted) meets the same lapses and the same noise.
@@ -22,11 +25,10 @@ from collections import deque
 
 import numpy as np
 
+from .agents import CAR_FRICTION
 from .experts import BANG_STEERING, HALF_WHEELBASE, _wrap, get_expert
 from .scenarios import SCENARIOS
-from .scenarios.base import DT, KEYBOARD_THROTTLE_LIMIT
-from .agents import CAR_FRICTION
-from .scenarios.base import LANE_MARKER_WIDTH, LANE_WIDTH
+from .scenarios.base import DT, KEYBOARD_THROTTLE_LIMIT, LANE_MARKER_WIDTH, LANE_WIDTH
 from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X
 
 # Where the heading sits in each scenario's observation; the noisy human drives these.
