@@ -185,24 +185,29 @@ HUMAN_EXIT_OFFSET = {"left": (-0.9, 0.7), "right": (0.4, 1.4)}  # m above the ex
 # The right turn passes the corner pedestrian on its inside: people swing out a little first.
 HUMAN_RIGHT_TURN_SWING = (0.7, 1.3)  # m left of the lane's centre before a right turn ...
 HUMAN_SWING_FROM = (6.0, 15.0)  # ... from this far before the turn
+# Some, going left, move towards the road's centre line long before the turn.
+HUMAN_EARLY_LEFT, HUMAN_EARLY_LEFT_SHIFT, HUMAN_EARLY_LEFT_FROM = 0.1, (1.0, 2.0), (15.0, 35.0)
+# A key goes down or up part-way through a step in this share of presses and releases of
+# the steering keys (the step records the part held); the throttle's always show it.
+HUMAN_PARTIAL_STEERING = 0.4
 HUMAN_STEER_FROM_SPEED = 1.0  # m/s: below it no steering press starts
 HUMAN_LANE_TOLERANCE = (0.6, 1.4)  # m off the lane's centre that a person lets be
-HUMAN_WRONG_KEY = 0.02  # chance that a steering press starts on the wrong arrow ...
+HUMAN_WRONG_KEY = 0.01  # chance that a steering press starts on the wrong arrow ...
 HUMAN_WRONG_KEY_STEPS = (1, 2)  # ... noticed and corrected this many steps later
-# Speeds a person aims for, m/s: on the road, at the crossing (when going straight), in a
-# turn, and on the way out. Going straight, most people slow for the crossing and its
-# pedestrians; turning, most are slow enough already.
-HUMAN_CRUISE_SPEED = (5.0, 9.5)
-HUMAN_CROSSING_SPEED = {"left": (4.5, 8.5), "straight": (2.5, 6.0), "right": (3.5, 7.0)}
+# Speeds a person aims for, m/s: on the road, at the crossing (and through a turn), and on
+# the way out. Someone who means to turn drives slower from the start; going straight, most slow down
+# for the crossing and its pedestrians.
+HUMAN_CRUISE_SPEED = {"left": (5.0, 9.0), "straight": (5.5, 10.0), "right": (4.5, 8.0)}
+HUMAN_CROSSING_SPEED = {"left": (5.0, 9.0), "straight": (1.5, 5.5), "right": (4.5, 8.0)}
 HUMAN_EXIT_SPEED = (8.0, 15.0)
-HUMAN_SPEED_SLACK = (0.3, 1.5)  # m/s under the aim before pressing Up again
+HUMAN_SPEED_SLACK = (0.2, 1.0)  # m/s under the aim before pressing Up again
 HUMAN_BRAKE_SLACK = (0.3, 1.0)  # m/s over the aim before braking
 HUMAN_BRAKE_FROM = (-26.0, -10.0)  # m before the crossing (y - iy) where one gets ready to slow
 # People brake in taps, then look again; a tap lasts about this share of the time braking
 # would take to shed the whole excess speed (at the key's -1.5 m/s^2).
 HUMAN_BRAKE_TAP = (0.2, 0.6)
 CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
-HUMAN_HESITATION = 0.06  # chance per drive of slowing almost to a stop before the crossing
+HUMAN_HESITATION = 0.08  # chance per drive of slowing almost to a stop before the crossing
 HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there
 HUMAN_LAPSE_INTERVAL = 8.0  # s: on average one glance away ...
 HUMAN_LAPSE_DURATION = (0.2, 0.8)  # s: ... this long, the keys held as they were
@@ -264,12 +269,15 @@ class IntersectionKeyboardHuman:
         self.turn_look = _uniform(rng, HUMAN_TURN_LOOK, n)
         self.lane_tolerance = _uniform(rng, HUMAN_LANE_TOLERANCE, n)
         self.lane_x = RIGHT_LANE_X + HUMAN_LANE_AIM * rng.standard_normal(n)
-        self.swing = (self.turn < 0) * _uniform(rng, HUMAN_RIGHT_TURN_SWING, n)
-        self.swing_from = _uniform(rng, HUMAN_SWING_FROM, n)
+        early_left = (self.turn > 0) & (rng.random(n) < HUMAN_EARLY_LEFT)
+        self.swing = np.where(self.turn < 0, _uniform(rng, HUMAN_RIGHT_TURN_SWING, n),
+                              early_left * _uniform(rng, HUMAN_EARLY_LEFT_SHIFT, n))
+        self.swing_from = np.where(early_left, _uniform(rng, HUMAN_EARLY_LEFT_FROM, n),
+                                   _uniform(rng, HUMAN_SWING_FROM, n))
         exit_offset = per_goal(HUMAN_EXIT_OFFSET)
         self.exit_lane = np.where(self.turn > 0, LANE_OFFSET, -LANE_OFFSET)
         self.exit_y = self.exit_lane + exit_offset  # where the arc they mean to drive ends
-        self.cruise_speed = _uniform(rng, HUMAN_CRUISE_SPEED, n)
+        self.cruise_speed = per_goal(HUMAN_CRUISE_SPEED)
         self.crossing_speed = per_goal(HUMAN_CROSSING_SPEED)
         self.exit_speed = _uniform(rng, HUMAN_EXIT_SPEED, n)
         self.speed_slack = _uniform(rng, HUMAN_SPEED_SLACK, n)
@@ -354,6 +362,7 @@ class IntersectionKeyboardHuman:
         wrong_steps = rng.integers(HUMAN_WRONG_KEY_STEPS[0], HUMAN_WRONG_KEY_STEPS[1] + 1, size=n)
         brake_share = _uniform(rng, HUMAN_BRAKE_TAP, n)
         press_part = rng.random((n, 2))
+        press_part[:, 0] = np.where(rng.random(n) < HUMAN_PARTIAL_STEERING, press_part[:, 0], 1.0)
         steering_shock = UNIFORM_HALF_WIDTH * (2 * rng.random(n) - 1)
         throttle_shock = UNIFORM_HALF_WIDTH * (2 * rng.random(n) - 1)
 

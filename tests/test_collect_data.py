@@ -29,9 +29,10 @@ def test_file_format(tmp_path):
     assert data.shape[1] == obs_sizes["intersection"] + 2
     assert 4 * 50 < len(data) < 4 * 200  # four episodes of the course's lengths
     # The keyboard human's recorded keys: 0 or +-0.5 and 0 or +-1.5, plus bounded noise
-    # (the course's files: steering within +-0.6, throttle within +-1.8; the env clips).
+    # (the course's files: steering within +-0.6, throttle within +-1.8; ours within +-0.66
+    # and +-1.85, the steering noise being correlated from step to step; the env clips).
     steering, throttle = data[:, -2], data[:, -1]
-    assert np.all(np.abs(steering) <= 0.65) and np.all(np.abs(throttle) <= 1.9)
+    assert np.all(np.abs(steering) <= 0.7) and np.all(np.abs(throttle) <= 1.9)
     assert np.mean(np.abs(steering) < 0.1) > 0.5 and np.mean(np.abs(throttle - 1.5) < 0.4) > 0.3
     assert np.all(np.isfinite(data))
     assert os.listdir(tmp_path / "demos") == ["intersection_right.npy"]  # no temporary left

@@ -76,6 +76,6 @@ def test_shipped_demonstrations_load(scenario):
     assert len(counts) == len(goals[scenario]) and np.all(counts > 40000)
     steering, throttle = loaded["y_train"][:, 0], loaded["y_train"][:, 1]
     if scenario == "intersection":  # a keyboard human's keys, recorded with bounded noise
-        assert np.all(np.abs(steering) <= 0.65) and np.all(np.abs(throttle) <= 1.9)
+        assert np.all(np.abs(steering) <= 0.7) and np.all(np.abs(throttle) <= 1.9)
     else:  # the scripted drivers stay within the action limits
         assert np.all(np.abs(steering) <= 0.5) and np.all((throttle >= -2.0) & (throttle <= 1.5))
