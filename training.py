@@ -69,6 +69,9 @@ RELATIVE_POSITIONS = {
 }
 
 
+CHECKPOINT_SECONDS = 60.0  # a long run saves its policy (atomically) at least this often
+
+
 class TrainingError(ValueError):
     """A policy file that cannot be used (unreadable, foreign); a ValueError, so callers that
     report bad input without a traceback catch it too."""
@@ -296,8 +299,10 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
 
     inputs: an array or a list of arrays of N rows; targets: (N, 2). Each epoch shuffles
     the rows with a generator seeded by (seed, epoch) and runs one compiled tf.function
-    over all its batches. The policy and its log are saved atomically at the end, or when
-    Ctrl-C stops training; a NaN or infinite loss stops it with an error and saves nothing.
+    over all its batches. The learning rate is `args.lr` halved every `args.lr_half_life`
+    epochs (the log's `lr` is args.lr). The policy and its log are saved atomically at the end,
+    every CHECKPOINT_SECONDS, and when Ctrl-C or SIGTERM stops training; a NaN or infinite
+    loss stops it with an error and saves nothing.
     With `args.restore` the saved weights and optimizer state are loaded first and the
     epoch count continues, so N epochs plus N restored epochs equal 2N in one run.
     """
@@ -341,6 +346,7 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
     last_epoch = first_epoch + args.epochs
     progress = ProgressBar(first_epoch, last_epoch, os.path.basename(args.policy_file))
     start = time.perf_counter()
+    saved_at = start
     epoch = first_epoch
     with _StopOnCtrlC() as ctrl_c:
         while epoch < last_epoch and not ctrl_c.requested:
@@ -359,42 +365,50 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
                              "seconds": round(seconds_before + time.perf_counter() - start, 3),
                              "batch_size": batch_size, "seed": args.seed})
             progress.update(epoch, loss)
+            if time.perf_counter() - saved_at >= CHECKPOINT_SECONDS and epoch < last_epoch:
+                _save(model, args.policy_file, log_rows)  # even kill -9 loses at most this much
+                saved_at = time.perf_counter()
     progress.close()
     if ctrl_c.requested and epoch == first_epoch:
         print("interrupted before the first epoch ended: nothing saved", file=sys.stderr)
-        sys.exit(130)
+        sys.exit(128 + ctrl_c.signum)
     _save(model, args.policy_file, log_rows)
     if ctrl_c.requested:
         print(f"interrupted: saved the policy after epoch {epoch} to {args.policy_file} "
               "(continue with --restore)", file=sys.stderr)
-        sys.exit(130)
+        sys.exit(128 + ctrl_c.signum)  # 130 after Ctrl-C, 143 after SIGTERM, as shells report
     print(f"saved {args.policy_file} after epoch {epoch}: loss {log_rows[-1]['loss']:.5g}, "
           f"{time.perf_counter() - start:.1f} s of training")
     return log_rows
 
 
 class _StopOnCtrlC:
-    """Turns the first Ctrl-C (SIGINT) into a request to stop after the current epoch, so
-    that what is saved is a whole epoch's weights with the matching optimizer state. A
-    second Ctrl-C raises KeyboardInterrupt at once (nothing is saved)."""
+    """Turns the first Ctrl-C (SIGINT) or SIGTERM (what `kill`, `timeout` and schedulers
+    send) into a request to stop after the current epoch, so that what is saved is a whole
+    epoch's weights with the matching optimizer state. A second one raises
+    KeyboardInterrupt at once (nothing more is saved)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __enter__(self):
         self.requested = False
-        self.previous = None
+        self.previous = {}
         if threading.current_thread() is threading.main_thread():
-            self.previous = signal.signal(signal.SIGINT, self._handle)
+            self.previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
         return self
 
     def _handle(self, signum, frame):
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
-        print("\nCtrl-C: stopping after this epoch and saving (press again to quit without saving)",
+        self.signum = signum
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        print(f"\n{name}: stopping after this epoch and saving (again to quit without saving)",
               file=sys.stderr)
 
     def __exit__(self, *exc):
-        if self.previous is not None:
-            signal.signal(signal.SIGINT, self.previous)
+        for sig, previous in self.previous.items():
+            signal.signal(sig, previous)
         return False
 
 

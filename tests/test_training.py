@@ -234,7 +234,10 @@ def test_a_diverging_loss_stops_training_and_leaves_the_policy_untouched(runs, t
     assert sorted(os.listdir(tmp_path / "policies")) == sorted(os.listdir(folder / "policies"))  # no temp files
 
 
-def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
+    """Ctrl-C and SIGTERM (what kill, timeout and schedulers send) both save the epochs
+    done, atomically, and exit with 128 + the signal's number."""
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "data", tmp_path / "data")
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
@@ -248,11 +251,11 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
             seen.append(process.stderr.readline())
             assert seen[-1] and len(seen) < 100, "".join(seen)
         time.sleep(0.5)
-        process.send_signal(signal.SIGINT)
+        process.send_signal(stop)
         rest = process.communicate(timeout=60)[1]
     finally:
         process.kill()
-    assert process.returncode == 130, rest
+    assert process.returncode == 128 + stop, rest
     assert "interrupted: saved" in rest and "Traceback" not in rest, rest
     path = policy_file(tmp_path, "IL")
     log = pd.read_csv(training.log_path(path))
@@ -355,3 +358,26 @@ def test_carlo_does_not_import_tensorflow():
     code = "import sys, carlo, carlo.experts; print('tensorflow' in sys.modules or 'keras' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_long_run_saves_a_checkpoint_while_it_trains(tmp_path, monkeypatch):
+    """Every CHECKPOINT_SECONDS the policy is saved (atomically) as well as at the end, so
+    that even kill -9 loses little; with the interval at 0 every epoch is saved."""
+    import argparse
+
+    import keras
+
+    monkeypatch.setattr(training, "CHECKPOINT_SECONDS", 0.0)
+    saved_after = []
+    real_save = training._save
+    monkeypatch.setattr(training, "_save", lambda model, path, rows: (
+        saved_after.append(len(rows)), real_save(model, path, rows)))
+    inputs = keras.Input(shape=(3,))
+    model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
+    args = argparse.Namespace(lr=1e-3, lr_half_life=75.0, epochs=3, seed=0, restore=False,
+                              data_dir=str(tmp_path), policy_file=str(tmp_path / "p.keras"))
+    rng = np.random.default_rng(0)
+    x, y = rng.standard_normal((64, 3)).astype(np.float32), rng.standard_normal((64, 2)).astype(np.float32)
+    training.fit(model, lambda t, p: keras.ops.mean((t - p) ** 2), x, y, args, batch_size=16)
+    assert saved_after == [1, 2, 3]
+    assert (tmp_path / "p.keras").exists() and len(pd.read_csv(tmp_path / "p.csv")) == 3
