@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 import utils
-from carlo.agents import CAR_SIZE
+from carlo.experts import HALF_WHEELBASE
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
 from carlo.scenarios.intersection import RIGHT_LANE_X
 
@@ -38,7 +38,6 @@ RECOVERY_HEADING = 0.15  # rad
 RECOVERY_TIME = 1.0  # s
 RECOVERY_SHARE = 0.5
 RECOVERY_MIN_SPEED = 1.0  # m/s: below it the label is that of 1 m/s (and clipped)
-HALF_WHEELBASE = max(CAR_SIZE.x, CAR_SIZE.y) / 2.0
 X, Y, SPEED, HEADING, INTERSECTION_Y, STEERING, THROTTLE = range(7)  # the rows' columns
 
 

@@ -65,7 +65,7 @@ RELATIVE_ANGLES = {"intersection": (), "lanechange": (), "circularroad": ((3, 1)
 # height then says nothing more and is dropped. A network given raw y and iy must learn
 # their difference from the data, and on a person's drives it learns it only roughly.
 RELATIVE_POSITIONS = {
-    "intersection": {"offset": (0, RIGHT_LANE_X), "difference": (1, 4), "dropped": (1, 4)},
+    "intersection": {"offset": (0, RIGHT_LANE_X), "difference": (1, 4), "replaced": (0, 1, 4)},
 }
 
 
@@ -283,7 +283,7 @@ def _angle_features(obs, scenario: str):
         a, b = relative["difference"]
         columns += [obs[:, k:k + 1] - origin, obs[:, a:a + 1] - obs[:, b:b + 1]]
     for k in range(obs.shape[-1]):
-        if relative and k in relative["dropped"] + relative["offset"][:1]:
+        if relative and k in relative["replaced"]:
             continue
         column = obs[:, k:k + 1]
         columns += [ops.cos(column), ops.sin(column)] if k in ANGLE_COLUMNS[scenario] else [column]

@@ -67,3 +67,19 @@ def focus_window(display, name: str, proc, timeout: float) -> str:
             return found[0]
         time.sleep(0.2)
     raise AssertionError(f"no window {name!r} within {timeout} s")
+
+
+def hold_key_until_exit(display, proc, window: str, key: str, focus_timeout: float,
+                        timeout: float) -> tuple[str, str]:
+    """Focus `proc`'s window titled `window`, hold `key` down until the process exits (or
+    `timeout` passes; then it is killed), release the key; the process's (stdout, stderr)."""
+    try:
+        focus_window(display, window, proc, timeout=focus_timeout)
+        xdotool(display, "keydown", key)
+        return proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        subprocess.run(["xdotool", "keyup", key], env={**os.environ, "DISPLAY": display},
+                       capture_output=True, timeout=20)

@@ -7,7 +7,7 @@ import re
 import subprocess
 import sys
 
-from conftest import focus_window, headless_env, xdotool
+from conftest import headless_env, hold_key_until_exit
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 INTENT = os.path.join(ROOT, "intent_inference.py")
@@ -25,17 +25,9 @@ def test_holding_up_in_the_intersection_is_predicted_straight(xvfb_display):
                              "--episodes", str(EPISODES), "--seed", str(SEED)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env, cwd=ROOT)
-    try:
-        # the window opens once the policies are loaded (TensorFlow: several seconds)
-        focus_window(xvfb_display, "Intent inference: intersection", proc, timeout=60)
-        xdotool(xvfb_display, "keydown", "Up")
-        stdout, stderr = proc.communicate(timeout=TIMEOUT)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        subprocess.run(["xdotool", "keyup", "Up"], env={**os.environ, "DISPLAY": xvfb_display},
-                       capture_output=True, timeout=20)
+    # the window opens once the policies are loaded (TensorFlow: several seconds)
+    stdout, stderr = hold_key_until_exit(xvfb_display, proc, "Intent inference: intersection",
+                                         "Up", focus_timeout=60, timeout=TIMEOUT)
     assert proc.returncode == 0, stderr[-2000:]
     assert "Traceback" not in stderr, stderr[-2000:]
     episodes = [EPISODE_LINE.fullmatch(line) for line in stdout.splitlines()]

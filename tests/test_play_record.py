@@ -11,7 +11,7 @@ import numpy as np
 import carlo
 import play
 from utils import load_data, obs_sizes
-from conftest import focus_window, headless_env, xdotool
+from conftest import headless_env, hold_key_until_exit
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PLAY = os.path.join(ROOT, "play.py")
@@ -106,16 +106,8 @@ def test_holding_up_records_a_straight_drive_that_trains(xvfb_display, tmp_path)
                                   record, "--episodes", "1", "--seed", str(SEED)],
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  env=env, cwd=ROOT)
-    try:
-        focus_window(xvfb_display, "CARLO: intersection", play_proc, timeout=30)
-        xdotool(xvfb_display, "keydown", "Up")
-        stdout, stderr = play_proc.communicate(timeout=40)
-    finally:
-        if play_proc.poll() is None:
-            play_proc.kill()
-            play_proc.wait()
-        subprocess.run(["xdotool", "keyup", "Up"], env={**os.environ, "DISPLAY": xvfb_display},
-                       capture_output=True, timeout=20)
+    stdout, stderr = hold_key_until_exit(xvfb_display, play_proc, "CARLO: intersection", "Up",
+                                         focus_timeout=30, timeout=40)
     assert play_proc.returncode == 0, stderr
     assert "Traceback" not in stderr, stderr
     lines = stdout.strip().splitlines()
