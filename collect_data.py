@@ -27,133 +27,12 @@ seeded by (seed, round), so the same seed gives a byte-identical file.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
-import numpy as np
-
-import carlo
-from carlo.files import write_atomically
-from carlo.drivers import DRIVERS, make_driver
-from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
-from utils import data_path, goals, scenario_names
-
-MAX_ATTEMPTS_FACTOR = 5  # give up when this many times --episodes have been tried
-
-
-class ProgressBar:
-    """A one-line bar on stderr, drawn only when stderr is a terminal."""
-
-    def __init__(self, label: str, total: int, width: int = 30):
-        self.label, self.total, self.width = label, total, width
-        self.enabled = sys.stderr.isatty()
-        self._last = -1
-
-    def update(self, done: int):
-        if not self.enabled:
-            return
-        filled = int(self.width * min(done, self.total) / self.total)
-        if filled == self._last:
-            return
-        self._last = filled
-        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] "
-                         f"{min(done, self.total)}/{self.total}")
-        sys.stderr.flush()
-
-    def close(self):
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
-# Who drives by default: the course's demonstrators, a person at the keyboard in the
-# intersection and the scripted drivers (spec sections 5 and 6) elsewhere.
-DEFAULT_DRIVERS = {"intersection": "human", "lanechange": "expert", "circularroad": "expert"}
-
-
-def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: int,
-                       rng: np.random.Generator, progress=None, driver_name: str = "expert"):
-    """Let the driver drive `num_episodes` envs seeded first_seed, first_seed + 1, ...
-
-    Returns (episodes, successes): a list of (length, obs_size + 2) float64 arrays, one per
-    seed in order, and a bool array of whether each succeeded. The rows hold the action as
-    the driver gave it (a keyboard human's noisy keys may pass the limits; the env clips).
-    """
-    driver = make_driver(driver_name, scenario, np.full(num_episodes, goal), rng)
-    env = carlo.CarloVectorEnv(scenario, num_envs=num_episodes, goal=goal)
-    obs, _ = env.reset(seed=first_seed)
-    active = np.ones(num_episodes, dtype=bool)
-    success = np.zeros(num_episodes, dtype=bool)
-    lengths = np.zeros(num_episodes, dtype=int)
-    steps = []
-    while active.any():
-        actions = driver.act(obs)
-        applied = np.stack([np.clip(actions[:, 0], -STEERING_LIMIT, STEERING_LIMIT),
-                            np.clip(actions[:, 1], THROTTLE_MIN, THROTTLE_MAX)], axis=1)
-        steps.append(np.concatenate([obs, actions], axis=1))
-        lengths[active] += 1
-        obs, _, terminated, truncated, info = env.step(applied)
-        ended = active & (terminated | truncated)
-        success[ended] = info["is_success"][ended]
-        active &= ~ended
-        if progress is not None:
-            progress(int(np.sum(~active)))
-    rows = np.stack(steps, axis=1)  # (episodes, steps, columns)
-    return [rows[i, :lengths[i]] for i in range(num_episodes)], success
-
-
-def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbose: bool = True,
-            driver: str | None = None):
-    """`episodes` successful demonstrations as one (rows, obs_size + 2) float64 matrix, by
-    `driver` (default: the course's demonstrator of the scenario, DEFAULT_DRIVERS).
-
-    Returns (data, info) with info = {"dropped", "seeds_tried", "lengths"}.
-    """
-    goal_index = goals[scenario].index(goal)
-    driver = driver or DEFAULT_DRIVERS[scenario]
-    kept, lengths, dropped, tried, round_index = [], [], 0, 0, 0
-    bar = ProgressBar(f"{scenario} {goal}", episodes)
-    while len(kept) < episodes:
-        if tried >= MAX_ATTEMPTS_FACTOR * episodes:
-            bar.close()
-            raise RuntimeError(f"{scenario} {goal}: only {len(kept)} of {tried} {driver} episodes "
-                               f"succeeded; the driver is broken")
-        missing = episodes - len(kept)
-        rng = np.random.default_rng([seed, round_index])  # not the envs' streams
-        done_before = len(kept)
-        episode_rows, success = run_first_episodes(
-            scenario, goal_index, seed + tried, missing, rng,
-            progress=lambda n: bar.update(done_before + n), driver_name=driver)
-        for rows, ok in zip(episode_rows, success):
-            if ok:
-                kept.append(rows)
-                lengths.append(len(rows))
-        dropped += int(np.sum(~success))
-        tried += missing
-        round_index += 1
-    bar.close()
-    data = np.concatenate(kept, axis=0).astype(np.float64)
-    if verbose:
-        print(f"{scenario} {goal}: {episodes} {driver} demonstrations, {len(data)} rows "
-              f"(episodes of {min(lengths)}-{max(lengths)} steps); dropped {dropped} failed "
-              f"episode{'s' if dropped != 1 else ''} of {tried} seeds")
-    return data, {"dropped": dropped, "seeds_tried": tried, "lengths": np.array(lengths)}
-
-
-def evaluate(scenario: str, goal: str, episodes: int, seed: int = 0, driver: str | None = None) -> float:
-    """The driver's success rate over episodes seeded seed .. seed + episodes - 1."""
-    goal_index = goals[scenario].index(goal)
-    bar = ProgressBar(f"{scenario} {goal}", episodes)
-    _, success = run_first_episodes(scenario, goal_index, seed, episodes,
-                                    np.random.default_rng([seed, 0]), progress=bar.update,
-                                    driver_name=driver or DEFAULT_DRIVERS[scenario])
-    bar.close()
-    return float(np.mean(success))
-
-
-def save_atomically(path: str, data: np.ndarray):
-    """np.save to a temporary file beside `path`, then rename it into place."""
-    write_atomically(path, lambda temporary: np.save(temporary, data), ".npy")
+from carlo.collection import collect, evaluate
+from carlo.drivers import DRIVERS
+from carlo.files import save_array
+from utils import check_goal_argument, data_path, goals, progress_bar, scenario_names
 
 
 def parse_args(argv=None):
@@ -178,9 +57,8 @@ def parse_args(argv=None):
         parser.error("--all regenerates every file: give it without --scenario and --goal")
     if args.goal is not None and args.scenario is None:
         parser.error(f"--goal {args.goal!r} needs --scenario")
-    if args.goal is not None and args.goal not in goals[args.scenario]:
-        parser.error(f"unknown goal {args.goal!r} for scenario {args.scenario!r}: choose one of "
-                     f"{', '.join(goals[args.scenario])}")
+    if args.goal is not None:
+        check_goal_argument(parser, args.scenario, args.goal, allow_all=False)
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
     if args.seed < 0:
@@ -195,13 +73,17 @@ def main(argv=None):
     started = time.perf_counter()
     for scenario, goal in jobs:
         if args.evaluate:
-            rate = evaluate(scenario, goal, args.episodes, args.seed, args.driver)
+            with progress_bar(f"{scenario} {goal} episodes", args.episodes) as bar:
+                rate = evaluate(scenario, goal, args.episodes, args.seed, args.driver,
+                                progress=lambda n: bar.update(n - bar.n))
             prefix = f"{scenario} {goal}: " if len(jobs) > 1 else ""
             print(f"{prefix}Success Rate = {rate}")
         else:
-            data, _ = collect(scenario, goal, args.episodes, args.seed, driver=args.driver)
+            with progress_bar(f"{scenario} {goal} demonstrations", args.episodes) as bar:
+                data, _ = collect(scenario, goal, args.episodes, args.seed, driver=args.driver,
+                                  progress=lambda n: bar.update(n - bar.n))
             path = data_path(scenario, goal, args.out)
-            save_atomically(path, data)
+            save_array(path, data)
             print(f"  wrote {path}")
     if len(jobs) > 1:
         print(f"done in {time.perf_counter() - started:.1f} s")

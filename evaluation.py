@@ -18,13 +18,15 @@ import numpy as np
 
 import carlo
 from carlo.scenarios.base import DEFAULT_T, DT
-from utils import goals, obs_sizes, scenario_names
+from utils import check_goal_argument, goals, obs_sizes, scenario_names
 
 VISUALIZE_EPISODES = 10  # the course's --visualize default
 DEFAULT_EPISODES = 100
 PLAYBACK_SPEEDUP = 2.0  # the course drew episodes at twice real time
 GIF_FRAME_STRIDE = 2  # headless: keep every 2nd step, so a 10-episode GIF stays small
 GIF_DIR = "out"
+PLAYBACK_FPS = round(PLAYBACK_SPEEDUP / DT)  # frames a second that show one step each
+END_PAUSE_FRAMES = 20  # a replayed episode's last picture stays this many frames
 
 Act = Callable[[np.ndarray], np.ndarray]
 
@@ -204,10 +206,7 @@ def evaluation_parser(description: str, goal_default: str | None = None) -> argp
 def parse_test_args(parser: argparse.ArgumentParser, argv=None) -> argparse.Namespace:
     """Parse, then check the goal against the scenario's and fill in --episodes."""
     args = parser.parse_args(argv)
-    valid = goals[args.scenario] + ["all"]
-    if args.goal not in valid:
-        parser.error(f"argument --goal: invalid choice: {args.goal!r} for scenario "
-                     f"{args.scenario!r} (choose from {', '.join(valid)})")
+    check_goal_argument(parser, args.scenario, args.goal)
     if args.episodes is None:
         args.episodes = VISUALIZE_EPISODES if args.visualize else DEFAULT_EPISODES
     if args.episodes < 1:
@@ -243,16 +242,35 @@ def compiled(model, input_specs: Sequence[tuple[int | None, str]]):
 POLICY_OUTPUTS = {"IL": 2, "ILDIST": 6, "CoIL": 2}  # ILDIST: mean, then the 2x2 covariance
 
 
+# Policies that another script trains, with the network of one of the three kinds: kind ->
+# (the network's kind, the script that trains it). Their files are <scenario>_<goal>_<kind>.keras.
+DERIVED_KINDS = {"DAgger": ("IL", "train_dagger.py")}
+
+
+def policy_file(policy_dir: str, scenario: str, goal: str, kind: str) -> str:
+    """The file of a `kind` policy: training.policy_path's, or one of DERIVED_KINDS'."""
+    import training
+
+    if kind in DERIVED_KINDS:
+        return os.path.join(policy_dir, f"{scenario}_{goal}_{kind}.keras")
+    return training.policy_path(policy_dir, scenario, goal, kind)
+
+
 def load_policy_or_exit(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
     scenario. A missing or unfit file ends the script with a one-line error (exit 2) that
     says what to do (for a missing file: the train command), not a traceback."""
     import training
 
-    path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
+    path = policy_file(args.policy_dir, args.scenario, args.goal, kind)
+    network, script = DERIVED_KINDS.get(kind, (kind, None))
     try:
+        if script and not os.path.exists(path):
+            where = "" if args.policy_dir == "policies" else f" --policy-dir {args.policy_dir}"
+            raise FileNotFoundError(f"no trained policy at {path}: train it with `python {script} "
+                                    f"--scenario {args.scenario} --goal {args.goal}{where}`")
         model = training.load_policy(path)
-        check_model(model, args.scenario, kind, path)
+        check_model(model, args.scenario, network, path)
     except (FileNotFoundError, ValueError, training.TrainingError) as err:
         training.fail(str(err))
     return model
@@ -330,8 +348,10 @@ def show_episodes(scenario: str, goal, act: Act, episodes: int, seed: int, gif: 
 
     `goal` is one goal for all episodes or a list of one goal per episode.
     `on_window(figure)` is called once the window exists (test_coil.py hooks the arrow
-    keys there); `on_episode(i, goal_index)` before episode i starts. Returns
-    (RolloutResult without trajectories, path of the GIF or None).
+    keys there); `on_episode(i, goal_index)` before episode i starts. Closing the window
+    (or q) ends the run after the episode under way, which the policy finishes unseen, so
+    the result covers every episode begun. Returns (RolloutResult without trajectories,
+    path of the GIF or None).
     """
     from carlo.rendering import display_available, save_animation
 
@@ -390,3 +410,37 @@ def show_episodes(scenario: str, goal, act: Act, episodes: int, seed: int, gif: 
     # Every GIF_FRAME_STRIDE-th step, at twice real time.
     save_animation(frames, gif, fps=PLAYBACK_SPEEDUP / (DT * GIF_FRAME_STRIDE))
     return result, gif
+
+
+def replay(scenario: str, episodes, window: bool, gif: str | None):
+    """Show recorded episodes, (seed, poses (T, 3), texts (T,)) each, at twice real time: in
+    a window, or headless into the animated GIF `gif`. Returns the GIF's path, or None (a
+    window; closing it ends the replay)."""
+    from carlo.rendering import WorldRenderer, save_animation
+
+    env = carlo.SCENARIOS[scenario](goal="all")
+    renderer, frames = None, []
+    try:
+        for seed, poses, texts in episodes:
+            env.reset(seed=int(seed))
+            if renderer is None:
+                renderer = WorldRenderer(env.world, mode="human" if window else "rgb_array",
+                                         fps=PLAYBACK_FPS, title=f"CARLO: {scenario}")
+            else:
+                renderer.set_world(env.world)
+            held = [len(poses) - 1] * (END_PAUSE_FRAMES // (1 if window else GIF_FRAME_STRIDE))
+            for t in list(range(len(poses))) + held:
+                env.ego.center = carlo.Point(poses[t, 0], poses[t, 1])
+                env.ego.heading = poses[t, 2]
+                renderer.write(texts[t])
+                if window:
+                    if not renderer.draw():
+                        return None
+                elif t % GIF_FRAME_STRIDE == 0 or t == len(poses) - 1:
+                    frames.append(renderer.frame())
+    finally:
+        if renderer is not None:
+            renderer.close()
+    if window:
+        return None
+    return save_animation(frames, gif, fps=PLAYBACK_FPS / GIF_FRAME_STRIDE)

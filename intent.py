@@ -1,9 +1,10 @@
 """Intent inference (Problem 4), the library part: how a drive's steps become a goal.
 
-Pure NumPy (no TensorFlow): `intent_inference.py` and the report both call these. Every
-function takes per-step log-likelihoods `log_likelihood`, an (N, G) array with
-log P(a_t | o_t, g) of step t's recorded action under goal g's Gaussian (ILDIST) policy,
-together with `drive`, the (N,) index of the drive (episode) each step belongs to, and
+`intent_inference.py` and the report both call these; no TensorFlow is imported here (the
+goals' policies come in as an object with a `gaussians(obs)` method,
+`goal_policies.GoalPolicies`). The rules take per-step log-likelihoods `log_likelihood`,
+an (N, G) array with log P(a_t | o_t, g) of step t's recorded action under goal g's
+Gaussian (ILDIST) policy, together with `drive`, the (N,) index of the drive (episode) each step belongs to, and
 `counted`, an (N,) mask of the steps that count (in the intersection: those approaching
 it). The rows of one drive must be in time order; drives may interleave (the rows of N
 lockstep episodes, time-major, are fine).
@@ -30,11 +31,18 @@ the metres before the crossing).
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from carlo.scenarios.intersection import approaching_intersection
+import carlo
+from carlo.files import save_figure
+from carlo.scenarios.base import DT
+from carlo.scenarios.intersection import IntersectionScenario, approaching_intersection
 from utils import gaussian_log_density, goals, obs_sizes, split_drives
+
+PLOT_EPISODES = 4  # Problem 4's --plot draws this many episodes
+REPLAY_EPISODES = 3  # ... and its --visualize replays this many
 
 RULES = ("posterior", "loglik")
 RULE_DESCRIPTIONS = {
@@ -49,8 +57,8 @@ def scored_steps(scenario: str, obs: np.ndarray) -> np.ndarray:
     """Which observations count towards the overall prediction: in the intersection those
     approaching it (spec section 4); the other scenarios have none, so every step counts."""
     if scenario == "intersection":
-        obs = np.asarray(obs)
-        return approaching_intersection(obs[:, 0], obs[:, 1], obs[:, 4])
+        return approaching_intersection(*IntersectionScenario.entries(
+            np.asarray(obs), "x", "y", "intersection_y"))
     return np.ones(len(obs), dtype=bool)
 
 
@@ -59,7 +67,8 @@ def crossing_offsets(scenario: str, obs: np.ndarray) -> np.ndarray:
     centre line (negative: metres before it). NaN in the other scenarios (no crossing)."""
     obs = np.asarray(obs, dtype=np.float64)
     if scenario == "intersection":
-        return obs[:, 1] - obs[:, 4]
+        y, intersection_y = IntersectionScenario.entries(obs, "y", "intersection_y")
+        return y - intersection_y
     return np.full(len(obs), np.nan)
 
 
@@ -74,7 +83,7 @@ def counted_log_likelihoods(gaussians, obs, actions, counted, num_goals: int) ->
     """(N, G) log-likelihoods of the counted rows, 0 elsewhere (never read by the rules).
 
     `gaussians(obs)` gives the goals' means (M, G, 2) and covariances (M, G, 2, 2) at M
-    observations (`intent_inference.GoalPolicies.gaussians`); it is called once, on all the
+    observations (`goal_policies.GoalPolicies.gaussians`); it is called once, on all the
     counted rows together, and not at all when none counts."""
     obs, counted = np.asarray(obs), np.asarray(counted, dtype=bool)
     result = np.zeros((len(obs), num_goals))
@@ -230,6 +239,181 @@ def read_demonstrations(scenario: str, data_dir: str):
         raise ValueError(f"no drives in {', '.join(files)}: the files are empty")
     return (np.concatenate(parts), np.concatenate(drive_of), np.array(true_goals, dtype=np.int64),
             files)
+
+
+# ---- runs: a simulated driver in lockstep, or recorded drives ---------------------------
+@dataclass
+class IntentResult:
+    scenario: str
+    goals: np.ndarray  # (N,) the driver's goal per episode
+    seeds: np.ndarray
+    predictions: np.ndarray  # (N,) argmax of the score; -1 where no step was scored
+    scores: np.ndarray  # (N, G) the scores of `rule` (the summed posteriors by default)
+    steps: np.ndarray  # (N,) episode lengths
+    reached_goal: np.ndarray  # (N,) the target reached (-1: none)
+    posteriors: np.ndarray = field(repr=False)  # (steps, N, G): P(g | o_t, a_t)
+    scored: np.ndarray = field(repr=False)  # (steps, N) bool
+    poses: np.ndarray = field(repr=False)  # (steps + 1, N, 3)
+    log_likelihoods: np.ndarray | None = field(default=None, repr=False)  # (steps, N, G)
+    offsets: np.ndarray | None = field(default=None, repr=False)  # (steps, N) y - iy
+    rule: str = "posterior"
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.mean(self.predictions == self.goals))
+
+    def knowing_positions(self, rule: str | None = None) -> np.ndarray:
+        """(N,) y - iy where each episode comes to know its goal under `rule` (default the
+        result's): intent.knowing_positions over the counted steps; NaN if never."""
+        steps, n, num_goals = self.log_likelihoods.shape
+        return knowing_positions(
+            self.log_likelihoods.reshape(steps * n, num_goals), np.tile(np.arange(n), steps),
+            self.goals, self.offsets.reshape(-1), self.scored.reshape(-1), rule or self.rule)
+
+
+def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
+                         rule: str = "posterior") -> IntentResult:
+    """Drive N episodes with `driver` in lockstep, episode i seeded seeds[i] with goal
+    episode_goals[i], inferring each step's P(g | o, a) from `policies`
+    (goal_policies.GoalPolicies); the overall prediction by `rule` (RULES) over the
+    counted steps."""
+    episode_goals, seeds = np.asarray(episode_goals), np.asarray(seeds)
+    n, num_goals = len(episode_goals), len(goals[scenario])
+    env = carlo.CarloVectorEnv(scenario, num_envs=n, goal=episode_goals)
+    obs, _ = env.reset(seed=[int(s) for s in seeds])
+    running = np.ones(n, dtype=bool)
+    steps = np.zeros(n, dtype=np.int64)
+    reached = np.full(n, -1, dtype=np.int64)
+    per_step, scored, offsets, poses = [], [], [], [env.poses]
+    while running.any():
+        actions = driver.act(obs)
+        means, covariances = policies.gaussians(obs)
+        per_step.append(log_likelihoods(actions, means, covariances))
+        scored.append(running & scored_steps(scenario, obs))
+        offsets.append(crossing_offsets(scenario, obs))
+        obs, _, terminated, truncated, info = env.step(np.where(running[:, None], actions, 0.0))
+        poses.append(env.poses)
+        steps += running
+        ended = running & (terminated | truncated)
+        reached[ended] = info["reached_goal"][ended]
+        running &= ~ended
+    per_step, scored = np.array(per_step), np.array(scored)
+    flat = per_step.reshape(-1, num_goals)
+    posteriors = step_scores(flat, "posterior").reshape(per_step.shape)
+    score, predictions = drive_scores(flat, np.tile(np.arange(n), len(scored)),
+                                      scored.reshape(-1), n, rule)
+    return IntentResult(scenario, episode_goals, seeds, predictions, score, steps, reached,
+                        posteriors, scored, np.array(poses), per_step, np.array(offsets), rule)
+
+
+@dataclass
+class DemonstrationResult:
+    """Intent inference over recorded drives (`--demonstrations`)."""
+    scenario: str
+    goals: np.ndarray  # (D,) each drive's goal: the goal of its file
+    predictions: np.ndarray  # (D,) -1 where no step was scored
+    scores: np.ndarray  # (D, G)
+    knowing: np.ndarray  # (D,) intent.knowing_positions: y - iy, NaN if never
+    files: dict  # {path: drives read from it}
+    rule: str
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.mean(self.predictions == self.goals))
+
+
+def infer_demonstrations(scenario: str, policies, data: np.ndarray,
+                         drive: np.ndarray, true_goals: np.ndarray, files: dict,
+                         rule: str = "posterior") -> DemonstrationResult:
+    """The goal of every recorded drive (rows `data`, drive index `drive`): the counted rows
+    of all drives go through the policies together, one call per goal."""
+    n_obs = obs_sizes[scenario]
+    obs, actions = data[:, :n_obs], data[:, n_obs:]
+    counted = scored_steps(scenario, obs)
+    log_likelihood = counted_log_likelihoods(policies.gaussians, obs, actions, counted,
+                                                    len(goals[scenario]))
+    scores, predictions = drive_scores(log_likelihood, drive, counted, len(true_goals), rule)
+    knowing = knowing_positions(log_likelihood, drive, true_goals,
+                                       crossing_offsets(scenario, obs), counted, rule)
+    return DemonstrationResult(scenario, true_goals, predictions, scores, knowing, files, rule)
+
+
+def confusion_lines(scenario: str, true_goals, predictions) -> list[str]:
+    """Rows: the driver's goal; columns: the overall prediction ('none': nothing scored)."""
+    names = goals[scenario]
+    columns = names + (["none"] if np.any(predictions < 0) else [])
+    width = max(len(name) for name in names + ["none", "goal"]) + 2
+    lines = ["Confusion (rows: the driver's goal, columns: the overall prediction)",
+             "goal".ljust(width) + "".join(c.rjust(width) for c in columns)]
+    for g, name in enumerate(names):
+        row = [np.sum((true_goals == g) & (predictions == (k if k < len(names) else -1)))
+               for k in range(len(columns))]
+        lines.append(name.ljust(width) + "".join(str(int(c)).rjust(width) for c in row))
+    return lines
+
+
+# ---- the text over the picture -----------------------------------------------------------
+def overlay_text(goal_names, posterior, score, counting: bool, counted_before: bool) -> str:
+    """The course's overlay: the inferred intent while a step counts, the overall
+    prediction once counting is over, and the running score."""
+    if counting:
+        g = int(np.argmax(posterior))
+        head = f"Inferred Intent: Going {goal_names[g]} (confidence {posterior[g]:.0%})"
+    elif counted_before:
+        head = f"Overall prediction: Going {goal_names[int(np.argmax(score))]}"
+    else:
+        head = "Inferred Intent: (waiting for the intersection)"
+    tally = "  ".join(f"{name} {value:.1f}" for name, value in zip(goal_names, score))
+    return f"{head}\nScore: {tally}"
+
+
+def episode_texts(result: IntentResult, i: int) -> list[str]:
+    """The overlay of each step of episode i (one per pose, the start included)."""
+    names = goals[result.scenario]
+    score = np.zeros(len(names))
+    added = (result.posteriors[:, i] if result.rule == "posterior" or result.log_likelihoods is None
+             else step_scores(result.log_likelihoods[:, i], result.rule))
+    texts, counted = [], False
+    for t in range(result.steps[i]):
+        counting = bool(result.scored[t, i])
+        if counting:
+            score = score + added[t]
+        counted |= counting
+        texts.append(overlay_text(names, result.posteriors[t, i], score, counting, counted and not counting))
+    final = overlay_text(names, result.posteriors[result.steps[i] - 1, i], score, False, counted)
+    return texts + [final]
+
+
+def counted_text(scenario: str) -> str:
+    return "the steps approaching the intersection" if scenario == "intersection" else "every step"
+
+
+
+# ---- pictures ----------------------------------------------------------------------------
+def plot_intents(result: IntentResult, path: str, episodes: int = PLOT_EPISODES) -> str:
+    """P(g | o, a) over time for the first episodes, the counted steps shaded."""
+    from matplotlib.figure import Figure
+
+    names = goals[result.scenario]
+    shown = min(episodes, len(result.goals))
+    figure = Figure(figsize=(4.2 * shown, 3.4), layout="constrained")
+    axes = figure.subplots(1, shown, squeeze=False)[0]
+    for i, ax in enumerate(axes):
+        t = np.arange(result.steps[i]) * DT
+        for g, name in enumerate(names):
+            ax.plot(t, result.posteriors[:result.steps[i], i, g], label=name, lw=1.4)
+        counted = result.scored[:result.steps[i], i]
+        ax.fill_between(t, 0, 1, where=counted, color="0.85", step="mid", zorder=0,
+                        label="counted")
+        predicted = names[result.predictions[i]] if result.predictions[i] >= 0 else "none"
+        ax.set_title(f"seed {result.seeds[i]}: going {names[result.goals[i]]}, "
+                     f"predicted {predicted}", fontsize=9)
+        ax.set_xlabel("time (s)")
+        ax.set_ylim(-0.02, 1.02)
+    axes[0].set_ylabel("P(g | o, a)")
+    axes[-1].legend(fontsize=8, loc="center right")
+    figure.suptitle(f"Intent inference, {result.scenario}", fontsize=10)
+    return save_figure(figure, path)
 
 
 # ---- checks ------------------------------------------------------------------------------

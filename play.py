@@ -26,9 +26,10 @@ import tempfile
 import numpy as np
 
 import carlo
-from carlo.files import write_atomically
+from carlo.files import save_array
 from carlo.keyboard import open_driving_window
 from carlo.rendering import NoDisplayError
+from utils import check_goal_argument
 
 SPEEDUP = 2  # each step of dt = 0.1 s is shown for 0.05 s
 
@@ -54,10 +55,7 @@ def parse_args(argv=None):
                              "goal is the target reached, in circularroad the lane the drive "
                              "ended in; DIR is created if missing")
     args = parser.parse_args(argv)
-    goals = list(carlo.SCENARIOS[args.scenario].goals) + ["all"]
-    if args.goal not in goals:
-        parser.error(f"argument --goal: invalid choice {args.goal!r} for scenario "
-                     f"{args.scenario!r} (choose from {', '.join(goals)})")
+    check_goal_argument(parser, args.scenario, args.goal)
     for name in ("episodes", "max_steps"):
         if getattr(args, name) < 0:
             parser.error(f"argument --{name.replace('_', '-')}: must be >= 0, "
@@ -83,14 +81,9 @@ class RecordError(Exception):
 def reached_goal_name(scenario: str, env, info: dict, obs) -> str | None:
     """The goal a finished, successful drive counts for: the target the car reached, or in
     circularroad (no targets) the lane it ended in. None when the drive did not succeed."""
-    if info["collision"] or not info["is_success"]:
+    if not info["is_success"]:
         return None
-    if scenario == "circularroad":
-        from carlo.scenarios.circularroad import in_lane
-
-        lanes = [g for g in range(len(env.goals)) if in_lane(np.array([obs[0]]), g)[0]]
-        return env.goals[lanes[0]] if lanes else None
-    reached = int(info["reached_goal"])
+    reached = env.goal_reached(obs, info)
     return env.goals[reached] if reached >= 0 else None
 
 
@@ -140,7 +133,7 @@ def append_drive(scenario: str, path: str, rows) -> tuple[int, int | None]:
     existing = load_recording(scenario, path)
     data = rows if existing is None else np.concatenate([existing, rows], axis=0)
     try:
-        write_atomically(path, lambda temporary: np.save(temporary, data), ".npy")
+        save_array(path, data)
     except OSError as err:
         raise RecordError(f"cannot write {path}: {err.strerror or err}") from None
     return len(data), count_drives(scenario, data)

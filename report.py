@@ -15,11 +15,11 @@ Headless and seeded, through the other scripts' public functions (no text parsin
   human, whose drives are the intersection's demonstrations;
 - the demonstrations of `<data-dir>` and, in the intersection, the path tracker's of
   `<data-dir>/expert`;
-- intent inference with simulated drivers (`intent_inference.run_intent_inference`), and
+- intent inference with simulated drivers (`intent.run_intent_inference`), and
   over the recorded intersection drives (`intent.py`), each by both rules of `intent.RULES`
   (summed posteriors, the course's; summed log-likelihoods) with how far before the
   crossing each knows the goal;
-- shared autonomy, each episode alone and assisted (`shared_autonomy.run_shared_autonomy`).
+- shared autonomy, each episode alone and assisted (`assistance.run_shared_autonomy`).
 
 It writes `<out>/results.md` (tables with 95% Wilson intervals, built with pandas) and the
 PNG figures it links to: the demonstrations' paths, the policies' and drivers' rollouts
@@ -46,8 +46,7 @@ import numpy as np
 import pandas as pd
 
 import carlo
-from carlo.drivers import draw_episode_goals
-from carlo.files import write_atomically
+from carlo.files import save_figure, write_atomically
 import evaluation
 import intent
 from carlo.agents import CAR_FRICTION, CAR_SIZE
@@ -60,6 +59,9 @@ from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
 from utils import goals, obs_sizes
 
 DEFAULT_EPISODES = 1000
+# The summary table sits between these lines, in reports/results.md and in the README.
+SUMMARY_START = "<!-- summary table: written by report.py -->"
+SUMMARY_END = "<!-- end of the summary table -->"
 QUICK_EPISODES = 20
 # Held-out starts: the demonstrations were collected from seeds 0, 1, ... (collect_data.py
 # --seed 0), the same seeds the test scripts evaluate on by default. Seeds from here on
@@ -116,7 +118,6 @@ ASSISTANCE_DRIVERS = ("human", "expert")  # "human": carlo.drivers' keyboard hum
 
 # Where speed and heading sit in each scenario's observation (spec sections 4-6); with
 # the action they predict the next row's, which is how episodes are told apart in data/.
-SPEED_HEADING_COLUMNS = {"intersection": (2, 3), "lanechange": (1, 2), "circularroad": (2, 3)}
 CONTINUITY_TOLERANCE = 1e-6  # within an episode the prediction is exact up to ~1e-15
 
 # What the path figures show of each map (x range, y range), in metres: the road.
@@ -175,9 +176,7 @@ def write_text(path: str, text: str):
 
 
 def save_png(figure, path: str) -> str:
-    """Save a matplotlib figure as a PNG atomically (`intent_inference.save_figure`)."""
-    from intent_inference import save_figure
-
+    """Save a matplotlib figure as a PNG atomically."""
     return save_figure(figure, path)
 
 
@@ -306,6 +305,56 @@ def targets_reached_table(runs: list[PolicyRun]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def summary_table(runs: list[PolicyRun], experts: dict, humans: dict) -> pd.DataFrame:
+    """The README's results table: a row per policy kind, scenario and kind of goal (each
+    goal, or 'all'), the goals' rates side by side, the lowest rate's interval, and the
+    comparison rows' rates; then the keyboard human and the experts."""
+    def rates(results) -> str:
+        return " / ".join("n/a" if r is None else f"{r.success_rate:.3f}" for r in results)
+
+    def lowest_interval(results, names) -> str:
+        done = [(r, name) for r, name in zip(results, names) if r is not None]
+        if not done:
+            return ""
+        low, name = min(done, key=lambda pair: pair[0].success_rate)
+        interval = rate_cells(low.successes, low.episodes)[1]
+        return interval if len(done) == 1 else f"{name}: {interval}"
+
+    rows, groups = [], {}
+    for run in runs:
+        key = (run.kind, run.scenario, run.goal == "all")
+        groups.setdefault(key, {"names": [], "shipped": [], "compared": [], "target": None})
+        group = groups[key]
+        if run.comparison:
+            group["compared"].append(run.result)
+        else:
+            group["names"].append(run.goal)
+            group["shipped"].append(run.result)
+            group["target"] = run.target
+    for (kind, scenario, any_goal), group in groups.items():
+        goal_names = group["names"]
+        label = (f"{scenario} all (any target)" if any_goal else
+                 f"{scenario}{', u =' if kind == 'CoIL' else ''} {' / '.join(goal_names)}")
+        rows.append({"policy": kind, "goal": label,
+                     "success (shipped data)": rates(group["shipped"]),
+                     "95% interval (lowest)": lowest_interval(group["shipped"], goal_names),
+                     "target": f">= {group['target']:.2f}",
+                     "path tracker's data": rates(group["compared"]) if group["compared"] else ""})
+    intersection = [(goal, result) for (scenario, goal), result in humans.items() if scenario == "intersection"]
+    if intersection:
+        rows.append({"policy": "keyboard human", "goal": "intersection " + " / ".join(g for g, _ in intersection),
+                     "success (shipped data)": rates([r for _, r in intersection]),
+                     "95% interval (lowest)": lowest_interval([r for _, r in intersection],
+                                                              [g for g, _ in intersection]),
+                     "target": "(people fail sometimes)", "path tracker's data": ""})
+    if experts:
+        expert_rates = [r.success_rate for r in experts.values()]
+        rows.append({"policy": "experts", "goal": "every scenario and goal",
+                     "success (shipped data)": f"{min(expert_rates):.3f}-{max(expert_rates):.3f}",
+                     "95% interval (lowest)": "", "target": ">= 0.99", "path tracker's data": ""})
+    return pd.DataFrame(rows)
+
+
 # ---- experts and the keyboard human -----------------------------------------------------
 def evaluate_experts(args, progress) -> dict:
     """Each scenario's scripted expert per goal: seeds seed.., its noise from a generator
@@ -370,7 +419,7 @@ def split_episodes(data: np.ndarray, scenario: str) -> list[np.ndarray]:
     by the bicycle model, exactly; a new episode starts from a fresh random draw. So a row
     whose speed or heading the previous row does not predict starts an episode.
     """
-    speed_col, heading_col = SPEED_HEADING_COLUMNS[scenario]
+    speed_col, heading_col = (carlo.SCENARIOS[scenario].column(name) for name in ("speed", "heading"))
     speed, heading = data[:, speed_col], data[:, heading_col]
     _, _, next_heading, vx, vy = _step(data, scenario, 0.0, 0.0)
     next_speed = np.hypot(vx, vy)
@@ -383,7 +432,7 @@ def split_episodes(data: np.ndarray, scenario: str) -> list[np.ndarray]:
 
 def _step(rows: np.ndarray, scenario: str, x, y):
     """The bicycle model applied to each row's speed, heading and action from (x, y)."""
-    speed_col, heading_col = SPEED_HEADING_COLUMNS[scenario]
+    speed_col, heading_col = (carlo.SCENARIOS[scenario].column(name) for name in ("speed", "heading"))
     n_obs = obs_sizes[scenario]
     # The files hold the actions as the driver gave them: a keyboard human's noisy keys may
     # pass the limits, and the car clips them (carlo.scenarios.base.clip_actions).
@@ -404,13 +453,15 @@ def demonstration_path(episode: np.ndarray, scenario: str) -> np.ndarray:
     r + half the car's width from the ring's centre (exact when the car is tangent).
     """
     if scenario == "intersection":
-        return np.stack([episode[:, 0], episode[:, 1] - episode[:, 4] + REFERENCE_INTERSECTION_Y], axis=1)
+        x, y, intersection_y = carlo.IntersectionScenario.entries(episode, "x", "y", "intersection_y")
+        return np.stack([x, y - intersection_y + REFERENCE_INTERSECTION_Y], axis=1)
     if scenario == "lanechange":
         _, dy, _, _, _ = _step(episode, scenario, 0.0, 0.0)
         y = np.concatenate([[0.0], np.cumsum(dy)[:-1]])
-        return np.stack([episode[:, 0], y], axis=1)
-    radius = episode[:, 0] + CAR_SIZE.y / 2
-    return RING_CENTER + radius[:, None] * np.stack([np.cos(episode[:, 1]), np.sin(episode[:, 1])], axis=1)
+        return np.stack([episode[:, carlo.LanechangeScenario.column("x")], y], axis=1)
+    r, angle = carlo.CircularroadScenario.entries(episode, "r", "angle")
+    radius = r + CAR_SIZE.y / 2
+    return RING_CENTER + radius[:, None] * np.stack([np.cos(angle), np.sin(angle)], axis=1)
 
 
 @dataclass
@@ -508,7 +559,7 @@ def rollout_paths(result: evaluation.RolloutResult) -> list[np.ndarray]:
     if result.scenario == "intersection":
         env = carlo.CarloVectorEnv("intersection", num_envs=len(result.seeds))
         obs, _ = env.reset(seed=[int(s) for s in result.seeds])
-        for path, iy in zip(paths, obs[:, 4]):
+        for path, iy in zip(paths, obs[:, carlo.IntersectionScenario.column("intersection_y")]):
             path[:, 1] += REFERENCE_INTERSECTION_Y - iy
     return paths
 
@@ -750,35 +801,22 @@ class IntentRun:
     result: object = None
 
 
-def goal_policies(scenario: str, policy_dir: str):
-    """(intent_inference.GoalPolicies, status)."""
-    from intent_inference import GoalPolicies
-    import training
-
-    try:
-        return GoalPolicies(scenario, policy_dir), "ok"
-    except FileNotFoundError:
-        return None, "not trained"
-    except (ValueError, training.TrainingError) as err:
-        return None, f"unusable: {err}"
-
-
 def evaluate_intents(args, progress) -> list[IntentRun]:
     """intent_inference.py --driver D --episodes N --seed S, for each run: goals drawn per
     episode from default_rng(seed), the driver's noise from default_rng([seed, 1])."""
     from carlo.drivers import make_driver
-    from intent_inference import run_intent_inference
+    from goal_policies import goal_policies_status, plan_episodes
 
     runs = []
     for scenario, driver in INTENT_RUNS:
-        policies, status = goal_policies(scenario, args.policy_dir)
+        policies, status = goal_policies_status(scenario, args.policy_dir)
         run = IntentRun(scenario, driver, status)
         if policies is not None:
-            episode_goals = draw_episode_goals(scenario, args.episodes, args.seed)
-            seeds = np.arange(args.seed, args.seed + args.episodes)
-            simulated = make_driver(driver, scenario, episode_goals, np.random.default_rng([args.seed, 1]))
+            plan = plan_episodes(scenario, args.episodes, args.seed)
+            simulated = make_driver(driver, scenario, plan.goals, plan.driver_rng)
             try:
-                run.result = run_intent_inference(scenario, simulated, policies, episode_goals, seeds)
+                run.result = intent.run_intent_inference(scenario, simulated, policies, plan.goals,
+                                                         plan.seeds)
                 progress(f"intent {scenario} {driver}: accuracy {run.result.accuracy:.3f}")
             except ValueError as err:
                 run.status = f"failed: {err}"
@@ -825,14 +863,12 @@ def confusion_table(run) -> pd.DataFrame:
 
 
 def plot_intent_runs(runs: list[IntentRun], out: str) -> list[tuple[str, str]]:
-    from intent_inference import plot_intents
-
     figures = []
     for run in runs:
         if run.result is None:
             continue
         name = f"intent_{run.scenario}_{run.driver}.png"
-        plot_intents(run.result, os.path.join(out, name))
+        intent.plot_intents(run.result, os.path.join(out, name))
         counted = ("the steps approaching the intersection (shaded) count"
                    if run.scenario == "intersection" else "every step counts")
         figures.append((name, f"P(g | o, a) over time, {run.scenario}, {run.driver} driver, the "
@@ -889,6 +925,8 @@ def evaluate_intent_demonstrations(args, progress) -> list[RuleResult]:
     networks and those trained on the path tracker's drives (<policy-dir>/expert), by
     every rule: intent.read_demonstrations, then one pass of the counted rows through the
     networks per pair, and each rule's sum of them."""
+    from goal_policies import goal_policies_status
+
     scenario = "intersection"
     n_obs = obs_sizes[scenario]
     policy_sets = [(args.policy_dir, SHIPPED_TRAINED_ON[scenario], "not trained"),
@@ -908,7 +946,7 @@ def evaluate_intent_demonstrations(args, progress) -> list[RuleResult]:
         offsets = intent.crossing_offsets(scenario, obs)
         for policy_dir, models, missing in policy_sets:
             if policy_dir not in loaded:
-                policies, status = goal_policies(scenario, policy_dir)
+                policies, status = goal_policies_status(scenario, policy_dir)
                 loaded[policy_dir] = (policies, missing if status == "not trained" else status)
             policies, status = loaded[policy_dir]
             log_likelihood = None
@@ -1027,7 +1065,8 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
     """shared_autonomy.py --driver D --episodes N --seed S for each scenario and driver:
     goals from default_rng(seed), the driver's noise from default_rng([seed, 1]). Where
     <policy-dir>/human holds models of the keyboard human, it is also run with those."""
-    from shared_autonomy import run_shared_autonomy
+    from assistance import run_shared_autonomy
+    from goal_policies import goal_policies_status, plan_episodes
 
     runs = []
     for scenario in ASSISTANCE_SCENARIOS:
@@ -1036,15 +1075,14 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
         if all(os.path.exists(os.path.join(human_dir, f"{scenario}_{g}_ILDIST.keras")) for g in goals[scenario]):
             models.append(("human", human_dir))
         for model_name, model_dir in models:
-            policies, status = goal_policies(scenario, model_dir)
+            policies, status = goal_policies_status(scenario, model_dir)
             for driver in ASSISTANCE_DRIVERS:
                 run = AssistanceRun(scenario, driver, model_name, status)
                 if policies is not None:
-                    episode_goals = draw_episode_goals(scenario, args.episodes, args.seed)
-                    seeds = np.arange(args.seed, args.seed + args.episodes)
+                    plan = plan_episodes(scenario, args.episodes, args.seed)
                     try:
-                        run.result = run_shared_autonomy(scenario, driver, policies, episode_goals, seeds,
-                                                         np.random.default_rng([args.seed, 1]))
+                        run.result = run_shared_autonomy(scenario, driver, policies, plan.goals,
+                                                         plan.seeds, plan.driver_rng)
                         progress(f"shared autonomy {scenario} {driver} ({model_name}): alone "
                                  f"{run.result.success_rate(False):.3f}, assisted {run.result.success_rate(True):.3f}")
                     except ValueError as err:
@@ -1082,7 +1120,7 @@ def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
 
 
 def plot_assistance_runs(runs: list[AssistanceRun], out: str) -> list[tuple[str, str]]:
-    from shared_autonomy import plot_assistance
+    from assistance import plot_assistance
 
     figures = []
     for scenario in ASSISTANCE_SCENARIOS:
@@ -1143,6 +1181,17 @@ def build_markdown(args, command: str, sections: dict) -> str:
         lines.append(f"- **--quick**: a smoke test of the report; {args.episodes} episodes are too "
                      "few to judge the targets.")
     lines += [
+        "",
+        "## Summary",
+        "",
+        "The README's results table (a test holds the two equal): each row's goals side by side "
+        "(shipped policies and demonstrations), the 95% interval of the lowest of them, and the "
+        "same default commands on the path tracker's demonstrations. The tables below have "
+        "every row.",
+        "",
+        SUMMARY_START,
+        markdown_table(s["summary"]),
+        SUMMARY_END,
         "",
         "## Imitation policies",
         "",
@@ -1316,6 +1365,7 @@ def main(argv=None) -> int:
     sections["expert_figures"] = plot_expert_rollouts(experts, args.out)
     humans = evaluate_humans(args, progress)
     sections["humans"] = expert_table(humans)
+    sections["summary"] = summary_table(runs, experts, humans)
     sections["human_sentence"] = human_sentence(humans)
     sections["human_figures"] = plot_driver_rollouts(humans, args.out, "human")
     demos = load_demonstrations(args, progress)

@@ -8,32 +8,26 @@ features to [steering, throttle], and the command u (the goal index of each row)
 the head. Saves policies/<scenario>_all_CoIL.keras with its training log beside it. The
 model takes [obs (N, obs_size) float32, u (N,) int32] and returns (N, 2). `--restore`
 continues the saved policy with its optimizer state.
+
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
+training loop) is `training.fit`.
 """
 import training
 import utils
 
-# ---- arguments and data (checked before TensorFlow's slow import) ----
-args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25)
-# In the intersection a person's drives: those that stop on the way are left out, the
-# lane-keeping rows are also learnt mirrored and turned off course with the steering back
-# (demonstrations.learnable_drives; docs/answers.md says why).
-data = training.load_demonstrations(args)  # every goal's rows, u_train = each row's goal index
-x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
-goal_names = utils.goals[args.scenario]
-
-import keras  # noqa: E402
-import tensorflow as tf  # noqa: E402
-from keras import ops  # noqa: E402
-
-# ---- seeding ----
-training.seed_everything(args.seed)
+# Keras and TensorFlow are imported inside the functions, after the arguments are checked:
+# a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
 
 
 # ---- the network: shared trunk, one head per goal, u selects the head ----
-def build_model(x_train):
+def build_model(x_train, scenario: str, name: str):
+    import keras
+    from keras import ops
+
+    goal_names = utils.goals[scenario]
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     u = keras.Input(shape=(), dtype="int32", name="u")
-    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):  # the trunk, shared by all goals
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
@@ -48,17 +42,28 @@ def build_model(x_train):
     all_actions = ops.stack(heads, axis=1)                             # (N, goals, 2)
     pick = ops.expand_dims(ops.one_hot(u, len(goal_names)), axis=-1)   # (N, goals, 1)
     action = ops.sum(all_actions * pick, axis=1)                       # (N, 2)
-    return keras.Model([obs, u], action, name=training.policy_name(args.scenario, "all", "CoIL"))
+    return keras.Model([obs, u], action, name=name)
 
 
 # ---- the loss: IL's range-weighted squared error (train_il.py explains the weights) ----
-ACTION_SCALE = tf.constant([1.0 / training.STEERING_RANGE, 1.0 / training.THROTTLE_RANGE])
-
-
 def loss_fn(y_true, y_pred):
-    return tf.reduce_mean(tf.reduce_sum(tf.square((y_pred - y_true) * ACTION_SCALE), axis=1))
+    import tensorflow as tf
+
+    weighted = (y_pred - y_true) * training.action_scale()  # each error / its action's range
+    return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
 
 
-# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
-model = build_model(x_train)
-training.fit(model, loss_fn, [x_train, u_train], y_train, args, batch_size=4096)
+if __name__ == "__main__":
+    # ---- arguments and data: every goal's rows, u_train = each row's goal index ----
+    args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25)
+    # In the intersection a person's drives: those that stop on the way are left out, the
+    # lane-keeping rows are also learnt mirrored and turned off course with the steering
+    # back (demonstrations.learnable_drives; docs/answers.md says why).
+    data = training.load_demonstrations(args)
+    x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
+
+    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
+    # csv log, atomic saves ----
+    training.seed_everything(args.seed)
+    model = build_model(x_train, args.scenario, training.policy_name(args.scenario, "all", "CoIL"))
+    training.fit(model, loss_fn, [x_train, u_train], y_train, args, batch_size=4096)

@@ -6,34 +6,28 @@ trains an MLP h(o) -> [steering, throttle] on data/<scenario>_<goal>.npy by mini
 range-weighted squared error, and saves policies/<scenario>_<goal>_IL.keras with its
 training log beside it. `--goal all` trains one network on every goal's data stacked
 (Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
+
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
+training loop) is `training.fit`.
 """
 import training
 
-# ---- arguments and data (checked before TensorFlow's slow import) ----
-args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3, lr_half_life=75)
-# In the intersection a person's drives: those that stop on the way are left out, the
-# lane-keeping rows are also learnt mirrored and turned off course with the steering back
-# (demonstrations.learnable_drives; docs/answers.md says why).
-data = training.load_demonstrations(args)
-x_train, y_train = data["x_train"], data["y_train"]
-
-import keras  # noqa: E402
-import tensorflow as tf  # noqa: E402
-
-# ---- seeding ----
-training.seed_everything(args.seed)
+# Keras and TensorFlow are imported inside the functions, after the arguments are checked:
+# a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
 
 
 # ---- the network: raw observation -> [steering, throttle] ----
-def build_model(x_train):
+def build_model(x_train, scenario: str, name: str):
+    import keras
+
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
-    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
     action = keras.layers.Dense(2, kernel_initializer=keras.initializers.GlorotUniform(),
                                 name="action")(h)
-    return keras.Model(obs, action, name=training.policy_name(args.scenario, args.goal, "IL"))
+    return keras.Model(obs, action, name=name)
 
 
 # ---- the loss: squared error, each action dimension divided by its range ----
@@ -42,13 +36,24 @@ def build_model(x_train):
 # decides the turn and what the car is least tolerant of. Dividing each error by its
 # range weighs steering 3.5^2 = 12.25 times more per unit, so both dimensions count by how
 # far off they are relative to what the car can do.
-ACTION_SCALE = tf.constant([1.0 / training.STEERING_RANGE, 1.0 / training.THROTTLE_RANGE])
-
-
 def loss_fn(y_true, y_pred):
-    return tf.reduce_mean(tf.reduce_sum(tf.square((y_pred - y_true) * ACTION_SCALE), axis=1))
+    import tensorflow as tf
+
+    weighted = (y_pred - y_true) * training.action_scale()  # each error / its action's range
+    return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
 
 
-# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
-model = build_model(x_train)
-training.fit(model, loss_fn, x_train, y_train, args, batch_size=4096)
+if __name__ == "__main__":
+    # ---- arguments and data ----
+    args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3, lr_half_life=75)
+    # In the intersection a person's drives: those that stop on the way are left out, the
+    # lane-keeping rows are also learnt mirrored and turned off course with the steering
+    # back (demonstrations.learnable_drives; docs/answers.md says why).
+    data = training.load_demonstrations(args)
+    x_train, y_train = data["x_train"], data["y_train"]
+
+    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
+    # csv log, atomic saves ----
+    training.seed_everything(args.seed)
+    model = build_model(x_train, args.scenario, training.policy_name(args.scenario, args.goal, "IL"))
+    training.fit(model, loss_fn, x_train, y_train, args, batch_size=4096)

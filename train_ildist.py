@@ -8,23 +8,14 @@ policies/<scenario>_<goal>_ILDIST.keras with its training log beside it. The net
 outputs (N, 6): the mean [steering, throttle] first, then the 2x2 covariance flattened
 row-major (S11, S12, S21, S22). `--restore` continues the saved policy with its optimizer
 state.
+
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
+training loop) is `training.fit`.
 """
 import training
 
-# ---- arguments and data (checked before TensorFlow's slow import) ----
-args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50)
-# In the intersection a person's drives: those that stop on the way are left out, the
-# lane-keeping rows are also learnt mirrored and turned off course with the steering back
-# (demonstrations.learnable_drives; docs/answers.md says why).
-data = training.load_demonstrations(args)
-x_train, y_train = data["x_train"], data["y_train"]
-
-import keras  # noqa: E402
-import tensorflow as tf  # noqa: E402
-from keras import ops  # noqa: E402
-
-# ---- seeding ----
-training.seed_everything(args.seed)
+# Keras and TensorFlow are imported inside the functions, after the arguments are checked:
+# a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
 
 # The covariance is L L^T + MIN_VARIANCE * I. Without a floor the likelihood of actions
 # the network can predict almost exactly has no upper bound (Problem 2(vii)): a variance
@@ -34,9 +25,12 @@ MIN_VARIANCE = 1e-4
 
 
 # ---- the network: raw observation -> mean (2) and covariance (2x2) ----
-def build_model(x_train):
+def build_model(x_train, scenario: str, name: str):
+    import keras
+    from keras import ops
+
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
-    h = training.observation_features(obs, args.scenario, x_train)  # normalized inside the model
+    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
@@ -54,7 +48,7 @@ def build_model(x_train):
     s22 = l21 * l21 + l22 * l22 + MIN_VARIANCE
     covariance = ops.concatenate([s11, s12, s12, s22], axis=1)  # row-major 2x2
     outputs = ops.concatenate([mean, covariance], axis=1)
-    return keras.Model(obs, outputs, name=training.policy_name(args.scenario, args.goal, "ILDIST"))
+    return keras.Model(obs, outputs, name=name)
 
 
 # ---- the loss: mean negative log-likelihood of the expert's actions ----
@@ -62,12 +56,26 @@ def build_model(x_train):
 #   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
 # in closed form for a 2x2 S (training.gaussian_nll).
 def loss_fn(y_true, y_pred):
+    import tensorflow as tf
+
     mean = y_pred[:, :2]
     covariance = tf.reshape(y_pred[:, 2:], (-1, 2, 2))
     return tf.reduce_mean(training.gaussian_nll(y_true, mean, covariance))
 
 
-# ---- training loop: compiled epochs, Adam, progress bar, csv log, atomic save ----
-# Batches twice IL's 4096 (spec section 8): the likelihood's gradient is noisier.
-model = build_model(x_train)
-training.fit(model, loss_fn, x_train, y_train, args, batch_size=8192)
+if __name__ == "__main__":
+    # ---- arguments and data ----
+    args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50)
+    # In the intersection a person's drives: those that stop on the way are left out, the
+    # lane-keeping rows are also learnt mirrored and turned off course with the steering
+    # back (demonstrations.learnable_drives; docs/answers.md says why).
+    data = training.load_demonstrations(args)
+    x_train, y_train = data["x_train"], data["y_train"]
+
+    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
+    # csv log, atomic saves. Batches twice IL's 4096 (spec section 8): the likelihood's
+    # gradient is noisier. ----
+    training.seed_everything(args.seed)
+    model = build_model(x_train, args.scenario,
+                        training.policy_name(args.scenario, args.goal, "ILDIST"))
+    training.fit(model, loss_fn, x_train, y_train, args, batch_size=8192)

@@ -3,8 +3,8 @@
 A train script (`train_il.py`, `train_ildist.py`, `train_coil.py`) reads its arguments with
 `parse_args`, seeds everything with `seed_everything`, builds its network and its loss,
 and hands them to `fit`, which runs the compiled training loop, logs every epoch and saves
-the policy. The evaluation and intent-inference scripts use `policy_path`, `load_policy`
-and `gaussian_log_density`.
+the policy. The evaluation and intent-inference scripts use `policy_path` and `load_policy`; the
+NumPy twin of `gaussian_nll` is `utils.gaussian_log_density`.
 
 Policy files are `<policy_dir>/<scenario>_<goal>_<kind>.keras` (CoIL: goal "all"), with the
 training log `<same name>.csv` beside them. A policy file holds the network *and* the
@@ -29,7 +29,9 @@ import numpy as np
 
 import utils
 from carlo.files import write_atomically
-from carlo.scenarios.intersection import RIGHT_LANE_X
+from carlo.scenarios import SCENARIOS
+from carlo.scenarios.circularroad import CircularroadScenario
+from carlo.scenarios.intersection import RIGHT_LANE_X, IntersectionScenario
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -44,28 +46,40 @@ TRAIN_SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "trai
 STEERING_RANGE = 1.0
 THROTTLE_RANGE = 3.5
 
-# Entries of each observation that are angles (spec sections 4-6): they wrap at 2 pi (a
-# right turn ends at heading 0 = 2 pi, the ring's angle goes all the way round), so the
-# networks see them as (cos, sin) pairs, which are continuous.
-ANGLE_COLUMNS = {
-    "intersection": (3,),     # [x, y, speed, heading, intersection_y]
-    "lanechange": (2,),       # [x, speed, heading]
-    "circularroad": (1, 3),   # [r, angle, speed, heading]
-}
+
+def action_scale():
+    """[1 / STEERING_RANGE, 1 / THROTTLE_RANGE], the weights of the range-weighted squared
+    error of train_il.py and train_coil.py, as a float32 constant made outside the compiled
+    training step (which then captures it rather than folding it into its graph: the graph
+    the shipped policies were trained with, so that retraining repeats them bit for bit)."""
+    import tensorflow as tf
+
+    with tf.init_scope():
+        return tf.constant([1.0 / STEERING_RANGE, 1.0 / THROTTLE_RANGE])
+
+# Entries of each observation that are angles (spec sections 4-6; each scenario's
+# angle_observations): they wrap at 2 pi (a right turn ends at heading 0 = 2 pi, the ring's
+# angle goes all the way round), so the networks see them as (cos, sin) pairs, which are
+# continuous.
+ANGLE_COLUMNS = {name: tuple(cls.column(angle) for angle in cls.angle_observations)
+                 for name, cls in SCENARIOS.items()}
 # Angle differences the networks also see as (cos, sin). The ring road looks the same all
 # the way round, so what the driver reacts to is the heading relative to the car's angle
 # about the centre. From the separate (cos, sin) pairs a small network learns it only
 # roughly, and its smoothed copy of the bang-bang driver then settles 0.5 m inside the
 # outer lane's tolerance; given the difference it holds the lane like the expert.
-RELATIVE_ANGLES = {"intersection": (), "lanechange": (), "circularroad": ((3, 1),)}
+RELATIVE_ANGLES = {"intersection": (), "lanechange": (),
+                   "circularroad": ((CircularroadScenario.column("heading"),
+                                     CircularroadScenario.column("angle")),)}
 # Positions the networks see relative to the road, in place of the raw columns: what a
 # driver reacts to is where the car is in its lane and how far the crossing is, not where
 # the map happens to put them. The intersection's x becomes the offset from the lane's
 # centre and y the distance past the crossing (y - intersection_y); the crossing's own
 # height then says nothing more and is dropped. A network given raw y and iy must learn
 # their difference from the data, and on a person's drives it learns it only roughly.
+_X, _Y, _IY = (IntersectionScenario.column(name) for name in ("x", "y", "intersection_y"))
 RELATIVE_POSITIONS = {
-    "intersection": {"offset": (0, RIGHT_LANE_X), "difference": (1, 4), "replaced": (0, 1, 4)},
+    "intersection": {"offset": (_X, RIGHT_LANE_X), "difference": (_Y, _IY), "replaced": (_X, _Y, _IY)},
 }
 
 
@@ -131,7 +145,8 @@ def _train_hint(path: str) -> str:
 
 # ---- the bivariate Gaussian, closed form -----------------------------------------------
 def gaussian_nll(y, mean, cov):
-    """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow.
+    """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow
+    (the loss of train_ildist.py; `utils.gaussian_log_density` is the NumPy log-density).
 
     y, mean: (N, 2); cov: (N, 2, 2), positive definite. Closed form of the 2x2 case:
         -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi),  d = y - mu,
@@ -144,24 +159,6 @@ def gaussian_nll(y, mean, cov):
     det = s11 * s22 - s12 * s21
     quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
     return 0.5 * (quadratic + tf.math.log(det)) + math.log(2.0 * math.pi)
-
-
-def gaussian_log_density(actions, mean, cov) -> np.ndarray:
-    """log N(actions | mean, cov) in NumPy (float64): the twin of `gaussian_nll`, negated.
-
-    actions, mean: (..., 2); cov: (..., 2, 2), or flattened row-major (..., 4) as an ILDIST
-    network outputs it after the mean. Leading axes broadcast, e.g. actions (N, 1, 2)
-    against the means (N, G, 2) and covariances (N, G, 2, 2) of G goals' policies.
-    Stays finite (very negative) where the density itself would underflow to 0.
-    """
-    actions, mean, cov = (np.asarray(a, dtype=np.float64) for a in (actions, mean, cov))
-    if cov.shape[-1] == 4:
-        cov = cov.reshape(cov.shape[:-1] + (2, 2))
-    d1, d2 = actions[..., 0] - mean[..., 0], actions[..., 1] - mean[..., 1]
-    s11, s12, s21, s22 = cov[..., 0, 0], cov[..., 0, 1], cov[..., 1, 0], cov[..., 1, 1]
-    det = s11 * s22 - s12 * s21
-    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
-    return -0.5 * (quadratic + np.log(det)) - np.log(2.0 * np.pi)
 
 
 # ---- arguments and seeding ---------------------------------------------------------------
@@ -192,14 +189,14 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
     parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
     parser.add_argument("--policy-dir", default="policies",
                         help="folder the policy and its training log go to (default policies)")
+    parser.add_argument("--drives", type=int, default=None,
+                        help="learn from the first N drives of each goal's file only "
+                             "(intersection, whose files can be split into drives; default all)")
     args = parser.parse_args(argv)
     if kind == "CoIL":
         args.goal = "all"
     else:
-        valid = utils.goals[args.scenario] + ["all"]
-        if args.goal not in valid:
-            parser.error(f"argument --goal: invalid choice: {args.goal!r} for scenario "
-                         f"{args.scenario!r} (choose from {', '.join(valid)})")
+        utils.check_goal_argument(parser, args.scenario, args.goal)
     policy_file = policy_path(args.policy_dir, args.scenario, args.goal, kind)
     if args.restore and not os.path.exists(policy_file):
         parser.error(f"--restore: no saved policy at {policy_file} to continue; train it first "
@@ -208,6 +205,11 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
         parser.error(f"argument --epochs: must be at least 1, got {args.epochs}")
     if not (math.isfinite(args.lr) and args.lr > 0):
         parser.error(f"argument --lr: must be a positive number, got {args.lr}")
+    if args.drives is not None and args.drives < 1:
+        parser.error(f"argument --drives: must be at least 1, got {args.drives}")
+    if args.drives is not None and args.scenario != "intersection":
+        parser.error(f"argument --drives: only the intersection's files can be split into "
+                     f"drives, not {args.scenario}'s")
     if not args.lr_half_life > 0:
         parser.error(f"argument --lr-half-life: must be a positive number, got {args.lr_half_life}")
     args.kind = kind
@@ -238,6 +240,9 @@ def load_demonstrations(args) -> dict:
     for index, name in enumerate(names):
         try:
             part = utils.load_data(args.scenario, name, args.data_dir)
+            if getattr(args, "drives", None):
+                part = first_drives(args.scenario, part, args.drives,
+                                    utils.data_path(args.scenario, name, args.data_dir))
         except (FileNotFoundError, ValueError) as err:
             fail(str(err))
         if args.scenario == "intersection":
@@ -250,6 +255,18 @@ def load_demonstrations(args) -> dict:
         data["u_train"] = np.concatenate([np.full(len(part["y_train"]), g, dtype=np.int32)
                                           for g, part in enumerate(parts)])
     return data
+
+
+def first_drives(scenario: str, part: dict, drives: int, path: str) -> dict:
+    """The first `drives` drives (utils.split_drives) of one file's {"x_train", "y_train"};
+    a ValueError naming the file if it holds fewer."""
+    rows = np.concatenate([part["x_train"], part["y_train"]], axis=1)
+    found = utils.split_drives(scenario, rows)
+    if len(found) < drives:
+        raise ValueError(f"--drives {drives}: {path} holds only {len(found)} drives")
+    kept = np.concatenate(found[:drives])
+    n_obs = part["x_train"].shape[1]
+    return {"x_train": kept[:, :n_obs], "y_train": kept[:, n_obs:]}
 
 
 def fail(message: str, code: int = 2):
@@ -344,7 +361,7 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
         return total / num_rows
 
     last_epoch = first_epoch + args.epochs
-    progress = ProgressBar(first_epoch, last_epoch, os.path.basename(args.policy_file))
+    progress = utils.progress_bar(os.path.basename(args.policy_file) + " epoch", last_epoch, first_epoch)
     start = time.perf_counter()
     saved_at = start
     epoch = first_epoch
@@ -364,7 +381,8 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
             log_rows.append({"epoch": epoch, "loss": loss, "lr": args.lr,
                              "seconds": round(seconds_before + time.perf_counter() - start, 3),
                              "batch_size": batch_size, "seed": args.seed})
-            progress.update(epoch, loss)
+            progress.set_postfix_str(f"loss {loss:.5g}", refresh=False)
+            progress.update()
             if time.perf_counter() - saved_at >= CHECKPOINT_SECONDS and epoch < last_epoch:
                 _save(model, args.policy_file, log_rows)  # even kill -9 loses at most this much
                 saved_at = time.perf_counter()
@@ -480,37 +498,3 @@ def _save(model, policy_file: str, log_rows: list):
     write_atomically(policy_file, model.save, ".keras")
     write_atomically(log_path(policy_file),
                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False), ".csv")
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr with each epoch's loss; on a terminal it redraws
-    in place (at most 10 times a second), elsewhere it prints a line every 10%."""
-
-    def __init__(self, first: int, last: int, label: str, width: int = 30):
-        self.first, self.last, self.label, self.width = first, last, label, width
-        self.interactive = sys.stderr.isatty()
-        self.start = time.perf_counter()
-        self.shown_at = -1.0
-        self.next_line = first
-        self.text = ""
-
-    def update(self, epoch: int, loss: float):
-        now = time.perf_counter()
-        done = (epoch - self.first) / max(self.last - self.first, 1)
-        filled = int(round(self.width * done))
-        self.text = (f"{self.label} epoch {epoch}/{self.last} [{'=' * filled}{' ' * (self.width - filled)}]"
-                     f" loss {loss:.5g} {now - self.start:.1f}s")
-        if self.interactive:
-            if now - self.shown_at >= 0.1 or epoch == self.last:
-                sys.stderr.write("\r" + self.text)
-                sys.stderr.flush()
-                self.shown_at = now
-        elif epoch >= self.next_line or epoch == self.last:
-            sys.stderr.write(self.text + "\n")
-            self.next_line = epoch + max((self.last - self.first) // 10, 1)
-
-    def close(self):
-        if self.interactive and self.text:
-            sys.stderr.write("\r" + self.text + "\n")
-            sys.stderr.flush()
-            self.text = ""

@@ -6,6 +6,7 @@ one source of truth for each.
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 
@@ -15,18 +16,30 @@ scenario_names = list(SCENARIOS)
 obs_sizes = {name: cls.observation_size for name, cls in SCENARIOS.items()}
 goals = {name: list(cls.goals) for name, cls in SCENARIOS.items()}
 steering_lims = {name: cls.keyboard_steering_limit for name, cls in SCENARIOS.items()}
+PROGRESS_INTERVAL = 0.25  # s: a progress bar redraws this often while work gets done
 
 
 def data_path(scenario: str, goal: str, data_dir: str = "data") -> str:
     return os.path.join(data_dir, f"{scenario}_{goal}.npy")
 
 
-def _check_scenario_goal(scenario: str, goal: str, allow_all: bool = True):
+def check_goal(scenario: str, goal: str, allow_all: bool = True):
+    """Raise ValueError naming the valid ones if `scenario` or its `goal` is unknown; `all`
+    (any goal) is valid where `allow_all`. The one goal-name check of every script."""
     if scenario not in goals:
         raise ValueError(f"unknown scenario {scenario!r}: choose one of {', '.join(scenario_names)}")
     valid = goals[scenario] + (["all"] if allow_all else [])
     if goal not in valid:
-        raise ValueError(f"unknown goal {goal!r} for scenario {scenario!r}: choose one of {', '.join(valid)}")
+        raise ValueError(f"invalid choice: {goal!r} for scenario {scenario!r} (choose from "
+                         f"{', '.join(valid)})")
+
+
+def check_goal_argument(parser, scenario: str, goal: str, allow_all: bool = True):
+    """`check_goal` for a command line: an unknown --goal is the parser's usage error."""
+    try:
+        check_goal(scenario, goal, allow_all)
+    except ValueError as err:
+        parser.error(f"argument --goal: {err}")
 
 
 def _load_file(scenario: str, goal: str, data_dir: str) -> np.ndarray:
@@ -77,7 +90,7 @@ def load_data(scenario: str, goal: str, data_dir: str = "data") -> dict:
 
     Goal 'all' stacks every goal's file and adds `u_train`, the goal index of each row.
     """
-    _check_scenario_goal(scenario, goal)
+    check_goal(scenario, goal)
     names = goals[scenario] if goal == "all" else [goal]
     parts = [_load_file(scenario, name, data_dir) for name in names]
     data = np.concatenate(parts, axis=0)
@@ -184,3 +197,13 @@ def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
     action = np.einsum("ng,ngk->nk", probabilities, optimal - expected)
     limits = np.array([steering_limit, throttle_limit], dtype=np.float64)
     return np.clip(action, -limits, limits)
+
+
+def progress_bar(label: str, total: int, done: int = 0):
+    """The project's one progress bar (tqdm's), on stderr: `label done/total`, redrawn
+    every PROGRESS_INTERVAL while work ends; the caller adds its figures as a postfix."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, desc=label, file=sys.stderr, mininterval=PROGRESS_INTERVAL,
+                bar_format="{desc} {n_fmt}/{total_fmt} |{bar:24}| {elapsed}<{remaining}{postfix}",
+                dynamic_ncols=True)

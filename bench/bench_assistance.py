@@ -30,9 +30,8 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 
 from carlo.experts import get_expert  # noqa: E402
-from intent_inference import load_policies_or_exit  # noqa: E402
-from shared_autonomy import key_presses, run_shared_autonomy, SCENARIOS  # noqa: E402
-from utils import goals  # noqa: E402
+from assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
+from goal_policies import load_policies_or_exit, plan_episodes  # noqa: E402
 
 VARIANTS = [  # (label, NoisyHumanDriver options)
     ("default: 0.3 s delay, 3 deg tolerance, lapse every 5 s", {}),
@@ -46,24 +45,18 @@ VARIANTS = [  # (label, NoisyHumanDriver options)
 
 
 def run(scenario, driver, policies, episodes, seed, **options):
-    episode_goals = np.random.default_rng(seed).integers(len(goals[scenario]), size=episodes)
-    return run_shared_autonomy(scenario, driver, policies, episode_goals,
-                               np.arange(seed, seed + episodes), np.random.default_rng([seed, 1]),
-                               **options)
+    plan = plan_episodes(scenario, episodes, seed)  # the script's rule
+    return run_shared_autonomy(scenario, driver, policies, plan.goals, plan.seeds,
+                               plan.driver_rng, **options)
 
 
 def outcome_line(label, result) -> str:
     alone, assisted = result.success_rate(False), result.success_rate(True)
     saved = int(np.sum(~result.success[0] & result.success[1]))
     lost = int(np.sum(result.success[0] & ~result.success[1]))
-    final = [np.nanmean(_final(result.lane_error[:, k])) for k in (0, 1)]
+    final = [np.nanmean(final_values(result.lane_error[:, k])) for k in (0, 1)]
     return (f"  {label:<46} alone {alone:.3f}  assisted {assisted:.3f}  change {assisted - alone:+.3f}"
             f"  (saved {saved}, lost {lost}); lane error at the end {final[0]:.2f} -> {final[1]:.2f} m")
-
-
-def _final(per_step):
-    last = np.sum(~np.isnan(per_step), axis=0) - 1
-    return per_step[last, np.arange(per_step.shape[1])]
 
 
 def robot_lines(result) -> list[str]:

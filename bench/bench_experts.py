@@ -12,10 +12,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-import collect_data  # noqa: E402
+from carlo import collection  # noqa: E402
 from utils import goals  # noqa: E402
 
-SPEED_COLUMN = {"intersection": 2, "lanechange": 1, "circularroad": 2}
 
 
 def main():
@@ -29,7 +28,7 @@ def main():
     print(f"expert success over {args.episodes} seeded episodes per goal")
     for scenario, names in goals.items():
         for goal in names:
-            rates = [collect_data.evaluate(scenario, goal, args.episodes, seed) for seed in args.seeds]
+            rates = [collection.evaluate(scenario, goal, args.episodes, seed) for seed in args.seeds]
             print(f"  {scenario:13s} {goal:9s} " + "  ".join(
                 f"seeds {s}..{s + args.episodes - 1}: {r:.3f}" for s, r in zip(args.seeds, rates)))
 
@@ -37,10 +36,10 @@ def main():
     started = time.perf_counter()
     for scenario, names in goals.items():
         for goal in names:
-            data, info = collect_data.collect(scenario, goal, verbose=False)
+            data, info = collection.collect(scenario, goal, verbose=False)
             path = os.path.join(args.data, f"{scenario}_{goal}.npy")
             same = os.path.exists(path) and np.array_equal(np.load(path), data)
-            speed = data[:, SPEED_COLUMN[scenario]]
+            speed = data[:, collection.SCENARIOS[scenario].column("speed")]
             print(f"  {scenario}_{goal}: {len(data)} rows, episodes {info['lengths'].min()}-"
                   f"{info['lengths'].max()} steps, speed {speed.min():.1f}-{speed.max():.1f} m/s "
                   f"(95% below {np.percentile(speed, 95):.1f}), dropped {info['dropped']}, "

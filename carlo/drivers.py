@@ -29,10 +29,11 @@ from .agents import CAR_FRICTION
 from .experts import BANG_STEERING, HALF_WHEELBASE, _wrap, get_expert
 from .scenarios import SCENARIOS
 from .scenarios.base import DT, KEYBOARD_THROTTLE_LIMIT, LANE_MARKER_WIDTH, LANE_WIDTH
-from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X
+from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X, IntersectionScenario
 
-# Where the heading sits in each scenario's observation; the noisy human drives these.
-HEADING_INDEX = {"lanechange": 2, "circularroad": 3}
+# The scenarios where a human only steers (the scripted driver gives the throttle, as in
+# the course): the noisy human drives these, and shared autonomy assists in them.
+STEERING_ONLY_SCENARIOS = ("lanechange", "circularroad")
 
 # The simulated keyboard human. Each value describes people, not the task:
 KEY_STEERING = BANG_STEERING  # an arrow key gives the keyboard limit, +-0.15 (spec section 3)
@@ -110,8 +111,8 @@ class NoisyHumanDriver:
                  reaction_delay: float = REACTION_DELAY, heading_tolerance: float = HEADING_TOLERANCE,
                  lapse_interval: float = LAPSE_INTERVAL, lapse_duration=LAPSE_DURATION,
                  key_steering: float = KEY_STEERING):
-        if scenario not in HEADING_INDEX:
-            raise ValueError(f"the noisy human driver steers in {' and '.join(HEADING_INDEX)} "
+        if scenario not in STEERING_ONLY_SCENARIOS:
+            raise ValueError(f"the noisy human driver steers in {' and '.join(STEERING_ONLY_SCENARIOS)} "
                              f"(where a human only steers), not in {scenario!r}")
         if not (reaction_delay >= 0 and heading_tolerance >= 0 and lapse_interval > 0
                 and 0 <= lapse_duration[0] <= lapse_duration[1]):
@@ -122,7 +123,7 @@ class NoisyHumanDriver:
         self.goals = np.asarray(goals, dtype=np.int64)
         self.rng = rng
         self.expert = get_expert(scenario)
-        self.heading_index = HEADING_INDEX[scenario]
+        self.heading_index = SCENARIOS[scenario].column("heading")
         self.delay_steps = int(round(reaction_delay / DT))
         self.heading_tolerance = heading_tolerance
         self.lapse_probability = DT / lapse_interval
@@ -353,7 +354,9 @@ class IntersectionKeyboardHuman:
         n = len(obs)
         self._seen.append(obs)
         seen = self._seen_obs()
-        x, y_rel, speed, heading = seen[:, 0], seen[:, 1] - seen[:, 4], seen[:, 2], seen[:, 3]
+        x, y, speed, heading, intersection_y = IntersectionScenario.entries(
+            seen, "x", "y", "speed", "heading", "intersection_y")
+        y_rel = y - intersection_y
         rng = self.rng
         # Draws for every row each step, in a fixed order: a seeded run repeats exactly.
         lapse_start = rng.random(n) < DT / HUMAN_LAPSE_INTERVAL

@@ -24,10 +24,11 @@ import numpy as np
 
 from .agents import CAR_FRICTION, CAR_SIZE
 from .scenarios.base import DT, MAP_HEIGHT, MAP_WIDTH, STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
-from .scenarios.circularroad import LANE_RADII
-from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X
+from .scenarios.circularroad import LANE_RADII, CircularroadScenario
+from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X, IntersectionScenario
 from .scenarios.lanechange import LEFT_LANE_X as LANECHANGE_LEFT_X
 from .scenarios.lanechange import RIGHT_LANE_X as LANECHANGE_RIGHT_X
+from .scenarios.lanechange import LanechangeScenario
 
 TWO_PI = 2.0 * np.pi
 HALF_WHEELBASE = max(CAR_SIZE.x, CAR_SIZE.y) / 2.0  # lr = lf of the bicycle model
@@ -109,7 +110,7 @@ def lanechange_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
     """
     obs = _as_batch(obs, 3)
     goal = _goal_array(goal, len(obs), 2, "lanechange")
-    x, speed, heading = obs[:, 0], obs[:, 1], obs[:, 2]
+    x, speed, heading = LanechangeScenario.entries(obs, "x", "speed", "heading")
     z = _normal(rng, len(obs), noise)
     lane_x = np.asarray(LANECHANGE_LANE_X)[goal]
     heading_to_aim = np.mod(np.arctan2(AIM_AHEAD_PER_SPEED * speed, lane_x - x), TWO_PI)
@@ -135,7 +136,7 @@ def circularroad_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
     """
     obs = _as_batch(obs, 4)
     goal = _goal_array(goal, len(obs), 2, "circularroad")
-    r, angle, speed, heading = obs.T
+    r, angle, speed, heading = CircularroadScenario.entries(obs, "r", "angle", "speed", "heading")
     z = _normal(rng, len(obs), noise)
     centre_radius = r + CAR_SIZE.y / 2
     x, y = centre_radius * np.cos(angle), centre_radius * np.sin(angle)  # about the ring centre
@@ -306,8 +307,9 @@ def intersection_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
     for g, path in enumerate(INTERSECTION_PATHS):
         rows = np.flatnonzero(goal == g)
         if len(rows):
-            o = obs[rows]
-            actions[rows] = track_path(path, o[:, 0], o[:, 1] - o[:, 4], o[:, 2], o[:, 3])
+            x, y, speed, heading, intersection_y = IntersectionScenario.entries(
+                obs[rows], "x", "y", "speed", "heading", "intersection_y")
+            actions[rows] = track_path(path, x, y - intersection_y, speed, heading)
     actions[:, 0] += INTERSECTION_STEERING_NOISE * z[:, 0]
     actions[:, 1] += INTERSECTION_THROTTLE_NOISE * z[:, 1]
     return np.stack([np.clip(actions[:, 0], -STEERING_LIMIT, STEERING_LIMIT),

@@ -4,6 +4,8 @@ from __future__ import annotations
 import os
 import tempfile
 
+import numpy as np
+
 
 def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
     """Call write(temporary path) in `path`'s folder, then rename the result onto `path`.
@@ -26,3 +28,15 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
         if os.path.exists(temporary):
             os.remove(temporary)
     return path
+
+
+def save_figure(figure, path: str, dpi: int = 100) -> str:
+    """Save a matplotlib figure as a PNG at `path`, atomically. Returns `path`."""
+    return write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=dpi),
+                            ".png")
+
+
+def save_array(path: str, array) -> str:
+    """np.save to a temporary file beside `path`, then a rename: a reader sees the old
+    array or the new one, never half of one. Returns `path`."""
+    return write_atomically(path, lambda temporary: np.save(temporary, array), ".npy")

@@ -3,52 +3,13 @@
 `KeyboardController` gives steering and throttle as the course's controller did: a held
 arrow sets its control to the limit, releasing it sets that control back to 0.
 `GoalController` lets the arrows choose a goal (CoIL's high-level command). Both work on
-any matplotlib Figure, so tests can drive them with synthesized KeyEvents.
+any matplotlib Figure, so tests can drive them with synthesized KeyEvents. The window
+and its key bindings come from carlo.rendering, which knows nothing of the controllers.
 """
 from __future__ import annotations
 
+from .rendering import WorldRenderer, base_key, reserve_keys_for_driving
 from .scenarios.base import KEYBOARD_THROTTLE_LIMIT
-
-ARROW_KEYS = ("left", "right", "up", "down")
-# matplotlib's own key bindings that still act on a driving window: closing it and
-# full screen. The others (log scales, grids, pan/zoom, and the arrows' back/forward)
-# would change or move the map.
-KEPT_DEFAULT_KEYMAPS = ("keymap.quit", "keymap.quit_all", "keymap.fullscreen")
-
-
-def _base_key(key: str | None) -> str | None:
-    """'shift+up' -> 'up': the key without its modifiers."""
-    if not key:
-        return key
-    return key.rsplit("+", 1)[-1] if len(key) > 1 else key
-
-
-def reserve_keys_for_driving(figure):
-    """Keep matplotlib's default key bindings on `figure` from acting on the arrows (or
-    any key other than quit and full screen), so that arrows drive instead of panning.
-
-    Works per figure (the global rcParams keymaps are left alone); safe to call twice.
-    """
-    if getattr(figure, "_carlo_keys_reserved", False):
-        return
-    figure._carlo_keys_reserved = True
-    canvas = figure.canvas
-    manager = getattr(canvas, "manager", None)
-    handler_id = getattr(manager, "key_press_handler_id", None)
-    if handler_id is None:  # a bare canvas (Agg) has no default bindings
-        return
-    from matplotlib import backend_bases, rcParams
-
-    canvas.mpl_disconnect(handler_id)
-
-    def handle_view_keys(event):
-        if event.key is None or _base_key(event.key) in ARROW_KEYS:
-            return
-        kept = {key for name in KEPT_DEFAULT_KEYMAPS for key in rcParams.get(name, [])}
-        if event.key in kept:
-            backend_bases.key_press_handler(event)
-
-    manager.key_press_handler_id = canvas.mpl_connect("key_press_event", handle_view_keys)
 
 
 class _FigureKeys:
@@ -64,10 +25,10 @@ class _FigureKeys:
                              canvas.mpl_connect("close_event", self._on_close)]
 
     def _on_press(self, event):
-        self.key_pressed(_base_key(event.key))
+        self.key_pressed(base_key(event.key))
 
     def _on_release(self, event):
-        self.key_released(_base_key(event.key))
+        self.key_released(base_key(event.key))
 
     def _on_close(self, event):
         self.closed = True
@@ -155,7 +116,5 @@ def open_driving_window(env, title: str, fps: float):
     """A window on `env`'s world (reset it first) driven by the arrow keys at the
     scenario's keyboard limits: (renderer, KeyboardController). Raises
     `carlo.rendering.NoDisplayError` where no window can be opened."""
-    from .rendering import WorldRenderer
-
     renderer = WorldRenderer(env.world, mode="human", fps=fps, title=title)
     return renderer, KeyboardController(renderer.figure, env.keyboard_steering_limit)

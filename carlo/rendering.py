@@ -6,6 +6,11 @@ metre with y up. Static entities (paintings, buildings) are drawn once into a ca
 background; each frame only restores it and draws the moving entities and the text, so
 a frame costs a few milliseconds.
 
+A window keeps only matplotlib's quit and full-screen keys, so that the arrows can drive
+(carlo.keyboard listens to them). However the window goes (q, its close button, or
+another X client destroying it), the renderer turns `closed` and the program goes on
+and exits cleanly.
+
 matplotlib is imported inside the functions, so `import carlo` stays light; frames and
 animations use the Agg canvas directly and never touch pyplot or a GUI toolkit.
 """
@@ -41,6 +46,13 @@ BACKGROUND_COLOR = "gray80"
 TEXT_COLOR = "ghost white"
 TEXT_BOX = dict(boxstyle="round,pad=0.3", facecolor="black", alpha=0.55, linewidth=0)
 TEXT_FONT_SIZE = 11
+
+
+ARROW_KEYS = ("left", "right", "up", "down")
+# matplotlib's own key bindings that still act on a driving window: closing it and
+# full screen. The others (log scales, grids, pan/zoom, and the arrows' back/forward)
+# would change or move the map.
+KEPT_DEFAULT_KEYMAPS = ("keymap.quit", "keymap.quit_all", "keymap.fullscreen")
 
 
 class NoDisplayError(RuntimeError):
@@ -121,6 +133,41 @@ def display_available() -> bool:
     return True
 
 
+def base_key(key: str | None) -> str | None:
+    """'shift+up' -> 'up': the key without its modifiers."""
+    if not key:
+        return key
+    return key.rsplit("+", 1)[-1] if len(key) > 1 else key
+
+
+def reserve_keys_for_driving(figure):
+    """Keep matplotlib's default key bindings on `figure` from acting on the arrows (or
+    any key other than quit and full screen), so that arrows drive instead of panning.
+
+    Works per figure (the global rcParams keymaps are left alone); safe to call twice.
+    """
+    if getattr(figure, "_carlo_keys_reserved", False):
+        return
+    figure._carlo_keys_reserved = True
+    canvas = figure.canvas
+    manager = getattr(canvas, "manager", None)
+    handler_id = getattr(manager, "key_press_handler_id", None)
+    if handler_id is None:  # a bare canvas (Agg) has no default bindings
+        return
+    from matplotlib import backend_bases, rcParams
+
+    canvas.mpl_disconnect(handler_id)
+
+    def handle_view_keys(event):
+        if event.key is None or base_key(event.key) in ARROW_KEYS:
+            return
+        kept = {key for name in KEPT_DEFAULT_KEYMAPS for key in rcParams.get(name, [])}
+        if event.key in kept:
+            backend_bases.key_press_handler(event)
+
+    manager.key_press_handler_id = canvas.mpl_connect("key_press_event", handle_view_keys)
+
+
 def _open_window_figure(width_px: int, height_px: int, title: str):
     """A pyplot figure in a GUI window, or NoDisplayError with a one-line reason."""
     if not display_available():
@@ -143,7 +190,37 @@ def _open_window_figure(width_px: int, height_px: int, title: str):
                              + NO_DISPLAY_MESSAGE) from None
     if figure.canvas.manager is not None:
         figure.canvas.manager.set_window_title(title)
+        _survive_destruction_from_outside(figure.canvas.manager)
     return figure
+
+
+def _survive_destruction_from_outside(manager):
+    """Let a Tk window be destroyed by another X client (`xdotool windowclose`, a window
+    manager's kill) without Xlib ending the process.
+
+    Tk answers the Unmap that comes first by unmapping its inner window, which the server
+    has already destroyed with its frame. The BadWindow error comes back asynchronously;
+    read after Tk has forgotten the window (at the Destroy that follows), Tk hands it to
+    Xlib's default handler, which exits with status 1. A round trip to the server at the
+    Unmap (`winfo pointerxy`) takes the error in while Tk still knows the window, and Tk
+    ignores it."""
+    window = getattr(manager, "window", None)
+    if type(window).__module__ == "tkinter":  # a tk.Tk: TkAgg's own window
+        window.bind("<Unmap>", "+catch {winfo pointerxy .}")  # "+": keep other bindings
+
+
+def _forget_destroyed_window(figure):
+    """Take `figure` out of pyplot's open figures if its window went without pyplot.
+
+    Closing through pyplot (q, the title bar's button, plt.close) unregisters the figure
+    before its window goes. A window destroyed from outside leaves it registered, and
+    pyplot's exit hook then destroys it again: Tk, its application gone, prints a
+    `TclError: can't invoke "destroy" command` traceback."""
+    from matplotlib._pylab_helpers import Gcf  # pyplot's own registry; no public way
+
+    manager = figure.canvas.manager
+    if manager is not None and Gcf.figs.get(manager.num) is manager:
+        del Gcf.figs[manager.num]
 
 
 class WorldRenderer:
@@ -170,8 +247,6 @@ class WorldRenderer:
         width_px, height_px = self._pixel_size(world)
         if mode == "human":
             self.figure = _open_window_figure(width_px, height_px, title)
-            from .keyboard import reserve_keys_for_driving
-
             reserve_keys_for_driving(self.figure)
             self.figure.canvas.mpl_connect("close_event", self._on_close)
         else:
@@ -321,6 +396,7 @@ class WorldRenderer:
 
     def _on_close(self, event):
         self.closed = True
+        _forget_destroyed_window(self.figure)
 
     def close(self):
         """Close the window (if any) and free the figure. Safe to call twice."""

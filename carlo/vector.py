@@ -21,7 +21,9 @@ from .scenarios import SCENARIOS
 
 
 class CarloVectorEnv(VectorEnv):
-    """N episodes of one scenario and goal. `scenario` is a name or a scenario class."""
+    """N episodes of one scenario. `scenario` is a name or a scenario class; `goal` is one
+    goal (a name or an index) for every episode, or a sequence of num_envs goals, one per
+    row: row i then ends and is scored as a scalar env of goal[i] would be."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -38,10 +40,10 @@ class CarloVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be at least 1, got {num_envs}")
         self.scenario = scenario
         self.num_envs = int(num_envs)
-        self.goal = parse_goal(goal, scenario.goals, scenario.name)
+        self.goal = self._parse_goals(goal, scenario)
         self.goals = scenario.goals
         self.dt = DT
-        self.single_action_space = scenario(goal=self.goal).action_space
+        self.single_action_space = scenario().action_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.T = T  # also sets the observation spaces, whose bounds depend on T
         self.render_mode = None
@@ -60,6 +62,17 @@ class CarloVectorEnv(VectorEnv):
         self._T = parse_time_limit(value)
         self.single_observation_space = self.scenario.observation_space_for(self._T)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+
+    def _parse_goals(self, goal, scenario):
+        """One goal index for every row, or (a sequence of num_envs goals) an index array."""
+        if isinstance(goal, (str, int, np.integer)):
+            return parse_goal(goal, scenario.goals, scenario.name)
+        per_row = np.array([parse_goal(g.item() if isinstance(g, np.generic) else g,
+                                       scenario.goals, scenario.name) for g in goal], dtype=np.int64)
+        if len(per_row) != self.num_envs:
+            raise ValueError(f"got {len(per_row)} goals for {self.num_envs} envs: give one goal, "
+                             "or one per env")
+        return per_row
 
     def _seeds(self, seed) -> list:
         if seed is None:
@@ -110,6 +123,11 @@ class CarloVectorEnv(VectorEnv):
     def t(self) -> np.ndarray:
         """Each sub-env's clock."""
         return self.state.t
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(N, 3): each car's x, y and heading now."""
+        return np.stack([self.state.x, self.state.y, self.state.heading], axis=1)
 
 
 def _fixed(scenario_class):

@@ -2,9 +2,17 @@
 import os
 import shutil
 import subprocess
+import sys
 import time
 
+import numpy as np
 import pytest
+
+import carlo
+from utils import goals, obs_sizes
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SHIPPED_POLICIES = os.path.join(ROOT, "policies")
 
 
 def _window_tools_missing() -> str | None:
@@ -83,3 +91,61 @@ def hold_key_until_exit(display, proc, window: str, key: str, focus_timeout: flo
             proc.wait()
         subprocess.run(["xdotool", "keyup", key], env={**os.environ, "DISPLAY": display},
                        capture_output=True, timeout=20)
+
+
+# ---- running the scripts, and goal policies for them -----------------------------------
+def run_script(*args, env=None, timeout=300):
+    """Run a script of the repository (its path relative to the root, then its arguments)."""
+    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
+                          env=env, timeout=timeout)
+
+
+def shipped(scenario: str, policy_dir: str = SHIPPED_POLICIES) -> bool:
+    return all(os.path.exists(os.path.join(policy_dir, f"{scenario}_{g}_ILDIST.keras"))
+               for g in goals[scenario])
+
+
+def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert",
+                          episodes: int = 30, epochs: int = 25):
+    """Small ILDIST networks fitted briefly to a simulated driver's episodes, saved where
+    training.policy_path puts them: for the tests, where no trained policies ship."""
+    import keras
+    from keras import ops
+
+    import training
+    from carlo.drivers import make_driver
+
+    keras.utils.set_random_seed(0)
+    for g, name in enumerate(goals[scenario]):
+        env = carlo.CarloVectorEnv(scenario, num_envs=episodes, goal=g)
+        obs, _ = env.reset(seed=500 + 100 * g)
+        drive = make_driver(driver, scenario, np.full(episodes, g), np.random.default_rng(g))
+        running, x, y = np.ones(episodes, dtype=bool), [], []
+        while running.any():
+            actions = drive.act(obs)
+            x.append(obs[running]), y.append(actions[running])
+            obs, _, terminated, truncated, _ = env.step(actions)
+            running &= ~(terminated | truncated)
+        x, y = np.concatenate(x).astype("float32"), np.concatenate(y).astype("float32")
+        inputs = keras.Input((obs_sizes[scenario],))
+        normalize = keras.layers.Normalization()
+        normalize.adapt(x)
+        hidden = keras.layers.Dense(32, activation="tanh")(normalize(inputs))
+        mean = keras.layers.Dense(2)(hidden)
+        raw = keras.layers.Dense(3)(hidden)
+        l11, l21, l22 = ops.softplus(raw[:, :1]) + 1e-2, raw[:, 1:2], ops.softplus(raw[:, 2:]) + 1e-2
+        s12 = l11 * l21
+        model = keras.Model(inputs, ops.concatenate(
+            [mean, l11 * l11, s12, s12, l21 * l21 + l22 * l22], axis=1))
+
+        def nll(target, output):
+            s11, s12, s22 = output[:, 2], output[:, 3], output[:, 5]
+            det = s11 * s22 - s12 * s12
+            d1, d2 = target[:, 0] - output[:, 0], target[:, 1] - output[:, 1]
+            return ops.mean(0.5 * (s22 * d1 * d1 - 2 * s12 * d1 * d2 + s11 * d2 * d2) / det
+                            + 0.5 * ops.log(det))
+
+        model.compile(optimizer=keras.optimizers.Adam(3e-3), loss=nll)
+        model.fit(x, y, batch_size=512, epochs=epochs, verbose=0, shuffle=False)
+        os.makedirs(policy_dir, exist_ok=True)
+        model.save(training.policy_path(policy_dir, scenario, name, "ILDIST"))

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-import collect_data
+from carlo import collection
 from carlo.experts import lanechange_expert
 from utils import goals, obs_sizes
 
@@ -104,9 +104,9 @@ def test_failed_episodes_are_dropped_and_replaced(monkeypatch):
             actions[obs[:, 0] < 40.0] = [0.5, 1.5]
             return actions
 
-    monkeypatch.setattr(collect_data, "make_driver",
+    monkeypatch.setattr(collection, "make_driver",
                         lambda name, scenario, goals, rng: CrashingExpert(goals, rng))
-    data, info = collect_data.collect("lanechange", "right", episodes=10, seed=0, verbose=False)
+    data, info = collection.collect("lanechange", "right", episodes=10, seed=0, verbose=False)
     assert info["dropped"] > 0
     assert info["seeds_tried"] == 10 + info["dropped"]
     assert len(info["lengths"]) == 10 and info["lengths"].sum() == len(data)

@@ -1,21 +1,15 @@
 """Intent inference: the posterior of utils.goal_posterior and intent_inference.py headless."""
 import os
 import re
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-import carlo
-from carlo.experts import get_expert
 import intent
 import intent_inference
-from intent_inference import GoalBatchEnv
-from utils import gaussian_log_density, goal_posterior, goals, obs_sizes, split_drives
+from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_script, shipped
+from utils import gaussian_log_density, goal_posterior, goals, split_drives
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SHIPPED_POLICIES = os.path.join(ROOT, "policies")
 SHIPPED_DATA = os.path.join(ROOT, "data")
 
 
@@ -93,74 +87,7 @@ def test_posterior_rejects_a_covariance_that_is_not_positive_definite():
         goal_posterior(np.array([[np.nan, 0.0]]), means, np.tile(np.eye(2), (1, 2, 1, 1)))
 
 
-# ---- episodes with goals of their own ----------------------------------------------------
-def test_goal_batch_env_retraces_scalar_envs():
-    """Episodes grouped by goal still run exactly the scalar env of their goal and seed."""
-    episode_goals, seeds = np.array([2, 0, 1, 0]), np.array([5, 6, 7, 8])
-    expert = get_expert("intersection")
-    batch = GoalBatchEnv("intersection", episode_goals, seeds)
-    obs = batch.reset()
-    scalar = [carlo.IntersectionScenario(int(g)) for g in episode_goals]
-    scalar_obs = np.array([env.reset(seed=int(s))[0] for env, s in zip(scalar, seeds)])
-    for _ in range(60):
-        np.testing.assert_allclose(obs, scalar_obs, atol=1e-9)
-        actions = expert(obs, episode_goals, noise=False)
-        obs, terminated, truncated, info = batch.step(actions)
-        scalar_obs = np.array([env.step(a)[0] for env, a in zip(scalar, actions)])
-
-
 # ---- the script, headless ----------------------------------------------------------------
-def shipped(scenario: str, policy_dir: str = SHIPPED_POLICIES) -> bool:
-    return all(os.path.exists(os.path.join(policy_dir, f"{scenario}_{g}_ILDIST.keras"))
-               for g in goals[scenario])
-
-
-def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert",
-                          episodes: int = 30, epochs: int = 25):
-    """Small ILDIST networks fitted briefly to a simulated driver's episodes, saved where
-    training.policy_path puts them: for the tests, where no trained policies ship."""
-    import keras
-    from keras import ops
-
-    import training
-    from carlo.drivers import make_driver
-
-    keras.utils.set_random_seed(0)
-    for g, name in enumerate(goals[scenario]):
-        env = carlo.CarloVectorEnv(scenario, num_envs=episodes, goal=g)
-        obs, _ = env.reset(seed=500 + 100 * g)
-        drive = make_driver(driver, scenario, np.full(episodes, g), np.random.default_rng(g))
-        running, x, y = np.ones(episodes, dtype=bool), [], []
-        while running.any():
-            actions = drive.act(obs)
-            x.append(obs[running]), y.append(actions[running])
-            obs, _, terminated, truncated, _ = env.step(actions)
-            running &= ~(terminated | truncated)
-        x, y = np.concatenate(x).astype("float32"), np.concatenate(y).astype("float32")
-        inputs = keras.Input((obs_sizes[scenario],))
-        normalize = keras.layers.Normalization()
-        normalize.adapt(x)
-        hidden = keras.layers.Dense(32, activation="tanh")(normalize(inputs))
-        mean = keras.layers.Dense(2)(hidden)
-        raw = keras.layers.Dense(3)(hidden)
-        l11, l21, l22 = ops.softplus(raw[:, :1]) + 1e-2, raw[:, 1:2], ops.softplus(raw[:, 2:]) + 1e-2
-        s12 = l11 * l21
-        model = keras.Model(inputs, ops.concatenate(
-            [mean, l11 * l11, s12, s12, l21 * l21 + l22 * l22], axis=1))
-
-        def nll(target, output):
-            s11, s12, s22 = output[:, 2], output[:, 3], output[:, 5]
-            det = s11 * s22 - s12 * s12
-            d1, d2 = target[:, 0] - output[:, 0], target[:, 1] - output[:, 1]
-            return ops.mean(0.5 * (s22 * d1 * d1 - 2 * s12 * d1 * d2 + s11 * d2 * d2) / det
-                            + 0.5 * ops.log(det))
-
-        model.compile(optimizer=keras.optimizers.Adam(3e-3), loss=nll)
-        model.fit(x, y, batch_size=512, epochs=epochs, verbose=0, shuffle=False)
-        os.makedirs(policy_dir, exist_ok=True)
-        model.save(training.policy_path(policy_dir, scenario, name, "ILDIST"))
-
-
 @pytest.fixture(scope="session")
 def lanechange_policies(tmp_path_factory):
     """The shipped lanechange ILDIST policies, or stand-ins trained for the test."""
@@ -169,11 +96,6 @@ def lanechange_policies(tmp_path_factory):
     policy_dir = str(tmp_path_factory.mktemp("policies"))
     make_standin_policies(policy_dir, "lanechange")
     return policy_dir, False
-
-
-def run_script(*args, env=None, timeout=300):
-    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
-                          env=env, timeout=timeout)
 
 
 def test_headless_intent_inference_prints_a_confusion_table_and_repeats(lanechange_policies, tmp_path):
@@ -359,7 +281,7 @@ def test_recorded_drives_go_through_the_policies_in_one_batch():
     true_goals = np.array([0, 1, 2, 1, 0])
     for rule in intent.RULES:
         policies = LinearPolicies()
-        result = intent_inference.infer_demonstrations("intersection", policies, data, drive_index,
+        result = intent.infer_demonstrations("intersection", policies, data, drive_index,
                                                        true_goals, {"x": 5}, rule)
         assert policies.calls == 1
         for i, rows in enumerate(drives):
@@ -384,7 +306,7 @@ def test_simulated_episodes_score_by_either_rule():
     results = {}
     for rule in intent.RULES:
         driver = make_driver("expert", "intersection", episode_goals, np.random.default_rng(1))
-        results[rule] = intent_inference.run_intent_inference(
+        results[rule] = intent.run_intent_inference(
             "intersection", driver, LinearPolicies(), episode_goals, seeds, rule)
     posterior, loglik = results["posterior"], results["loglik"]
     np.testing.assert_array_equal(posterior.log_likelihoods, loglik.log_likelihoods)
@@ -395,7 +317,7 @@ def test_simulated_episodes_score_by_either_rule():
     for result in results.values():
         assert result.predictions.tolist() == np.argmax(result.scores, axis=1).tolist()
         assert result.knowing_positions().shape == (4,)
-    texts = intent_inference.episode_texts(loglik, 0)
+    texts = intent.episode_texts(loglik, 0)
     assert len(texts) == loglik.steps[0] + 1
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import collect_data
+from carlo import collection
 import evaluation
 import report
 from carlo.experts import get_expert
@@ -41,7 +41,7 @@ def recorded_expert_episodes(scenario, goal, episodes, seed):
 
 @pytest.mark.parametrize("scenario", list(goals))
 def test_split_episodes_finds_each_episode_of_a_demonstration_file(scenario):
-    data, info = collect_data.collect(scenario, goals[scenario][-1], episodes=6, seed=3, verbose=False)
+    data, info = collection.collect(scenario, goals[scenario][-1], episodes=6, seed=3, verbose=False)
     episodes = report.split_episodes(data, scenario)
     assert [len(e) for e in episodes] == info["lengths"].tolist()
     np.testing.assert_array_equal(np.concatenate(episodes), data)
@@ -50,7 +50,7 @@ def test_split_episodes_finds_each_episode_of_a_demonstration_file(scenario):
 def test_split_episodes_reads_the_keyboard_humans_files():
     """The keyboard human's recorded keys may pass the action limits (the car clips them);
     the split must predict the next row from the clipped action."""
-    data, info = collect_data.collect("intersection", "right", episodes=8, seed=2, verbose=False,
+    data, info = collection.collect("intersection", "right", episodes=8, seed=2, verbose=False,
                                       driver="human")
     n_obs = report.obs_sizes["intersection"]
     assert np.abs(data[:, n_obs + 1]).max() > THROTTLE_MAX  # the noise passes the limit
@@ -86,7 +86,7 @@ def test_expert_rates_are_collect_data_evaluate_rates():
 
     results = report.evaluate_experts(Args, progress=lambda message: None)
     for (scenario, goal), result in results.items():
-        expected = collect_data.evaluate(scenario, goal, 12, seed=5, driver="expert")
+        expected = collection.evaluate(scenario, goal, 12, seed=5, driver="expert")
         assert result.success_rate == expected, (scenario, goal)
 
 
@@ -97,7 +97,7 @@ def test_keyboard_human_rates_are_collect_data_evaluate_rates():
     results = report.evaluate_humans(Args, progress=lambda message: None)
     assert set(results) == {(s, g) for s in goals for g in goals[s]}
     for (scenario, goal), result in results.items():
-        expected = collect_data.evaluate(scenario, goal, 12, seed=5, driver="human")
+        expected = collection.evaluate(scenario, goal, 12, seed=5, driver="human")
         assert result.success_rate == expected, (scenario, goal)
     sentence = report.human_sentence(results)
     assert sentence.startswith("People fail sometimes") and "(straight)" in sentence
@@ -228,12 +228,12 @@ def standin_data(tmp_path_factory):
     for scenario in goals:
         for goal in goals[scenario]:
             driver = "human" if scenario == "intersection" else "expert"
-            data, _ = collect_data.collect(scenario, goal, DEMONSTRATIONS_PER_FILE, seed=0,
+            data, _ = collection.collect(scenario, goal, DEMONSTRATIONS_PER_FILE, seed=0,
                                            verbose=False, driver=driver)
             np.save(folder / f"{scenario}_{goal}.npy", data)
     (folder / "expert").mkdir()
     for goal in goals["intersection"]:
-        data, _ = collect_data.collect("intersection", goal, DEMONSTRATIONS_PER_FILE, seed=0,
+        data, _ = collection.collect("intersection", goal, DEMONSTRATIONS_PER_FILE, seed=0,
                                        verbose=False, driver="expert")
         np.save(folder / "expert" / f"intersection_{goal}.npy", data)
     return folder
@@ -326,7 +326,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     humans = markdown.split("The simulated keyboard human (`carlo.drivers`")[1]
     for scenario in goals:
         for goal in goals[scenario]:
-            rate = collect_data.evaluate(scenario, goal, 6, seed=0, driver="human")
+            rate = collection.evaluate(scenario, goal, 6, seed=0, driver="human")
             assert row_of(humans, scenario, goal)[:3] == [f"{rate:.3f}", *report.rate_cells(round(rate * 6), 6)[1:], "6"]
     assert "People fail sometimes: in the intersection the keyboard human reaches its goal in" in humans
 

@@ -8,8 +8,8 @@ import pytest
 
 from carlo.drivers import CommonRandomNumbers, NoisyHumanDriver, make_driver
 from carlo.experts import lanechange_expert
-from shared_autonomy import POSTERIOR_WINDOW, Assistant
-from test_intent import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
+from assistance import POSTERIOR_WINDOW, Assistant
+from conftest import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
 from utils import goals, load_data, robot_action
 
 

@@ -6,6 +6,7 @@ tests through module-scoped fixtures: about a dozen runs in all.
 """
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -246,11 +247,15 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
          "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
         cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
     try:
-        seen = []
-        while not any("epoch 1/" in line for line in seen):  # the progress bar: training is under way
-            seen.append(process.stderr.readline())
-            assert seen[-1] and len(seen) < 100, "".join(seen)
-        time.sleep(0.5)
+        seen = ""
+        while "epoch 1/" not in seen:  # the progress bar (redrawn with \r): training is under way
+            seen += process.stderr.read(1)
+            assert process.poll() is None and len(seen) < 20000, seen
+        watched_from = time.monotonic()
+        while time.monotonic() - watched_from < 1.5:  # the bar moves at least twice a second
+            seen += process.stderr.read(1)
+        redraws = len(re.findall(r"epoch (\d+)/", seen.split("epoch 1/", 1)[1]))
+        assert redraws >= 3, seen
         process.send_signal(stop)
         rest = process.communicate(timeout=60)[1]
     finally:
@@ -341,16 +346,16 @@ def test_tensorflow_gaussian_nll_matches_numpy_reference():
 
 def test_numpy_log_density_matches_reference_and_broadcasts():
     y, mean, cov = random_gaussians(200, seed=3)
-    np.testing.assert_allclose(training.gaussian_log_density(y, mean, cov),
+    np.testing.assert_allclose(utils.gaussian_log_density(y, mean, cov),
                                reference_log_density(y, mean, cov), rtol=1e-10)
-    flat = training.gaussian_log_density(y, mean, cov.reshape(-1, 4))  # as the network outputs it
+    flat = utils.gaussian_log_density(y, mean, cov.reshape(-1, 4))  # as the network outputs it
     np.testing.assert_allclose(flat, reference_log_density(y, mean, cov), rtol=1e-10)
-    goals = training.gaussian_log_density(y[:50, None, :], mean[:150].reshape(50, 3, 2),
+    goals = utils.gaussian_log_density(y[:50, None, :], mean[:150].reshape(50, 3, 2),
                                           cov[:150].reshape(50, 3, 2, 2))
     assert goals.shape == (50, 3)
     np.testing.assert_allclose(goals[:, 1], reference_log_density(y[:50], mean[1:150:3], cov[1:150:3]),
                                rtol=1e-10)
-    standard = training.gaussian_log_density([0.0, 0.0], [0.0, 0.0], np.eye(2))
+    standard = utils.gaussian_log_density([0.0, 0.0], [0.0, 0.0], np.eye(2))
     assert standard == pytest.approx(-np.log(2 * np.pi))
 
 

@@ -115,3 +115,42 @@ def test_vector_actions_are_validated_and_clipped():
     np.testing.assert_array_equal(vec.step(big)[0], clipped.step(np.clip(big, [-0.5, -2], [0.5, 1.5]))[0])
     with pytest.raises(RuntimeError, match="reset"):
         carlo.CarloVectorEnv("intersection", num_envs=2).step(np.zeros((2, 2)))
+
+
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+def test_a_goal_per_row_ends_and_scores_each_episode_as_its_scalar_env(scenario):
+    """CarloVectorEnv(goal=[...]) (Problem 4's episodes, each with its own goal): row i
+    runs, ends and is scored exactly as a scalar env of goal[i] seeded seeds[i]."""
+    scenario_class = carlo.SCENARIOS[scenario]
+    any_goal = len(scenario_class.goals)
+    episode_goals = np.arange(12) % (any_goal + 1)  # every goal, and "all"
+    seeds = np.arange(12) + 40
+    env = carlo.CarloVectorEnv(scenario, num_envs=12, goal=episode_goals)
+    scalar = [scenario_class(goal=int(g)) for g in episode_goals]
+    obs, _ = env.reset(seed=[int(s) for s in seeds])
+    scalar_obs = [e.reset(seed=int(s))[0] for e, s in zip(scalar, seeds)]
+    running = np.ones(12, dtype=bool)
+    ended = []
+    rng = np.random.default_rng(0)
+    while running.any():
+        np.testing.assert_allclose(obs[running], np.array(scalar_obs)[running], atol=1e-9)
+        scalar_poses = [(e.ego.center.x, e.ego.center.y, e.ego.heading) for e in scalar]
+        np.testing.assert_allclose(env.poses[running], np.array(scalar_poses)[running], atol=1e-9)
+        actions = rng.uniform([-0.3, -1.0], [0.3, 1.5], size=(12, 2))
+        obs, _, terminated, truncated, info = env.step(actions)
+        for i in np.flatnonzero(running):
+            scalar_obs[i], _, term, trunc, scalar_info = scalar[i].step(actions[i])
+            assert (term, trunc) == (terminated[i], truncated[i])
+            assert scalar_info["is_success"] == info["is_success"][i]
+            assert scalar_info["reached_goal"] == info["reached_goal"][i]
+            if term or trunc:
+                ended.append(i)
+        running &= ~(terminated | truncated)
+    assert sorted(ended) == list(range(12))
+
+
+def test_a_goal_per_row_is_checked():
+    with pytest.raises(ValueError, match="got 2 goals for 3 envs"):
+        carlo.CarloVectorEnv("lanechange", num_envs=3, goal=[0, 1])
+    with pytest.raises(ValueError, match="unknown goal 'up'"):
+        carlo.CarloVectorEnv("lanechange", num_envs=2, goal=["left", "up"])

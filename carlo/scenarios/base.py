@@ -238,8 +238,29 @@ class CarloScenario(gym.Env):
 
     name: str = ""
     goals: tuple[str, ...] = ()
+    # The observation's entries by name, in order: every column index elsewhere is
+    # `column(name)`. The angles among them wrap at 2 pi (the networks see (cos, sin)).
+    observation_names: tuple[str, ...] = ()
+    angle_observations: tuple[str, ...] = ()
     observation_size: int = 0
     keyboard_steering_limit: float = STEERING_LIMIT
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.observation_size = len(cls.observation_names)
+
+    @classmethod
+    def column(cls, name: str) -> int:
+        """The index of the observation entry `name` (ValueError naming the valid ones)."""
+        if name not in cls.observation_names:
+            raise ValueError(f"the {cls.name} observation has no {name!r}: its entries are "
+                             f"{', '.join(cls.observation_names)}")
+        return cls.observation_names.index(name)
+
+    @classmethod
+    def entries(cls, obs: np.ndarray, *names: str) -> tuple:
+        """The named columns of a batch of observations (N, d), one (N,) array each."""
+        return tuple(obs[:, cls.column(name)] for name in names)
 
     def __init__(self, goal=0, render_mode: str | None = None, T: float = DEFAULT_T):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -321,17 +342,21 @@ class CarloScenario(gym.Env):
 
     @classmethod
     def goal_progress(cls, state: EgoBatch, goal: int, frame: CarFrame | None = None):
-        """(distance to the active target, index of the target reached or -1) per car."""
+        """(distance to the active target, index of the target reached or -1) per car.
+        `goal`: one index for every car, or an (N,) array of them (a goal per row)."""
         frame = CarFrame(state) if frame is None else frame
         distances = frame.distance("targets")  # (G, N)
-        if goal == len(cls.goals):  # any goal: the nearest target is the active one
-            nearest = np.argmin(distances, axis=0)
-            distance = distances.min(axis=0)
-            reached = np.where(distance < TARGET_RADIUS, nearest, -1)
+        if np.ndim(goal) == 0:
+            if goal == len(cls.goals):  # any goal: the nearest target is the active one
+                active = np.argmin(distances, axis=0)
+                distance = distances.min(axis=0)
+            else:
+                active, distance = goal, distances[goal]
         else:
-            distance = distances[goal]
-            reached = np.where(distance < TARGET_RADIUS, goal, -1)
-        return distance, reached
+            goal = np.asarray(goal)
+            active = np.where(goal == len(cls.goals), np.argmin(distances, axis=0), goal)
+            distance = distances[active, np.arange(distances.shape[1])]
+        return distance, np.where(distance < TARGET_RADIUS, active, -1)
 
     @classmethod
     def success(cls, state, goal, collision, target_reached, truncated, reached, frame=None):
@@ -399,6 +424,12 @@ class CarloScenario(gym.Env):
     @property
     def active_goal(self) -> int:
         return self.goal
+
+    @classmethod
+    def goal_reached(cls, obs: np.ndarray, info: dict) -> int:
+        """The goal a finished episode ended at (what a driver going anywhere chose): the
+        index of the target reached, -1 for none or after a collision."""
+        return -1 if info["collision"] else int(info["reached_goal"])
 
     @property
     def t(self) -> float:

@@ -29,10 +29,21 @@ def ring_distance(state: EgoBatch, frame: CarFrame | None = None) -> np.ndarray:
     return frame.distance("rings")[0]
 
 
-def in_lane(r: np.ndarray, goal: int) -> np.ndarray:
+def lane_distance(r: np.ndarray, goal) -> np.ndarray:
+    """|r - lane radius| to the goal's lane (the nearer lane for goal 'all'); `goal` one
+    index, or an (N,) array of them."""
+    to_lanes = np.abs(np.asarray(r)[..., None] - np.array(LANE_RADII))  # (N, lanes)
+    nearer = to_lanes.min(axis=-1)
+    if np.ndim(goal) == 0:
+        return nearer if goal == len(LANE_RADII) else to_lanes[..., goal]
+    goal = np.asarray(goal)
+    own = np.take_along_axis(to_lanes, np.minimum(goal, len(LANE_RADII) - 1)[:, None], axis=1)[:, 0]
+    return np.where(goal == len(LANE_RADII), nearer, own)
+
+
+def in_lane(r: np.ndarray, goal) -> np.ndarray:
     """Whether r lies in the goal's lane (either lane for goal 'all')."""
-    lanes = LANE_RADII if goal == len(LANE_RADII) else (LANE_RADII[goal],)
-    return np.any([np.abs(r - lane) < IN_LANE_TOLERANCE for lane in lanes], axis=0)
+    return lane_distance(r, goal) < IN_LANE_TOLERANCE
 
 
 class CircularroadScenario(CarloScenario):
@@ -79,7 +90,8 @@ class CircularroadScenario(CarloScenario):
 
     name = "circularroad"
     goals = ("inner", "outer")
-    observation_size = 4
+    observation_names = ("r", "angle", "speed", "heading")
+    angle_observations = ("angle", "heading")
     keyboard_steering_limit = 0.15
 
     @staticmethod
@@ -112,9 +124,16 @@ class CircularroadScenario(CarloScenario):
     @classmethod
     def goal_progress(cls, state: EgoBatch, goal: int, frame: CarFrame | None = None):
         r = ring_distance(state, frame)
-        lanes = np.array(LANE_RADII if goal == len(LANE_RADII) else (LANE_RADII[goal],))
-        distance = np.abs(r[:, None] - lanes[None, :]).min(axis=1)
-        return distance, np.full(r.shape, -1)
+        return lane_distance(r, goal), np.full(r.shape, -1)
+
+    @classmethod
+    def goal_reached(cls, obs: np.ndarray, info: dict) -> int:
+        """The ring has no targets: the lane the car ended in (-1: none, or a collision)."""
+        if info["collision"]:
+            return -1
+        r = np.asarray(obs)[..., cls.column("r")]
+        lanes = [g for g in range(len(cls.goals)) if in_lane(r, g)]
+        return lanes[0] if lanes else -1
 
     @classmethod
     def success(cls, state, goal, collision, target_reached, truncated, reached, frame=None):

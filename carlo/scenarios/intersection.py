@@ -88,7 +88,8 @@ class IntersectionScenario(CarloScenario):
 
     name = "intersection"
     goals = ("left", "straight", "right")
-    observation_size = 5
+    observation_names = ("x", "y", "speed", "heading", "intersection_y")
+    angle_observations = ("heading",)
     keyboard_steering_limit = 0.5
 
     @property

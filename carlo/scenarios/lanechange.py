@@ -60,7 +60,8 @@ class LanechangeScenario(CarloScenario):
 
     name = "lanechange"
     goals = ("left", "right")
-    observation_size = 3
+    observation_names = ("x", "speed", "heading")
+    angle_observations = ("heading",)
     keyboard_steering_limit = 0.15
 
     @staticmethod

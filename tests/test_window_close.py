@@ -1,0 +1,107 @@
+"""Every windowed script ends cleanly when its window goes: closed by the window system
+(`xdotool windowclose`, under Xvfb) or by matplotlib's quit key q. Exit status 0, no
+traceback, and what was done so far is printed.
+
+Where a script's summary is per episode (intent inference, shared autonomy), held keys
+crash the car at once so that the first episode ends; the window is closed in the next.
+"""
+import os
+import re
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+import pytest
+
+from conftest import focus_window, headless_env, xdotool
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
+LINE_TIMEOUT = 60
+EXIT_TIMEOUT = 30
+
+
+@dataclass
+class WindowedRun:
+    command: list  # the script and its arguments
+    title: str  # the window's title
+    ready: str  # a line (regex) the script prints once the window is in use
+    summary: str  # a line (regex) that must be printed by the time the script exits
+    keys: tuple = ()  # held down once the window is focused, until the script exits
+
+
+RUNS = {
+    "play": WindowedRun(
+        ["play.py", "--scenario", "intersection", "--log-controls"], "CARLO: intersection",
+        ready=r"step 1 .*", summary=r"episode 1: stopped after \d+ steps \(.* s\)"),
+    "intent_inference": WindowedRun(  # Up and Right: into the building within 2 s
+        ["intent_inference.py", "--scenario", "intersection", "--episodes", "3"],
+        "Intent inference: intersection", keys=("Up", "Right"),
+        ready=r"Episode 1: .*", summary=r"Episode 1: overall prediction \w+, no goal reached "
+                                       r"\(0 of 0 right so far\)"),
+    "shared_autonomy": WindowedRun(  # Right, unassisted: off the road within 4 s
+        ["shared_autonomy.py", "--scenario", "lanechange", "--no-assistance"],
+        "Shared autonomy: lanechange", keys=("Right",),
+        ready=r"Episode 1: .*",
+        summary=r"Success Rate \(without assistance\) = 0\.0 \(0 of \d+ episodes finished\)"),
+    "test_coil": WindowedRun(  # the episode under way finishes off-screen and counts
+        ["test_coil.py", "--scenario", "intersection", "--visualize", "--episodes", "3"],
+        "CARLO", ready="", summary=r"Success Rate = [\d.]+"),
+}
+
+
+def wait_for_line(path, pattern: str, proc, timeout: float):
+    """Wait until the file `path` (the script's stdout) holds a line matching `pattern`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if any(re.fullmatch(pattern, line) for line in path.read_text().splitlines()):
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    raise AssertionError(f"no line {pattern!r} within {timeout} s; it printed:\n"
+                         f"{path.read_text()[-2000:]}")
+
+
+def run_and_end(display, run: WindowedRun, end: str, out_dir) -> tuple[int, str, str]:
+    """Start `run`, wait until its window is in use, end it by `end` ('windowclose' or
+    'q'); its (exit status, stdout, stderr)."""
+    stdout_path = out_dir / "stdout"  # a file, so that the test can poll it for a line
+    env = {**headless_env(), "DISPLAY": display, "MPLBACKEND": "TkAgg",
+           "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}
+    with open(stdout_path, "w") as stdout:
+        proc = subprocess.Popen([sys.executable, *run.command], stdout=stdout,
+                                stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    try:
+        window = focus_window(display, run.title, proc, timeout=FOCUS_TIMEOUT)
+        for key in run.keys:
+            xdotool(display, "keydown", key)
+        if run.ready:
+            wait_for_line(stdout_path, run.ready, proc, LINE_TIMEOUT)
+        else:
+            time.sleep(1.0)  # an episode under way
+        if end == "windowclose":
+            xdotool(display, "windowclose", window)
+        else:
+            xdotool(display, "key", end)
+        _, stderr = proc.communicate(timeout=EXIT_TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for key in run.keys:
+            subprocess.run(["xdotool", "keyup", key], env={**os.environ, "DISPLAY": display},
+                           capture_output=True, timeout=20)
+    return proc.returncode, stdout_path.read_text(), stderr
+
+
+@pytest.mark.parametrize("script, end", [(name, "windowclose") for name in RUNS]
+                         + [("play", "q"), ("test_coil", "q")])
+def test_the_window_ends_the_script_cleanly(script, end, xvfb_display, tmp_path):
+    run = RUNS[script]
+    status, stdout, stderr = run_and_end(xvfb_display, run, end, tmp_path)
+    assert status == 0, stderr[-2000:]
+    assert "Traceback" not in stderr and "TclError" not in stderr, stderr[-2000:]
+    assert "X Error" not in stderr, stderr[-2000:]
+    assert any(re.fullmatch(run.summary, line) for line in stdout.splitlines()), stdout
