@@ -118,3 +118,33 @@ def test_carlo_imports_nothing_of_the_project_above_it_nor_learning(module):
     wrong = sorted(name for name in names
                    if name.split(".")[0] in above or name.split(".")[0] in LEARNING)
     assert not wrong, f"{module} imports {', '.join(wrong)}"
+
+
+# ---- the floors above carlo: scripts use the library, never another script ---------------
+SCRIPT_PATTERNS = ("train_", "test_")
+SCRIPTS = {"intent_inference", "shared_autonomy", "play", "collect_data", "report"}
+
+
+def is_script(name: str) -> bool:
+    return name in SCRIPTS or name.startswith(SCRIPT_PATTERNS)
+
+
+def top_level_modules() -> dict:
+    """{name: path} of the .py files at the repository's root and in bench/."""
+    found = {entry[:-len(".py")]: os.path.join(ROOT, entry)
+             for entry in os.listdir(ROOT) if entry.endswith(".py")}
+    bench = os.path.join(ROOT, "bench")
+    found.update({f"bench/{entry[:-len('.py')]}": os.path.join(bench, entry)
+                  for entry in os.listdir(bench) if entry.endswith(".py")})
+    return found
+
+
+@pytest.mark.parametrize("module", sorted(top_level_modules()))
+def test_no_script_or_library_imports_a_script(module):
+    """What two scripts share lives in a library module; a script another one imports has
+    become a library and belongs there (bench/ is held to the same rule)."""
+    names = imported_names(module, top_level_modules()[module])
+    scripts = {name for name in project_top_level_names() if is_script(name)}
+    assert {"train_il", "report", "shared_autonomy"} <= scripts  # what the check covers
+    wrong = sorted(name for name in names if name.split(".")[0] in scripts)
+    assert not wrong, f"{module} imports the script(s) {', '.join(wrong)}"
