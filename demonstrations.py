@@ -21,7 +21,7 @@ import numpy as np
 import utils
 from carlo.experts import HALF_WHEELBASE
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
-from carlo.scenarios.intersection import RIGHT_LANE_X
+from carlo.scenarios.intersection import RIGHT_LANE_X, IntersectionScenario
 
 STOP_SPEED = 0.5  # m/s: a drive this slow after its first second stopped on purpose
 FIRST_SECOND = 10  # steps
@@ -38,13 +38,20 @@ RECOVERY_HEADING = 0.15  # rad
 RECOVERY_TIME = 1.0  # s
 RECOVERY_SHARE = 0.5
 RECOVERY_MIN_SPEED = 1.0  # m/s: below it the label is that of 1 m/s (and clipped)
-X, Y, SPEED, HEADING, INTERSECTION_Y, STEERING, THROTTLE = range(7)  # the rows' columns
+# The rows' columns: the observation's (carlo's names), then the action.
+X, Y, SPEED, HEADING, INTERSECTION_Y = (IntersectionScenario.column(name) for name in
+                                        ("x", "y", "speed", "heading", "intersection_y"))
+STEERING, THROTTLE = IntersectionScenario.observation_size + np.arange(2)
+# The recipe's parts, each of which an ablation may leave out (`--without`).
+PARTS = ("stops", "waiting", "mirror", "recovery")
 
 
 def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
-                     rng: np.random.Generator):
+                     rng: np.random.Generator, without=()):
     """One goal's intersection demonstrations made fit to imitate: returns
-    ({"x_train", "y_train"}, a one-line note of what was done).
+    ({"x_train", "y_train"}, a one-line note of what was done). `without` names PARTS to
+    leave out, for ablations ("stops", "waiting", "mirror", "recovery", in the order below);
+    the random draws stay the same either way.
 
     - Drives that come almost to a stop after their first second (and then go on) are
       left out: the person waited for a reason no observation shows, and a policy that
@@ -61,21 +68,28 @@ def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
     rows = np.concatenate([x_train, y_train], axis=1).astype(np.float64)
     drives = utils.split_drives("intersection", rows)
     kept, stopped = [], 0
+    unknown = sorted(set(without) - set(PARTS))
+    if unknown:
+        raise ValueError(f"unknown part(s) {', '.join(unknown)} of the recipe: choose from {', '.join(PARTS)}")
     for drive in drives:
-        if np.any(drive[FIRST_SECOND:, SPEED] < STOP_SPEED):
+        if "stops" not in without and np.any(drive[FIRST_SECOND:, SPEED] < STOP_SPEED):
             stopped += 1
             continue
         pressed = np.flatnonzero(np.any(np.abs(drive[:, STEERING:]) > KEY_LEVELS / 2, axis=1))
-        kept.append(drive[pressed[0]:] if len(pressed) else drive[:0])
+        if "waiting" not in without:
+            drive = drive[pressed[0]:] if len(pressed) else drive[:0]
+        kept.append(drive)
     waiting = sum(len(d) for d in drives) - sum(len(d) for d in kept)
     rows = np.concatenate(kept) if kept else rows[:0]
     lane_keeping = (rows[:, Y] - rows[:, INTERSECTION_Y] < -FAR_BEFORE_CROSSING) | (goal == "straight")
     # The axis is the line the demonstrator keeps there: the lane's centre for people; our
     # path tracker keeps 1 m left of it before a right turn.
     centre = float(np.median(rows[lane_keeping, X])) if lane_keeping.any() else RIGHT_LANE_X
-    flipped = lane_keeping & (rng.random(len(rows)) < 0.5)
+    flipped = lane_keeping & (rng.random(len(rows)) < 0.5) & ("mirror" not in without)
     rows[flipped] = mirror(rows[flipped], centre)
     recoveries = recovery(rows[lane_keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)
+    if "recovery" in without:
+        recoveries = recoveries[:0]
     rows = np.concatenate([rows, recoveries])
     note = (f"{len(kept)} of {len(drives)} drives ({stopped} that stop on the way left out), "
             f"{waiting} rows before the first key or of stopping drives left out, "

@@ -39,7 +39,7 @@ import carlo
 from carlo.files import save_figure
 from carlo.scenarios.base import DT
 from carlo.scenarios.intersection import IntersectionScenario, approaching_intersection
-from utils import gaussian_log_density, goals, obs_sizes, split_drives
+from utils import gaussian_log_density, goals, obs_sizes, read_demonstration_file, split_drives
 
 PLOT_EPISODES = 4  # Problem 4's --plot draws this many episodes
 REPLAY_EPISODES = 3  # ... and its --visualize replays this many
@@ -216,19 +216,9 @@ def read_demonstrations(scenario: str, data_dir: str):
         raise FileNotFoundError(
             f"no demonstrations in {data_dir}: none of {expected} exists (make them with "
             f"`python collect_data.py --scenario {scenario} --goal <goal> --out {data_dir}`)")
-    width = obs_sizes[scenario] + 2
     parts, drive_of, true_goals, files = [], [], [], {}
     for name, path in found.items():
-        try:
-            data = np.load(path)
-        except (OSError, ValueError, EOFError) as err:
-            raise ValueError(f"{path} is not a readable .npy file ({err})") from None
-        if data.ndim != 2 or data.shape[1] != width or not np.issubdtype(data.dtype, np.number):
-            raise ValueError(f"{path} holds a {data.dtype} array of shape {data.shape}: expected "
-                             f"rows of {width} numbers (observation, then steering and throttle)")
-        data = data.astype(np.float64)
-        if not np.all(np.isfinite(data)):
-            raise ValueError(f"{path} holds values that are not finite (NaN or infinity)")
+        data = read_demonstration_file(scenario, path)
         drives = split_drives(scenario, data)  # ValueError outside the intersection
         files[path] = len(drives)
         for part in drives:

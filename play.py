@@ -29,7 +29,7 @@ import carlo
 from carlo.files import save_array
 from carlo.keyboard import open_driving_window
 from carlo.rendering import NoDisplayError
-from utils import check_goal_argument
+from utils import check_goal_argument, read_demonstration_file
 
 SPEEDUP = 2  # each step of dt = 0.1 s is shown for 0.05 s
 
@@ -114,15 +114,10 @@ def load_recording(scenario: str, path: str) -> np.ndarray | None:
     is not a demonstration matrix of this scenario."""
     if not os.path.exists(path):
         return None
-    columns = carlo.SCENARIOS[scenario].observation_size + 2
     try:
-        data = np.load(path)
-    except (OSError, ValueError) as err:
-        raise RecordError(f"cannot append to {path}: not a readable .npy file ({err})") from None
-    if data.ndim != 2 or data.shape[1] != columns:
-        raise RecordError(f"cannot append to {path}: it holds shape {data.shape}, not rows of "
-                          f"{columns} columns ({scenario} observation, steering, throttle)")
-    return data
+        return read_demonstration_file(scenario, path)
+    except ValueError as err:
+        raise RecordError(f"cannot append to {path}: {err}") from None
 
 
 def append_drive(scenario: str, path: str, rows) -> tuple[int, int | None]:

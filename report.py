@@ -725,8 +725,10 @@ def training_logs(policy_dir: str) -> dict:
 
 
 def schedule(log: pd.DataFrame) -> str:
-    """'0.003 x 300, then 0.001 x 100 (--restore)': the learning rate per stretch of epochs,
-    a new stretch where the rate changes or the clock restarts (a --restore run)."""
+    """'0.003 x 300, then 0.001 x 100 (--restore)': the starting learning rate per stretch
+    of epochs, a new stretch where the rate changes or the clock restarts (a --restore
+    run), with its halving where the log records it ('halving every 75 epochs'; logs
+    written before the lr_half_life column say 'starting rate')."""
     seconds = log["seconds"].to_numpy() if "seconds" in log else np.zeros(len(log))
     lr = log["lr"].to_numpy()
     breaks = np.flatnonzero((lr[1:] != lr[:-1]) | (seconds[1:] < seconds[:-1])) + 1
@@ -734,7 +736,11 @@ def schedule(log: pd.DataFrame) -> str:
     parts = []
     for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
         restored = k > 0 and seconds[a] < seconds[a - 1]
-        parts.append(f"{lr[a]:g} x {b - a}" + (" (--restore)" if restored else ""))
+        if "lr_half_life" in log and np.isfinite(log["lr_half_life"].iloc[a]):
+            halving = f", halving every {log['lr_half_life'].iloc[a]:g} epochs"
+        else:
+            halving = ", starting rate" if "lr_half_life" not in log else ""
+        parts.append(f"{lr[a]:g} x {b - a}" + (" (--restore)" if restored else "") + halving)
     return ", then ".join(parts)
 
 
@@ -1221,8 +1227,12 @@ def build_markdown(args, command: str, sections: dict) -> str:
     lines += figure_lines(s["policy_figures"])
     lines += ["## Training", "",
               "From each policy's CSV log (one row per epoch). The schedule lists the Adam "
-              "learning rate per stretch of epochs; '(--restore)' marks a stretch that "
-              "continued a saved run with its optimizer state.", ""]
+              "learning rate each stretch of epochs starts from, and how it halves (every "
+              "`--lr-half-life` epochs, counted from the policy's first epoch); logs that "
+              "predate the log's `lr_half_life` column record only the starting rate (the "
+              "shipped policies were trained with the train scripts' default half-lives). "
+              "'(--restore)' marks a stretch that continued a saved run with its optimizer "
+              "state.", ""]
     lines += [markdown_table(s["training"]), ""] if len(s["training"]) else ["No training logs found.", ""]
     lines += figure_lines(s["training_figures"])
     lines += ["## Drivers and demonstrations", "",

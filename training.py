@@ -166,6 +166,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                argv=None) -> argparse.Namespace:
     """The course's command line for a train script of `kind`, plus --seed, --data-dir and
     --policy-dir. An unknown scenario or goal is an argparse error listing the choices."""
+    import demonstrations
+
     parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
     parser.add_argument("--scenario", required=True, choices=utils.scenario_names,
                         help="the driving scenario")
@@ -192,7 +194,13 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
     parser.add_argument("--drives", type=int, default=None,
                         help="learn from the first N drives of each goal's file only "
                              "(intersection, whose files can be split into drives; default all)")
+    parser.add_argument("--without", nargs="+", default=(), metavar="PART",
+                        choices=demonstrations.PARTS,
+                        help="for ablations, intersection only: leave parts of the recipe out "
+                             f"(demonstrations.learnable_drives: {', '.join(demonstrations.PARTS)})")
     args = parser.parse_args(argv)
+    if args.without and args.scenario != "intersection":
+        parser.error(f"argument --without: the recipe is the intersection's, not {args.scenario}'s")
     if kind == "CoIL":
         args.goal = "all"
     else:
@@ -247,7 +255,8 @@ def load_demonstrations(args) -> dict:
             fail(str(err))
         if args.scenario == "intersection":
             rng = np.random.default_rng([args.seed, index])
-            part, note = demonstrations.learnable_drives(part["x_train"], part["y_train"], name, rng)
+            part, note = demonstrations.learnable_drives(part["x_train"], part["y_train"], name,
+                                                         rng, getattr(args, "without", ()))
             print(f"{utils.data_path(args.scenario, name, args.data_dir)}: {note}")
         parts.append(part)
     data = {key: np.concatenate([part[key] for part in parts]) for key in ("x_train", "y_train")}
@@ -317,9 +326,9 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
     inputs: an array or a list of arrays of N rows; targets: (N, 2). Each epoch shuffles
     the rows with a generator seeded by (seed, epoch) and runs one compiled tf.function
     over all its batches. The learning rate is `args.lr` halved every `args.lr_half_life`
-    epochs (the log's `lr` is args.lr). The policy and its log are saved atomically at the end,
-    every CHECKPOINT_SECONDS, and when Ctrl-C or SIGTERM stops training; a NaN or infinite
-    loss stops it with an error and saves nothing.
+    epochs (the log records both, as `lr` and `lr_half_life`). The policy and its log are
+    saved atomically at the end, every CHECKPOINT_SECONDS, and when Ctrl-C or SIGTERM stops
+    training; a NaN or infinite loss stops it with an error and saves nothing.
     With `args.restore` the saved weights and optimizer state are loaded first and the
     epoch count continues, so N epochs plus N restored epochs equal 2N in one run.
     """
@@ -379,6 +388,7 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
                      f"{args.lr:g}) or check the data in {args.data_dir}.", code=1)
             epoch += 1
             log_rows.append({"epoch": epoch, "loss": loss, "lr": args.lr,
+                             "lr_half_life": args.lr_half_life,
                              "seconds": round(seconds_before + time.perf_counter() - start, 3),
                              "batch_size": batch_size, "seed": args.seed})
             progress.set_postfix_str(f"loss {loss:.5g}", refresh=False)

@@ -48,11 +48,24 @@ def _load_file(scenario: str, goal: str, data_dir: str) -> np.ndarray:
         raise FileNotFoundError(
             f"no demonstrations at {path}: make them with "
             f"`python collect_data.py --scenario {scenario} --goal {goal} --out {data_dir}`")
-    data = np.load(path)
+    return read_demonstration_file(scenario, path)
+
+
+def read_demonstration_file(scenario: str, path: str) -> np.ndarray:
+    """The float64 rows of the demonstration file `path`, checked: a readable .npy matrix of
+    numbers, a row of the scenario's observation then [steering, throttle], all finite.
+    ValueError, naming the file and what is wrong, otherwise. (The one check of the
+    demonstration format: training, intent inference and play.py --record read with it.)"""
+    try:
+        data = np.load(path)
+    except (OSError, ValueError, EOFError) as err:
+        raise ValueError(f"{path} is not a readable .npy file ({err})") from None
     expected = obs_sizes[scenario] + 2
-    if data.ndim != 2 or data.shape[1] != expected:
-        raise ValueError(f"{path} has shape {data.shape}: expected rows of {expected} columns "
-                         f"({obs_sizes[scenario]} observation entries, then steering and throttle)")
+    if data.ndim != 2 or data.shape[1] != expected or not np.issubdtype(data.dtype, np.number):
+        raise ValueError(f"{path} holds a {data.dtype} array of shape {data.shape}: expected rows "
+                         f"of {expected} columns of numbers ({obs_sizes[scenario]} observation "
+                         "entries, then steering and throttle)")
+    data = data.astype(np.float64)
     if not np.all(np.isfinite(data)):
         raise ValueError(f"{path} holds values that are not finite (NaN or infinity): regenerate it")
     return data

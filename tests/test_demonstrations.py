@@ -72,3 +72,33 @@ def test_the_same_seed_gives_the_same_rows():
     again, _ = run(drives, seed=3)
     other, _ = run(drives, seed=4)
     assert np.array_equal(first, again) and not np.array_equal(first, other)
+
+
+def test_an_ablation_leaves_out_exactly_the_parts_it_names():
+    kept = straight_drive(60.0, 0.0, 40, wait=3)
+    stopping = straight_drive(40.0, 50.0, 40, stop_at=20)
+    rows = np.concatenate([kept, stopping])
+
+    def learnt(without):
+        data, _ = demos.learnable_drives(rows[:, :5], rows[:, 5:], "straight",
+                                         np.random.default_rng(0), without)
+        return np.concatenate([data["x_train"], data["y_train"]], axis=1).astype(np.float64)
+
+    everything = learnt(())
+    plain = learnt(demos.PARTS)  # nothing done: the file's rows as they are
+    np.testing.assert_allclose(plain, rows, atol=1e-5)
+    no_copies = learnt(("mirror", "recovery"))  # the kept rows only, none reflected
+    np.testing.assert_allclose(no_copies, kept[3:], atol=1e-5)
+    # leaving out the recovery copies leaves the mirrored rows as they were (same draws)
+    np.testing.assert_allclose(learnt(("recovery",)), everything[:len(kept) - 3], atol=1e-6)
+    from_stopping_drive = lambda learnt_rows: np.abs(learnt_rows[:, 4] - 40.0) < 1e-4  # noqa: E731
+    assert not from_stopping_drive(everything).any()
+    assert from_stopping_drive(learnt(("stops",))).any()  # the stopping drive is back
+
+
+def test_an_unknown_part_is_named():
+    import pytest
+
+    rows = straight_drive(60.0, 0.0, 10)
+    with pytest.raises(ValueError, match="unknown part.*wobble.*choose from stops"):
+        demos.learnable_drives(rows[:, :5], rows[:, 5:], "left", np.random.default_rng(0), ("wobble",))

@@ -122,10 +122,12 @@ def test_median_cell():
 def test_schedule_and_time_of_a_restored_training_log():
     log = pd.DataFrame({"epoch": [1, 2, 3, 4, 5], "loss": [0.5, 0.3, 0.2, 0.15, 0.14],
                         "lr": [3e-3, 3e-3, 3e-3, 1e-3, 1e-3], "seconds": [10, 20, 30, 5, 11]})
-    assert report.schedule(log) == "0.003 x 3, then 0.001 x 2 (--restore)"
+    # a log from before the lr_half_life column: only the starting rates are known
+    assert report.schedule(log) == "0.003 x 3, starting rate, then 0.001 x 2 (--restore), starting rate"
     assert report.training_seconds(log) == 41
-    same_rate = log.assign(lr=3e-3)
-    assert report.schedule(same_rate) == "0.003 x 3, then 0.003 x 2 (--restore)"
+    halving = log.assign(lr=3e-3, lr_half_life=75.0)
+    assert report.schedule(halving) == ("0.003 x 3, halving every 75 epochs, then 0.003 x 2 "
+                                        "(--restore), halving every 75 epochs")
 
 
 def test_paired_difference_and_cells():
@@ -319,7 +321,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     reached = row_of(markdown, "IL", "intersection", "keyboard human", "6")  # targets reached by goal 'all'
     assert reached[0] == "0" and reached[2] == "0"  # never left, never right
     assert row_of(markdown, "IL", "intersection", "straight", "keyboard human", "3")[0] == \
-        "0.003 x 2, then 0.001 x 1 (--restore)"
+        "0.003 x 2, starting rate, then 0.001 x 1 (--restore), starting rate"  # a log without lr_half_life
     assert "| policy | scenario | goal | trained on | success rate |" in done.stdout  # the main table, printed
 
     # The keyboard human's success rates, as collect_data.py --driver human --evaluate gives them.

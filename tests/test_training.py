@@ -141,7 +141,7 @@ def test_script_trains_saves_and_logs(runs, kind):
     assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's private 0600
     log = pd.read_csv(training.log_path(path))
     assert list(log["epoch"]) == [1, 2]
-    assert {"epoch", "loss", "lr", "seconds"} <= set(log.columns)
+    assert {"epoch", "loss", "lr", "lr_half_life", "seconds"} <= set(log.columns)
     assert np.all(np.isfinite(log["loss"]))
 
 
