@@ -1,0 +1,66 @@
+"""bench/learning_curves.py --quick end to end in a temporary folder, and the --drives option
+of the train scripts (training.first_drives) that it trains with."""
+import os
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import training
+import utils
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DATA = os.path.join(REPO, "data")
+
+
+def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    result = subprocess.run([sys.executable, os.path.join(REPO, "bench", "learning_curves.py"), "--quick",
+                             "--out", str(tmp_path)], cwd=tmp_path, env=env, capture_output=True,
+                            text=True, timeout=240)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    table = pd.read_csv(tmp_path / "learning_curves.csv")
+    # Every policy, goal and data source has its point; CoIL is scored on every goal.
+    assert len(table) == 2 * 3 * 3
+    assert set(table["kind"]) == {"IL", "ILDIST", "CoIL"} and set(table["source"]) == {"human", "expert"}
+    assert set(table["goal"]) == set(utils.goals["intersection"])
+    for column in ("median", "min", "max"):
+        assert table[column].between(0, 1).all()
+    assert (table["min"] <= table["median"]).all() and (table["median"] <= table["max"]).all()
+    assert (table["drives"] == 10).all() and (table["rows"] > 10 * 50).all()
+    assert (tmp_path / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # IL and ILDIST once per goal, CoIL once, on each source's first 10 drives.
+    assert "14 training runs" in result.stdout and "wrote" in result.stdout
+
+
+def test_first_drives_keeps_whole_drives_in_order():
+    part = utils.load_data("intersection", "straight", DATA)
+    rows = np.concatenate([part["x_train"], part["y_train"]], axis=1)
+    drives = utils.split_drives("intersection", rows)
+    first = training.first_drives("intersection", part, 3, "the file")
+    np.testing.assert_array_equal(np.concatenate([first["x_train"], first["y_train"]], axis=1),
+                                  np.concatenate(drives[:3]))
+    with pytest.raises(ValueError, match="--drives 401: the file holds only 400 drives"):
+        training.first_drives("intersection", part, 401, "the file")
+
+
+def test_load_demonstrations_with_drives_uses_that_many_of_each_goal(capsys):
+    args = SimpleNamespace(scenario="intersection", goal="all", data_dir=DATA, seed=0, drives=2)
+    data = training.load_demonstrations(args)
+    notes = capsys.readouterr().out
+    assert notes.count("of 2 drives") == 3  # demonstrations.learnable_drives's line, per goal
+    assert set(np.unique(data["u_train"])) == {0, 1, 2}
+
+
+def test_drives_must_be_positive_and_in_the_intersection(capsys):
+    with pytest.raises(SystemExit):
+        training.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "intersection", "--goal", "left",
+                                                           "--drives", "0"])
+    assert "--drives: must be at least 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        training.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "lanechange", "--goal", "left",
+                                                           "--drives", "5"])
+    assert "only the intersection's files can be split" in capsys.readouterr().err
