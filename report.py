@@ -1157,6 +1157,34 @@ def plot_assistance_runs(runs: list[AssistanceRun], out: str) -> list[tuple[str,
 
 
 # ---- results.md ---------------------------------------------------------------------------
+# ---- beyond the handout: the benches' learning curves and DAgger (issue 10) --------------
+LEARNING_CURVES = ("learning_curves.csv", "learning_curves.png", "dagger.csv", "dagger.png")
+
+
+def learning_curve_tables(out: str):
+    """(curves table, DAgger table) from the CSVs that `bench/learning_curves.py` and
+    `bench/dagger_vs_bc.py` write into `out`, or None where they are absent (the report
+    reads them; it does not rerun the benches, which take a quarter of an hour)."""
+    paths = [os.path.join(out, name) for name in LEARNING_CURVES]
+    if not all(os.path.exists(path) for path in paths):
+        return None
+    cell = lambda row: (f"{row['median']:.3f}" if row["max"] - row["min"] <= 0.005 else  # noqa: E731
+                        f"{row['median']:.3f} ({row['min']:.2f}-{row['max']:.2f})")
+    curves = pd.read_csv(paths[0])
+    curves["cell"] = curves.apply(cell, axis=1)
+    curves["data"] = curves["source"].map({"human": "keyboard human", "expert": "path tracker"})
+    wide = curves.pivot_table(index=["kind", "goal", "data"], columns="drives", values="cell",
+                              aggfunc="first", sort=False).reset_index()
+    wide.columns = [f"{c} drives" if isinstance(c, (int, np.integer)) else c for c in wide.columns]
+    dagger = pd.read_csv(paths[2])
+    rounds = pd.DataFrame({
+        "curve": dagger["curve"],
+        "round": [f"{int(r)}" if np.isfinite(r) else "" for r in dagger["round"]],
+        "drives": dagger["drives"], "labelled steps": dagger["steps"],
+        "success": dagger.apply(cell, axis=1)})
+    return wide, rounds
+
+
 def figure_lines(figures) -> list[str]:
     lines = []
     for name, caption in figures:
@@ -1225,6 +1253,23 @@ def build_markdown(args, command: str, sections: dict) -> str:
                   f"{HELD_OUT_SEED_OFFSET + args.seed} onwards):", "",
                   markdown_table(s["held_out"]), ""]
     lines += figure_lines(s["policy_figures"])
+    if s.get("learning_curves") is not None:
+        curves, rounds = s["learning_curves"]
+        lines += ["## Beyond the handout: how much demonstration is enough, and DAgger", "",
+                  "Read from the CSVs of `python bench/learning_curves.py` and `python "
+                  "bench/dagger_vs_bc.py` (they train 252 and 96 policies, a quarter of an hour "
+                  "each; this report does not rerun them). Success over 300 seeded episodes, the "
+                  "median over training seeds 0, 1 and 2 (their range in brackets where it is "
+                  "wider than 0.005); each point is the train script's default recipe on the first "
+                  "N drives per goal (`--drives N`). The findings are in `learning_curves.md` and "
+                  "`docs/answers.md`, Problem 2.", "",
+                  markdown_table(curves), "",
+                  "![learning_curves.png](learning_curves.png)", "",
+                  "DAgger (`train_dagger.py`) on the straight goal, per round, and behaviour "
+                  "cloning (IL) on the first drives with as many labelled steps (drives: the "
+                  "human drives plus those whose states the expert labelled):", "",
+                  markdown_table(rounds), "",
+                  "![dagger.png](dagger.png)", ""]
     lines += ["## Training", "",
               "From each policy's CSV log (one row per epoch). The schedule lists the Adam "
               "learning rate each stretch of epochs starts from, and how it halves (every "
@@ -1365,6 +1410,8 @@ def main(argv=None) -> int:
     sections["targets_reached"] = targets_reached_table(runs)
     sections["policy_figures"] = plot_policy_rollouts(runs, args.out)
     progress("drew the policies' rollouts")
+
+    sections["learning_curves"] = learning_curve_tables(args.out)
 
     logs = training_logs(args.policy_dir)
     sections["training"] = training_table(logs)
