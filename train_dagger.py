@@ -35,7 +35,7 @@ import dagger
 import evaluation
 import training
 import utils
-from carlo.files import write_atomically
+from carlo.files import save_array, write_atomically
 
 SCRIPT_DIR = os.path.dirname(os.path.abspath(__file__))
 TRAIN_IL = os.path.join(SCRIPT_DIR, training.TRAIN_SCRIPTS["IL"])
@@ -100,8 +100,7 @@ def train_round(args, rows: np.ndarray, work: str, round_index: int) -> tuple[st
     """train_il.py's training on `rows` in `work`; (the policy file, training seconds)."""
     data_dir = os.path.join(work, f"data_{round_index}")
     policy_dir = os.path.join(work, f"policies_{round_index}")
-    write_atomically(utils.data_path(args.scenario, args.goal, data_dir),
-                     lambda path: np.save(path, rows), ".npy")
+    save_array(utils.data_path(args.scenario, args.goal, data_dir), rows)
     argv = ["--scenario", args.scenario, "--goal", args.goal, "--seed", args.seed,
             "--data-dir", data_dir, "--policy-dir", policy_dir]
     if args.epochs is not None:
@@ -122,7 +121,7 @@ def save_round(args, policy: str, log_rows: list, rows: np.ndarray):
     write_atomically(training.log_path(target),
                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False), ".csv")
     data = utils.data_path(args.scenario, args.goal, os.path.join(args.policy_dir, "DAgger_data"))
-    write_atomically(data, lambda path: np.save(path, rows), ".npy")
+    save_array(data, rows)
     return target
 
 
@@ -132,7 +131,7 @@ def main(argv=None) -> int:
     betas = [0.0] + dagger.beta_schedule(args.beta, args.rounds)
     log_rows, labelled_drives, labelled_states, target = [], 0, 0, None
     interrupted = None
-    with tempfile.TemporaryDirectory() as work, training._StopOnCtrlC() as stop:
+    with tempfile.TemporaryDirectory() as work, training.StopOnCtrlC() as stop:
         act = None
         for round_index, beta in enumerate(betas):
             if stop.requested:

@@ -374,7 +374,7 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
     start = time.perf_counter()
     saved_at = start
     epoch = first_epoch
-    with _StopOnCtrlC() as ctrl_c:
+    with StopOnCtrlC() as ctrl_c:
         while epoch < last_epoch and not ctrl_c.requested:
             order = np.random.default_rng([args.seed, epoch]).permutation(num_rows).astype(np.int32)
             # The rate halves every `lr_half_life` epochs, counted from the first epoch of
@@ -410,7 +410,7 @@ def fit(model, loss_fn, inputs, targets, args, batch_size: int):
     return log_rows
 
 
-class _StopOnCtrlC:
+class StopOnCtrlC:
     """Turns the first Ctrl-C (SIGINT) or SIGTERM (what `kill`, `timeout` and schedulers
     send) into a request to stop after the current epoch, so that what is saved is a whole
     epoch's weights with the matching optimizer state. A second one raises
