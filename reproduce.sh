@@ -79,7 +79,10 @@ if [ -d policies/human ]; then
     done
 fi
 
-# 4. The report, on what was just made (it finds the comparison in $data/expert and
+# 4. DAgger's policy (beyond the handout), from the first 25 of the new straight drives.
+step python train_dagger.py --scenario intersection --goal straight --data-dir "$data" --policy-dir "$policies"
+
+# 5. The report, on what was just made (it finds the comparison in $data/expert and
 #    $policies/expert).
 step python report.py --data-dir "$data" --policy-dir "$policies" --out "$out/reports"
 
