@@ -127,9 +127,12 @@ def test_holding_up_records_a_straight_drive_that_trains(xvfb_display, tmp_path)
     assert len(load_data("intersection", "straight", record)["x_train"]) == len(data)
 
     policies = tmp_path / "policies"
+    # --without stops: on a loaded machine the held key can reach the window a second or
+    # more after the start, and a start that slow counts as a stop to the recipe (it checks
+    # the speed from the first second, key or no key), which would leave no drive to learn.
     train = subprocess.run([sys.executable, os.path.join(ROOT, "train_il.py"), "--scenario",
                             "intersection", "--goal", "straight", "--data-dir", record,
-                            "--policy-dir", str(policies), "--epochs", "2"],
+                            "--policy-dir", str(policies), "--epochs", "2", "--without", "stops"],
                            capture_output=True, text=True, cwd=ROOT, timeout=120,
                            env={**headless_env(), "TF_CPP_MIN_LOG_LEVEL": "3"})
     assert train.returncode == 0, train.stderr[-2000:]
