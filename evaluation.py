@@ -242,35 +242,16 @@ def compiled(model, input_specs: Sequence[tuple[int | None, str]]):
 POLICY_OUTPUTS = {"IL": 2, "ILDIST": 6, "CoIL": 2}  # ILDIST: mean, then the 2x2 covariance
 
 
-# Policies that another script trains, with the network of one of the three kinds: kind ->
-# (the network's kind, the script that trains it). Their files are <scenario>_<goal>_<kind>.keras.
-DERIVED_KINDS = {"DAgger": ("IL", "train_dagger.py")}
-
-
-def policy_file(policy_dir: str, scenario: str, goal: str, kind: str) -> str:
-    """The file of a `kind` policy: training.policy_path's, or one of DERIVED_KINDS'."""
-    import training
-
-    if kind in DERIVED_KINDS:
-        return os.path.join(policy_dir, f"{scenario}_{goal}_{kind}.keras")
-    return training.policy_path(policy_dir, scenario, goal, kind)
-
-
 def load_policy_or_exit(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
     scenario. A missing or unfit file ends the script with a one-line error (exit 2) that
     says what to do (for a missing file: the train command), not a traceback."""
     import training
 
-    path = policy_file(args.policy_dir, args.scenario, args.goal, kind)
-    network, script = DERIVED_KINDS.get(kind, (kind, None))
+    path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
     try:
-        if script and not os.path.exists(path):
-            where = "" if args.policy_dir == "policies" else f" --policy-dir {args.policy_dir}"
-            raise FileNotFoundError(f"no trained policy at {path}: train it with `python {script} "
-                                    f"--scenario {args.scenario} --goal {args.goal}{where}`")
-        model = training.load_policy(path)
-        check_model(model, args.scenario, network, path)
+        model = training.load_policy(path)  # a missing file names its train command
+        check_model(model, args.scenario, training.DERIVED_KINDS.get(kind, kind), path)
     except (FileNotFoundError, ValueError, training.TrainingError) as err:
         training.fail(str(err))
     return model

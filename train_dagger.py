@@ -116,7 +116,7 @@ def save_round(args, policy: str, log_rows: list, rows: np.ndarray):
     """The round's policy, the log and the aggregated data into --policy-dir, atomically."""
     import pandas as pd
 
-    target = evaluation.policy_file(args.policy_dir, args.scenario, args.goal, KIND)
+    target = training.policy_path(args.policy_dir, args.scenario, args.goal, KIND)
     write_atomically(target, lambda path: shutil.copyfile(policy, path), ".keras")
     write_atomically(training.log_path(target),
                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False), ".csv")

@@ -38,7 +38,11 @@ from carlo.scenarios.intersection import RIGHT_LANE_X, IntersectionScenario
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 POLICY_KINDS = ("IL", "ILDIST", "CoIL")
-TRAIN_SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
+TRAIN_SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py",
+                 "DAgger": "train_dagger.py"}
+# Policies that another script trains with the network of one of the three kinds: kind ->
+# the network's kind (their files are <scenario>_<goal>_<kind>.keras all the same).
+DERIVED_KINDS = {"DAgger": "IL"}
 
 # Action ranges from the simulator's clipping (spec section 3): steering [-0.5, 0.5],
 # throttle [-2.0, 1.5]. Losses divide each action error by its range so that the two
@@ -93,8 +97,8 @@ class TrainingError(ValueError):
 
 # ---- policy files ----------------------------------------------------------------------
 def policy_name(scenario: str, goal: str, kind: str) -> str:
-    if kind not in POLICY_KINDS:
-        raise ValueError(f"unknown policy kind {kind!r}: choose one of {', '.join(POLICY_KINDS)}")
+    if kind not in TRAIN_SCRIPTS:
+        raise ValueError(f"unknown policy kind {kind!r}: choose one of {', '.join(TRAIN_SCRIPTS)}")
     return f"{scenario}_{'all' if kind == 'CoIL' else goal}_{kind}"
 
 
@@ -138,7 +142,7 @@ def _train_hint(path: str) -> str:
     """'train it with `python train_x.py ...`', recovered from a policy file's name."""
     name = os.path.splitext(os.path.basename(path))[0]
     parts = name.split("_")
-    if len(parts) == 3 and parts[2] in POLICY_KINDS and parts[0] in utils.goals:
+    if len(parts) == 3 and parts[2] in TRAIN_SCRIPTS and parts[0] in utils.goals:
         return f"train it with `{train_command(parts[0], parts[1], parts[2], os.path.dirname(path) or '.')}`"
     return "train it with train_il.py, train_ildist.py or train_coil.py"
 

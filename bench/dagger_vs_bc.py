@@ -31,7 +31,6 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-import evaluation  # noqa: E402
 import training  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
@@ -64,7 +63,7 @@ def dagger_runs(args, work: str):
                  "--seed", seed, "--episodes", args.episodes, "--policy-dir", policy_dir,
                  *epochs_flag(args), *args.extra.split()])
             log = pd.read_csv(training.log_path(
-                evaluation.policy_file(policy_dir, SCENARIO, args.goal, "DAgger")))
+                training.policy_path(policy_dir, SCENARIO, args.goal, "DAgger")))
             log["start"] = start
             logs.append(log)
             print(f"DAgger from {start} drives, seed {seed}: {time.perf_counter() - started:.0f} s, "
