@@ -175,11 +175,6 @@ def write_text(path: str, text: str):
     write_atomically(path, write)
 
 
-def save_png(figure, path: str) -> str:
-    """Save a matplotlib figure as a PNG atomically."""
-    return save_figure(figure, path)
-
-
 # ---- policies -----------------------------------------------------------------------------
 @dataclass
 class PolicyRun:
@@ -637,7 +632,7 @@ def plot_policy_rollouts(runs: list[PolicyRun], out: str) -> list[tuple[str, str
         figure.suptitle(f"{kind} policies, {scenario}, trained on the {trained_on}'s drives: rollouts",
                         fontsize=10)
         name = f"rollouts_{kind}_{scenario}{'_' + COMPARISON_FOLDER if comparison else ''}.png"
-        save_png(figure, os.path.join(out, name))
+        save_figure(figure, os.path.join(out, name))
         figures.append((name, f"{kind} policies in {scenario}, trained on the {trained_on}'s "
                               f"demonstrations: the paths of the first {PATHS_DRAWN} evaluated episodes, "
                               f"successes green, failures red (x: where a failure ended){view_note(scenario)}."))
@@ -657,7 +652,7 @@ def plot_driver_rollouts(results: dict, out: str, driver: str = "expert") -> lis
             result = results[scenario, goal]
             draw_outcomes(ax, scenario, rollout_paths(result), result.success, f"{driver} {scenario} {goal}")
         name = f"rollouts_{driver}_{scenario}.png"
-        save_png(figure, os.path.join(out, name))
+        save_figure(figure, os.path.join(out, name))
         figures.append((name, f"The {label} in {scenario}, successes green, failures red{view_note(scenario)}."))
     return figures
 
@@ -695,7 +690,7 @@ def plot_demonstrations(sets: list[DemonstrationSet], out: str, quick: bool) -> 
             figure.suptitle(f"{driver} demonstrations, {demo_set.folder}/", fontsize=9)
             suffix = f"_{COMPARISON_FOLDER}" if demo_set.comparison else ""
             name = f"demonstrations_{scenario}{suffix}.png"
-            save_png(figure, os.path.join(out, name))
+            save_figure(figure, os.path.join(out, name))
             figures.append((name, f"Demonstrations in {demo_set.folder}/ for {scenario} ({driver}), one "
                                   f"line per episode: {notes[scenario]}"
                                   f"{view_note(scenario) if scenario == 'lanechange' else ''}."))
@@ -793,7 +788,7 @@ def plot_training(logs: dict, out: str) -> list[tuple[str, str]]:
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("training loss (epoch mean)")
     name = "training_loss.png"
-    save_png(figure, os.path.join(out, name))
+    save_figure(figure, os.path.join(out, name))
     return [(name, "Training loss per epoch from the shipped policies' CSV logs; a dotted line "
                    "marks a change of learning rate.")]
 
@@ -1050,7 +1045,7 @@ def plot_knowing(results: list[RuleResult], out: str) -> list[tuple[str, str]]:
         ax.set_ylabel("share of drives that know the goal", fontsize=8)
     figure.suptitle("When each intent rule knows the goal, intersection", fontsize=10)
     name = "intent_rules_intersection.png"
-    save_png(figure, os.path.join(out, name))
+    save_figure(figure, os.path.join(out, name))
     return [(name, "Intent rules in the intersection: the share of drives whose running prediction "
                    "has settled on the true goal (and stays there to the end of the approach) by "
                    f"each y - iy; the dotted line is {intent.KNOWS_EARLY:g} m before the crossing. "
@@ -1143,7 +1138,7 @@ def plot_assistance_runs(runs: list[AssistanceRun], out: str) -> list[tuple[str,
                 draw_outcomes(ax, scenario, paths, result.success[k], f"{run.driver} driver{model}, {label}")
         figure.suptitle(f"Shared autonomy, {scenario}", fontsize=10)
         name = f"shared_autonomy_paths_{scenario}.png"
-        save_png(figure, os.path.join(out, name))
+        save_figure(figure, os.path.join(out, name))
         figures.append((name, f"Shared autonomy in {scenario}, successes green, failures red: each row drives the same starts "
                               f"and random numbers twice, the human alone (left) and assisted (right){view_note(scenario)}."))
         for run in done:
