@@ -45,10 +45,12 @@ def loss_fn(y_true, y_pred):
 
 if __name__ == "__main__":
     # ---- arguments and data ----
-    args = training.parse_args("IL", __doc__, epochs=300, lr=3e-3, lr_half_life=75)
-    # In the intersection a person's drives: those that stop on the way are left out, the
-    # lane-keeping rows are also learnt mirrored and turned off course with the steering
-    # back (demonstrations.learnable_drives; docs/answers.md says why).
+    # 240 epochs: with the recovery copies of a person's drives that is as many Adam steps
+    # as 300 were without, and goal `all` stays within its minute.
+    args = training.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60)
+    # In the intersection a person's drives: those that stop on the way are left out, and
+    # copies of the lane-keeping rows turned off course or moved sideways, labelled with the
+    # steering back, are added (demonstrations.learnable_drives; docs/answers.md says why).
     data = training.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 

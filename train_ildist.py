@@ -65,10 +65,16 @@ def loss_fn(y_true, y_pred):
 
 if __name__ == "__main__":
     # ---- arguments and data ----
-    args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50)
-    # In the intersection a person's drives: those that stop on the way are left out, the
-    # lane-keeping rows are also learnt mirrored and turned off course with the steering
-    # back (demonstrations.learnable_drives; docs/answers.md says why).
+    # A person's drives take longer: the likelihood's gradient on the mean is scaled by
+    # 1 / variance, so where the recorded actions are noisy (lane keeping) the mean settles
+    # slowly; at 200 epochs it keeps a dead band in which the car drifts. At 600 the
+    # Gaussians grow sure of themselves where no person drove, and a driver who holds Up
+    # through the crossing reads as turning (docs/answers.md, Problem 2).
+    args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
+                               intersection={"epochs": 400, "lr_half_life": 100})
+    # In the intersection a person's drives: those that stop on the way are left out, and
+    # copies of the lane-keeping rows turned off course or moved sideways, labelled with the
+    # steering back, are added (demonstrations.learnable_drives; docs/answers.md says why).
     data = training.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 

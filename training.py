@@ -167,10 +167,17 @@ def gaussian_nll(y, mean, cov):
 
 # ---- arguments and seeding ---------------------------------------------------------------
 def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life: float,
-               argv=None) -> argparse.Namespace:
+               argv=None, intersection: dict | None = None) -> argparse.Namespace:
     """The course's command line for a train script of `kind`, plus --seed, --data-dir and
-    --policy-dir. An unknown scenario or goal is an argparse error listing the choices."""
+    --policy-dir. An unknown scenario or goal is an argparse error listing the choices.
+    `intersection` may give other defaults of "epochs" and "lr_half_life" there (a
+    person's drives)."""
     import demonstrations
+
+    intersection = intersection or {}
+    defaults = {"epochs": epochs, "lr_half_life": lr_half_life}
+    there = {name: f"; {intersection[name]:g} in the intersection" if name in intersection else ""
+             for name in defaults}
 
     parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
     parser.add_argument("--scenario", required=True, choices=utils.scenario_names,
@@ -179,8 +186,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
         parser.add_argument("--goal", required=True,
                             help="the goal to imitate: " + "; ".join(
                                 f"{s}: {', '.join(g + ['all'])}" for s, g in utils.goals.items()))
-    parser.add_argument("--epochs", type=int, default=epochs,
-                        help=f"epochs to train, passes over the data (default {epochs})")
+    parser.add_argument("--epochs", type=int, default=None,
+                        help=f"epochs to train, passes over the data (default {epochs}{there['epochs']})")
     parser.add_argument("--lr", type=float, default=lr, help=f"Adam's learning rate (default {lr})")
     parser.add_argument("--restore", action="store_true",
                         help="continue training the saved policy, with its optimizer state; "
@@ -188,10 +195,10 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the initial weights, the shuffling and the recovery "
                              "examples (default 0)")
-    parser.add_argument("--lr-half-life", type=float, default=lr_half_life,
+    parser.add_argument("--lr-half-life", type=float, default=None,
                         help="epochs over which Adam's learning rate halves, counted from the "
-                             f"policy's first epoch (default {lr_half_life:g}; a large number "
-                             "keeps it constant)")
+                             f"policy's first epoch (default {lr_half_life:g}{there['lr_half_life']}; a "
+                             "large number keeps it constant)")
     parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
     parser.add_argument("--policy-dir", default="policies",
                         help="folder the policy and its training log go to (default policies)")
@@ -203,6 +210,10 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                         help="for ablations, intersection only: leave parts of the recipe out "
                              f"(demonstrations.learnable_drives: {', '.join(demonstrations.PARTS)})")
     args = parser.parse_args(argv)
+    for name, default in defaults.items():
+        if getattr(args, name) is None:
+            setattr(args, name, intersection.get(name, default) if args.scenario == "intersection"
+                    else default)
     if args.without and args.scenario != "intersection":
         parser.error(f"argument --without: the recipe is the intersection's, not {args.scenario}'s")
     if kind == "CoIL":

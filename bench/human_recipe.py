@@ -3,6 +3,7 @@
     python bench/human_recipe.py                         # data/, seeds 0 1 2, IL ILDIST CoIL
     python bench/human_recipe.py --data-dir data/expert --seeds 0 --kinds IL
     python bench/human_recipe.py --episodes 300 --extra "--labels recorded"
+    python bench/human_recipe.py --kinds ILDIST --goals straight --extra "--without shift"
 
 For each training seed it runs the real default train commands (`train_il.py`,
 `train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--extra`) into a
@@ -69,6 +70,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
                         default=list(training.POLICY_KINDS))
+    parser.add_argument("--goals", nargs="+", choices=goals[SCENARIO], default=list(goals[SCENARIO]),
+                        help="the goals to train and score (CoIL always trains on all)")
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
     parser.add_argument("--extra", default="", help="more flags for every train command")
     args = parser.parse_args(argv)
@@ -78,9 +81,9 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as policy_dir:
             for kind in args.kinds:
                 seconds = []
-                for goal in (["all"] if kind == "CoIL" else goals[SCENARIO]):
+                for goal in (["all"] if kind == "CoIL" else args.goals):
                     seconds.append(train(kind, goal, data_dir, policy_dir, seed, args.extra.split()))
-                for goal in goals[SCENARIO]:
+                for goal in args.goals:
                     outcome = score(kind, goal, policy_dir, args.episodes)
                     rates.setdefault((kind, goal), []).append(outcome["success"])
                     print(f"seed {seed} {kind:6s} {goal:8s} success {outcome['success']:.3f}  "

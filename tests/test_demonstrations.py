@@ -36,21 +36,34 @@ def test_stopping_drives_and_the_wait_for_the_first_key_are_left_out():
     far = kept[3:][kept[3:, 1] - kept[3:, 4] < -demos.FAR_BEFORE_CROSSING]
     originals = len(kept) - 3
     assert originals <= len(rows) <= originals + len(far)
-    # every kept row is the kept drive's (some mirrored), or a recovery copy of one
+    # every kept row is the kept drive's, or a recovery copy of one
     assert np.all(np.abs(rows[:, 4] - 60.0) < 1e-4)
 
 
-def test_mirror_is_a_reflection_about_the_lane_centre():
-    rows = straight_drive(60.0, 0.0, 5)
-    rows[:, 0] += np.linspace(-1, 1, 5)
-    rows[:, 3] += np.linspace(-0.1, 0.1, 5)
-    rows[:, 5] = np.linspace(-0.4, 0.4, 5)
-    mirrored = demos.mirror(rows)
-    assert np.allclose(mirrored[:, 0] - RIGHT_LANE_X, -(rows[:, 0] - RIGHT_LANE_X))
-    assert np.allclose(mirrored[:, 3] - np.pi / 2, -(rows[:, 3] - np.pi / 2))
-    assert np.allclose(mirrored[:, 5], -rows[:, 5])
-    assert np.allclose(mirrored[:, [1, 2, 4, 6]], rows[:, [1, 2, 4, 6]])
-    assert np.allclose(demos.mirror(mirrored), rows)
+def test_a_slow_start_before_the_first_key_is_no_stop():
+    # the car rolls slowly for 15 rows before the person finds Up: kept, less those rows
+    slow_start = straight_drive(60.0, 0.0, 40, wait=15)
+    slow_start[:15, 2] = 0.2
+    rows, note = run([slow_start], goal="left")
+    assert note.startswith("1 of 1 drives (0 that stop on the way left out), 15 rows")
+    # ... but slowing down once it got going is a stop
+    stopping = slow_start.copy()
+    stopping[30, 2] = 0.2
+    _, note = run([stopping], goal="left")
+    assert note.startswith("0 of 1 drives (1 that stop on the way left out)")
+
+
+def test_a_shifted_copy_steers_back_towards_the_persons_path():
+    rows = straight_drive(60.0, 0.0, 2000, speed=8.0)
+    moved = demos.shifted(rows, np.random.default_rng(1))
+    shift = moved[:, 0] - rows[:, 0]
+    assert np.all(np.abs(shift) <= demos.RECOVERY_SHIFT + 1e-12) and np.std(shift) > 0.2
+    # moved east (+x) while heading north: steer left (+) by what turns the car, within
+    # RECOVERY_TIME, towards the path's point SHIFT_LOOKAHEAD seconds ahead
+    aim = np.arctan2(shift, 8.0 * demos.SHIFT_LOOKAHEAD)
+    assert np.allclose(moved[:, 5], 4.0 * aim / (8.0 * demos.RECOVERY_TIME))
+    assert np.all(np.sign(moved[:, 5]) == np.sign(shift))
+    np.testing.assert_array_equal(moved[:, 1:5], rows[:, 1:5])  # only x and the label change
 
 
 def test_a_recovery_steers_back_by_what_turns_the_car_back_in_a_second():
@@ -87,10 +100,17 @@ def test_an_ablation_leaves_out_exactly_the_parts_it_names():
     everything = learnt(())
     plain = learnt(demos.PARTS)  # nothing done: the file's rows as they are
     np.testing.assert_allclose(plain, rows, atol=1e-5)
-    no_copies = learnt(("mirror", "recovery"))  # the kept rows only, none reflected
+    no_copies = learnt(("recovery",))  # the kept rows only
     np.testing.assert_allclose(no_copies, kept[3:], atol=1e-5)
-    # leaving out the recovery copies leaves the mirrored rows as they were (same draws)
-    np.testing.assert_allclose(learnt(("recovery",)), everything[:len(kept) - 3], atol=1e-6)
+    # without the shift the same copies are only turned: the second set's x and steering
+    # differ, nothing else
+    turned_only = learnt(("shift",))
+    assert turned_only.shape == everything.shape
+    same = [1, 2, 3, 4, 6]
+    np.testing.assert_allclose(turned_only[:, same], everything[:, same], atol=1e-5)
+    moved = np.flatnonzero(~np.isclose(turned_only[:, 0], everything[:, 0], atol=1e-5))
+    assert len(moved) > 0 and moved[0] > len(kept) - 3
+    np.testing.assert_array_equal(moved, np.arange(moved[0], len(everything)))  # one tail block
     from_stopping_drive = lambda learnt_rows: np.abs(learnt_rows[:, 4] - 40.0) < 1e-4  # noqa: E731
     assert not from_stopping_drive(everything).any()
     assert from_stopping_drive(learnt(("stops",))).any()  # the stopping drive is back

@@ -386,3 +386,20 @@ def test_a_long_run_saves_a_checkpoint_while_it_trains(tmp_path, monkeypatch):
     training.fit(model, lambda t, p: keras.ops.mean((t - p) ** 2), x, y, args, batch_size=16)
     assert saved_after == [1, 2, 3]
     assert (tmp_path / "p.keras").exists() and len(pd.read_csv(tmp_path / "p.csv")) == 3
+
+
+def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
+    """train_ildist.py trains longer on the intersection's human drives (docs/answers.md,
+    Problem 2); elsewhere the defaults stay, and a flag given wins everywhere."""
+    def parsed(*argv):
+        return training.parse_args("ILDIST", "x", epochs=200, lr=3e-3, lr_half_life=50,
+                                   argv=list(argv), intersection={"epochs": 400, "lr_half_life": 100})
+
+    there = parsed("--scenario", "intersection", "--goal", "left")
+    assert (there.epochs, there.lr_half_life) == (400, 100)
+    elsewhere = parsed("--scenario", "lanechange", "--goal", "left")
+    assert (elsewhere.epochs, elsewhere.lr_half_life) == (200, 50)
+    given = parsed("--scenario", "intersection", "--goal", "left", "--epochs", "3", "--lr-half-life", "7")
+    assert (given.epochs, given.lr_half_life) == (3, 7)
+    with pytest.raises(SystemExit):
+        parsed("--scenario", "intersection", "--goal", "left", "--epochs", "0")
