@@ -51,15 +51,14 @@ def main(argv=None) -> int:
         seen = np.array(seen)
         actions = np.repeat(HELD[None, :], len(seen), axis=0)
         counted = intent.scored_steps(SCENARIO, seen)
-        log_likelihood = intent.counted_log_likelihoods(policies.gaussians, seen.astype(np.float32),
-                                                        actions, counted, len(names))[counted]
+        means, covariances = policies.gaussians(seen[counted].astype(np.float32))
+        log_likelihood = intent.log_likelihoods(actions[counted], means, covariances)
         posterior = intent.step_scores(log_likelihood)
         print(f"episode seed {seed}: posterior sums "
               + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, posterior.sum(axis=0)))
               + f" -> {names[int(np.argmax(posterior.sum(axis=0)))]}; log-likelihood sums "
               + ", ".join(f"{n} {v:.0f}" for n, v in zip(names, log_likelihood.sum(axis=0))))
         offset = intent.crossing_offsets(SCENARIO, seen)[counted]
-        means, covariances = policies.gaussians(seen[counted].astype(np.float32))
         for low, high in STRETCHES:
             rows = (offset >= low) & (offset < high)
             if not rows.any():
