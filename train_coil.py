@@ -57,8 +57,9 @@ if __name__ == "__main__":
     # ---- arguments and data: every goal's rows, u_train = each row's goal index ----
     args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25)
     # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course or moved sideways, labelled with the
-    # steering back, are added (demonstrations.learnable_drives; docs/answers.md says why).
+    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
+    # labelled with the steering back, are added (demonstrations.learnable_drives;
+    # docs/answers.md says why).
     data = training.load_demonstrations(args)
     x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
 

@@ -49,8 +49,9 @@ if __name__ == "__main__":
     # as 300 were without, and goal `all` stays within its minute.
     args = training.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60)
     # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course or moved sideways, labelled with the
-    # steering back, are added (demonstrations.learnable_drives; docs/answers.md says why).
+    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
+    # labelled with the steering back, are added (demonstrations.learnable_drives;
+    # docs/answers.md says why).
     data = training.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 
