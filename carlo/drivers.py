@@ -179,15 +179,19 @@ HUMAN_PRESS_ERROR = (0.05, 0.09)  # rad: a heading this far off the aim starts a
 HUMAN_RELEASE_ERROR = (0.0, 0.03)  # rad: ... which ends once the error is this small
 HUMAN_LANE_AIM = 0.15  # m (std): where one takes the lane's centre to be, per drive
 # The path a person means to take through a turn: the radius of their arc (full lock,
-# +-0.5, turns the car on 7.6 m) and where in the exit lane they mean to end up.
-HUMAN_TURN_RADIUS = {"left": (7.8, 10.5), "right": (7.6, 8.2)}
+# +-0.5, turns the car on 7.6 m; turning left from the lane at full lock ends in the exit
+# lane's centre if begun about 5 m before the crossing, where the course's person began)
+# and where in the exit lane they mean to end up.
+HUMAN_TURN_RADIUS = {"left": (7.6, 9.0), "right": (7.6, 8.2)}
 HUMAN_TURN_LOOK = (0.3, 0.55)  # x the radius: how far along a turn one looks
 HUMAN_EXIT_OFFSET = {"left": (-0.9, 0.7), "right": (0.4, 1.4)}  # m above the exit lane's centre
 # The right turn passes the corner pedestrian on its inside: people swing out a little first.
 HUMAN_RIGHT_TURN_SWING = (0.7, 1.3)  # m left of the lane's centre before a right turn ...
 HUMAN_SWING_FROM = (6.0, 15.0)  # ... from this far before the turn
-# Some, going left, move towards the road's centre line long before the turn.
-HUMAN_EARLY_LEFT, HUMAN_EARLY_LEFT_SHIFT, HUMAN_EARLY_LEFT_FROM = 0.1, (1.0, 2.0), (15.0, 35.0)
+# Some, going left, move towards the road's centre line long before the turn. That move is
+# on purpose: they steer to the new line, allowing less slack about it than in lane keeping.
+HUMAN_EARLY_LEFT, HUMAN_EARLY_LEFT_SHIFT, HUMAN_EARLY_LEFT_FROM = 0.15, (1.0, 2.0), (20.0, 45.0)
+HUMAN_EARLY_LEFT_TOLERANCE = 0.3  # m
 # A key goes down or up part-way through a step in this share of presses and releases of
 # the steering keys (the step records the part held); the throttle's always show it.
 HUMAN_PARTIAL_STEERING = 0.4
@@ -198,30 +202,41 @@ HUMAN_WRONG_KEY_STEPS = (1, 2)  # ... noticed and corrected this many steps late
 # Speeds a person aims for, m/s: on the road, at the crossing (and through a turn), and on
 # the way out. Someone who means to turn drives slower from the start; going straight, most slow down
 # for the crossing and its pedestrians.
-HUMAN_CRUISE_SPEED = {"left": (5.0, 9.0), "straight": (5.5, 10.0), "right": (4.5, 8.0)}
-HUMAN_CROSSING_SPEED = {"left": (5.0, 9.0), "straight": (1.5, 5.5), "right": (4.5, 8.0)}
+HUMAN_CRUISE_SPEED = {"left": (5.0, 9.0), "straight": (6.5, 11.0), "right": (4.5, 8.0)}
+HUMAN_CROSSING_SPEED = {"left": (5.0, 9.0), "straight": (3.0, 7.0), "right": (4.0, 7.5)}
 HUMAN_EXIT_SPEED = (8.0, 15.0)
 HUMAN_SPEED_SLACK = (0.2, 1.0)  # m/s under the aim before pressing Up again
 HUMAN_BRAKE_SLACK = (0.3, 1.0)  # m/s over the aim before braking
 HUMAN_BRAKE_FROM = (-26.0, -10.0)  # m before the crossing (y - iy) where one gets ready to slow
 # People brake in taps, then look again; a tap lasts about this share of the time braking
 # would take to shed the whole excess speed (at the key's -1.5 m/s^2).
-HUMAN_BRAKE_TAP = (0.2, 0.6)
+HUMAN_BRAKE_TAP = (0.3, 0.9)
 CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
 HUMAN_HESITATION = 0.08  # chance per drive of slowing almost to a stop before the crossing
 HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there
 HUMAN_LAPSE_INTERVAL = 8.0  # s: on average one glance away ...
 HUMAN_LAPSE_DURATION = (0.2, 0.8)  # s: ... this long, the keys held as they were
 # The recorded action is the key plus noise (the course's files: +-0.5 with noise, clipped
-# only when applied; bounded: throttle never beyond +-1.8, steering +-0.6), uniform here.
-# Motor noise grows with the activity of the hand (signal-dependent noise): the steering
-# noise's std is STEERING_NOISE_REST + STEERING_NOISE_ACTIVE x the recent share of time a
-# steering key was down, correlated from step to step.
-STEERING_NOISE_REST, STEERING_NOISE_ACTIVE = 0.007, 0.062
-STEERING_NOISE_CORRELATION = 0.44
+# only when applied; bounded: throttle never beyond +-1.8, steering +-0.6).
+# Steering noise has two parts. A resting hand jitters a little, almost independently from
+# step to step; motor noise grows with the activity of the hand (signal-dependent noise)
+# and is slower, a hand drifting as it works the keys: its std is STEERING_NOISE_ACTIVE x
+# the recent share of time a steering key was down. Each is an AR(1) process with the
+# given step-to-step correlation.
+STEERING_NOISE_REST, STEERING_REST_CORRELATION = 0.007, 0.2
+STEERING_NOISE_ACTIVE, STEERING_ACTIVE_CORRELATION = 0.1, 0.95
 STEERING_ACTIVITY_TIME = 1.5  # s over which "recent" is taken
-THROTTLE_NOISE_KEYS = 0.2  # throttle: white noise of this std around each key level
+THROTTLE_NOISE_KEYS = 0.22  # throttle: white normal noise of this std around each key level
+# The recorded [steering, throttle] stays within these bounds: noise past one is folded back
+# (no pile-up at the bound).
+RECORDED_LIMITS = np.array([0.6, 1.8])
 UNIFORM_HALF_WIDTH = np.sqrt(3.0)  # a uniform draw on +-sqrt(3) has std 1
+
+
+def _fold(values: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Values reflected back into [-limits, limits] (once: noise is small against them)."""
+    values = np.where(values > limits, 2 * limits - values, values)
+    return np.where(values < -limits, -2 * limits - values, values)
 
 
 def _uniform(rng, bounds, n: int) -> np.ndarray:
@@ -300,7 +315,7 @@ class IntersectionKeyboardHuman:
         self.lapse_left = np.zeros(n, dtype=np.int64)
         self.wrong_left = np.zeros(n, dtype=np.int64)  # steps a wrong press is still held
         self.steering_activity = np.zeros(n)
-        self.steering_noise = np.zeros(n)
+        self.steering_noise = np.zeros((n, 2))  # the resting and the active part
 
     # -- what the person means to drive --
     def aim_point(self, x, y_rel, look):
@@ -316,7 +331,9 @@ class IntersectionKeyboardHuman:
         cx = approach_x - turn * radius  # ... and its x
         # Within `lane_tolerance` of a lane's centre people are content: they look straight
         # down the lane from where they are.
-        lane_x = approach_x + np.clip(x - approach_x, -tolerance, tolerance)
+        lane_tolerance = np.where(swinging & (self.swing > 0) & (turn > 0),
+                                  np.minimum(tolerance, HUMAN_EARLY_LEFT_TOLERANCE), tolerance)
+        lane_x = approach_x + np.clip(x - approach_x, -lane_tolerance, lane_tolerance)
         exit_y = self.exit_lane + np.clip(y_rel - self.exit_lane, -tolerance, tolerance)
         # How far along the path the car is (0 where the arc begins).
         angle = np.arctan2(y_rel - cy, turn * (x - cx) + (~turning))
@@ -366,8 +383,8 @@ class IntersectionKeyboardHuman:
         brake_share = _uniform(rng, HUMAN_BRAKE_TAP, n)
         press_part = rng.random((n, 2))
         press_part[:, 0] = np.where(rng.random(n) < HUMAN_PARTIAL_STEERING, press_part[:, 0], 1.0)
-        steering_shock = UNIFORM_HALF_WIDTH * (2 * rng.random(n) - 1)
-        throttle_shock = UNIFORM_HALF_WIDTH * (2 * rng.random(n) - 1)
+        steering_shock = UNIFORM_HALF_WIDTH * (2 * rng.random((n, 2)) - 1)
+        throttle_shock = rng.standard_normal(n)
 
         # Steering: towards the point looked at, with a dead band.
         look = self.look_ahead + self.look_ahead_time * speed
@@ -443,11 +460,12 @@ class IntersectionKeyboardHuman:
         self.recorded_keys = keys
         pressed = np.abs(self.steering_key)
         self.steering_activity += (pressed - self.steering_activity) * DT / STEERING_ACTIVITY_TIME
-        rho = STEERING_NOISE_CORRELATION
-        scale = STEERING_NOISE_REST + STEERING_NOISE_ACTIVE * self.steering_activity
+        rho = np.array([STEERING_REST_CORRELATION, STEERING_ACTIVE_CORRELATION])
         self.steering_noise = rho * self.steering_noise + np.sqrt(1 - rho ** 2) * steering_shock
-        recorded[:, 0] += scale * self.steering_noise
+        recorded[:, 0] += (STEERING_NOISE_REST * self.steering_noise[:, 0]
+                           + STEERING_NOISE_ACTIVE * self.steering_activity * self.steering_noise[:, 1])
         recorded[:, 1] += THROTTLE_NOISE_KEYS * throttle_shock
+        recorded = _fold(recorded, RECORDED_LIMITS)
         self.lapse_left = np.maximum(self.lapse_left - 1, 0)
         self.step_count += 1
         return recorded

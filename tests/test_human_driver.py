@@ -46,16 +46,18 @@ def test_the_same_seed_drives_the_same():
 @pytest.mark.parametrize("goal", range(3))
 def test_keys_with_noise_and_a_person_s_success(goal):
     """Steering is 0 or +-0.5 and throttle 0 or +-1.5, each with bounded noise; steps in
-    between are the ones where a key went down or up part-way through. People mostly make
-    it and fail sometimes (measured, 400 drives a goal: 0.95 left, 0.90 straight, 0.90
-    right)."""
+    between are the ones where a key went down or up part-way through; noise past the
+    course's recorded range (steering +-0.6, throttle +-1.8) is folded back. People mostly
+    make it and fail sometimes (measured, 400 kept drives a goal: 400 of 431 left, 428
+    straight, 468 right)."""
     actions, success = drive(goal, 150, seed=100 + goal)
     steering, throttle = actions[:, 0], actions[:, 1]
     near_key = lambda values, level, width: np.min(  # noqa: E731
         np.abs(values[:, None] - np.array([-level, 0.0, level])), axis=1) < width
     assert np.mean(near_key(steering, 0.5, 0.15)) > 0.9
     assert np.mean(near_key(throttle, 1.5, 0.4)) > 0.9
-    assert np.all(np.abs(steering) < 0.7) and np.all(np.abs(throttle) < 1.9)
+    assert np.all(np.abs(steering) <= 0.6) and np.all(np.abs(throttle) <= 1.8)
+    assert np.mean(np.abs(throttle) > 1.7) > 0.01  # the noise reaches the bound, unclipped
     assert np.mean(throttle > 1.0) > 0.3  # Up is held for much of a drive
     turning = np.mean(steering >= 0.3) if goal == 0 else np.mean(steering <= -0.3)
     assert (turning > 0.1) if goal != 1 else (np.mean(np.abs(steering) >= 0.3) < 0.02)
