@@ -1257,8 +1257,9 @@ def build_markdown(args, command: str, sections: dict) -> str:
                   "median over training seeds 0, 1 and 2 (their range in brackets where it is "
                   "wider than 0.005); each point is the train script's default recipe on the first "
                   "N drives per goal (`--drives N`), the recipe of commit 2b9b4a0 (mirrored lane "
-                  "keeping, turned copies only, ILDIST 200 epochs, IL 300): not rerun for issue "
-                  "9's later changes. The findings are in `learning_curves.md` and "
+                  "keeping, turned copies only, ILDIST 200 epochs, IL 300) on that commit's "
+                  "drives (the keyboard human before its revision): not rerun for issue 9's "
+                  "later changes. The findings are in `learning_curves.md` and "
                   "`docs/answers.md`, Problem 2.", "",
                   markdown_table(curves), "",
                   "![learning_curves.png](learning_curves.png)", "",

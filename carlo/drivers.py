@@ -262,9 +262,11 @@ class IntersectionKeyboardHuman:
       the crossing. A few drives stop almost dead before the crossing, wait, and go on.
     - lapses: now and then they look away; the keys stay as they were.
     - the first key of a drive comes after a moment of finding the keys.
-    The action is the keys plus motor noise (signal-dependent for steering, white for
-    throttle); a step in which a key went down or up records the part of the step it was
-    held. The values are as recorded, not clipped: the environment clips them.
+    The action is the keys plus motor noise (for steering a resting jitter plus a slower
+    part that grows with recent key presses; white for throttle), folded back into the
+    course's recorded range (steering +-0.6, throttle +-1.8); a step in which a key went
+    down or up records the part of the step it was held. The values are as recorded, not
+    clipped to the keyboard's limits: the environment clips them.
     """
 
     def __init__(self, goals, rng):
