@@ -292,6 +292,10 @@ class IntersectionKeyboardHuman:
                               early_left * _uniform(rng, HUMAN_EARLY_LEFT_SHIFT, n))
         self.swing_from = np.where(early_left, _uniform(rng, HUMAN_EARLY_LEFT_FROM, n),
                                    _uniform(rng, HUMAN_SWING_FROM, n))
+        # The slack about the lane's line while swinging: an early left move is on purpose.
+        self.swing_tolerance = np.where(early_left, np.minimum(self.lane_tolerance,
+                                                               HUMAN_EARLY_LEFT_TOLERANCE),
+                                        self.lane_tolerance)
         exit_offset = per_goal(HUMAN_EXIT_OFFSET)
         self.exit_lane = np.where(self.turn > 0, LANE_OFFSET, -LANE_OFFSET)
         self.exit_y = self.exit_lane + exit_offset  # where the arc they mean to drive ends
@@ -333,8 +337,7 @@ class IntersectionKeyboardHuman:
         cx = approach_x - turn * radius  # ... and its x
         # Within `lane_tolerance` of a lane's centre people are content: they look straight
         # down the lane from where they are.
-        lane_tolerance = np.where(swinging & (self.swing > 0) & (turn > 0),
-                                  np.minimum(tolerance, HUMAN_EARLY_LEFT_TOLERANCE), tolerance)
+        lane_tolerance = np.where(swinging, self.swing_tolerance, tolerance)
         lane_x = approach_x + np.clip(x - approach_x, -lane_tolerance, lane_tolerance)
         exit_y = self.exit_lane + np.clip(y_rel - self.exit_lane, -tolerance, tolerance)
         # How far along the path the car is (0 where the arc begins).
