@@ -17,15 +17,24 @@ import training
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
 
-# The covariance is L L^T + MIN_VARIANCE * I. Without a floor the likelihood of actions
-# the network can predict almost exactly has no upper bound (Problem 2(vii)): a variance
+# The covariance is L L^T + min_std^2 I. Without a floor the likelihood of actions the
+# network can predict almost exactly has no upper bound (Problem 2(vii)): a variance
 # shrinking towards 0 drives the loss towards -infinity, which is where training turns
-# unstable. The floor, a standard deviation of 0.01, lies below the experts' noise.
-MIN_VARIANCE = 1e-4
+# unstable. A standard deviation of 0.01 lies below the scripted experts' noise.
+MIN_STD = 0.01
+# A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
+# and by 0.019-0.034 on a turning one (../shared/course-human-data.md). The floor sits at
+# the top of that range. With 0.01 the straight network alone, trained on drives that
+# never press, could claim a released key to within 0.01, while a turn's network spreads
+# over pressing and not yet pressing: every step before a late turn then voted straight
+# at 0.8-0.95, and the course's rule read our simulated human right in 0.945 of drives
+# (0.02: 0.971, 0.03: 0.981, 0.05: 0.985 but a driver holding Up read as turning;
+# docs/answers.md, Problem 4). The car is driven with the mean, which the floor hardly moves.
+KEYBOARD_MIN_STD = 0.03
 
 
 # ---- the network: raw observation -> mean (2) and covariance (2x2) ----
-def build_model(x_train, scenario: str, name: str):
+def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     import keras
     from keras import ops
 
@@ -43,9 +52,10 @@ def build_model(x_train, scenario: str, name: str):
     l11 = ops.softplus(factor[:, 0:1])
     l21 = factor[:, 1:2]
     l22 = ops.softplus(factor[:, 2:3])
-    s11 = l11 * l11 + MIN_VARIANCE
+    floor = min_std * min_std
+    s11 = l11 * l11 + floor
     s12 = l11 * l21
-    s22 = l21 * l21 + l22 * l22 + MIN_VARIANCE
+    s22 = l21 * l21 + l22 * l22 + floor
     covariance = ops.concatenate([s11, s12, s12, s22], axis=1)  # row-major 2x2
     outputs = ops.concatenate([mean, covariance], axis=1)
     return keras.Model(obs, outputs, name=name)
@@ -71,7 +81,9 @@ if __name__ == "__main__":
     # Gaussians grow sure of themselves where no person drove, and a driver who holds Up
     # through the crossing reads as turning (docs/answers.md, Problem 2).
     args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
-                               intersection={"epochs": 400, "lr_half_life": 100})
+                               min_std=MIN_STD,
+                               intersection={"epochs": 400, "lr_half_life": 100,
+                                             "min_std": KEYBOARD_MIN_STD})
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
@@ -84,5 +96,5 @@ if __name__ == "__main__":
     # gradient is noisier. ----
     training.seed_everything(args.seed)
     model = build_model(x_train, args.scenario,
-                        training.policy_name(args.scenario, args.goal, "ILDIST"))
+                        training.policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)
     training.fit(model, loss_fn, x_train, y_train, args, batch_size=8192)

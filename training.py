@@ -167,15 +167,19 @@ def gaussian_nll(y, mean, cov):
 
 # ---- arguments and seeding ---------------------------------------------------------------
 def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life: float,
-               argv=None, intersection: dict | None = None) -> argparse.Namespace:
+               argv=None, intersection: dict | None = None,
+               min_std: float | None = None) -> argparse.Namespace:
     """The course's command line for a train script of `kind`, plus --seed, --data-dir and
     --policy-dir. An unknown scenario or goal is an argparse error listing the choices.
-    `intersection` may give other defaults of "epochs" and "lr_half_life" there (a
-    person's drives)."""
+    `intersection` may give other defaults of "epochs", "lr_half_life" and "min_std" there
+    (a person's drives). A Gaussian policy's script gives `min_std`, the default of its
+    --min-std (the floor of the predicted standard deviations)."""
     import demonstrations
 
     intersection = intersection or {}
     defaults = {"epochs": epochs, "lr_half_life": lr_half_life}
+    if min_std is not None:
+        defaults["min_std"] = min_std
     there = {name: f"; {intersection[name]:g} in the intersection" if name in intersection else ""
              for name in defaults}
 
@@ -199,6 +203,11 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                         help="epochs over which Adam's learning rate halves, counted from the "
                              f"policy's first epoch (default {lr_half_life:g}{there['lr_half_life']}; a "
                              "large number keeps it constant)")
+    if min_std is not None:
+        parser.add_argument("--min-std", type=float, default=None,
+                            help="the smallest standard deviation the Gaussian may predict, in "
+                                 f"both action dimensions (default {min_std:g}{there['min_std']}; "
+                                 "--restore keeps the saved policy's)")
     parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
     parser.add_argument("--policy-dir", default="policies",
                         help="folder the policy and its training log go to (default policies)")
@@ -235,6 +244,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                      f"drives, not {args.scenario}'s")
     if not args.lr_half_life > 0:
         parser.error(f"argument --lr-half-life: must be a positive number, got {args.lr_half_life}")
+    if min_std is not None and not (math.isfinite(args.min_std) and args.min_std > 0):
+        parser.error(f"argument --min-std: must be a positive number, got {args.min_std}")
     args.kind = kind
     args.policy_file = policy_file
     return args

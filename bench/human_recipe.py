@@ -4,6 +4,7 @@
     python bench/human_recipe.py --data-dir data/expert --seeds 0 --kinds IL
     python bench/human_recipe.py --episodes 300 --extra "--labels recorded"
     python bench/human_recipe.py --kinds ILDIST --goals straight --extra "--without shift"
+    python bench/human_recipe.py --kinds ILDIST --intent --extra "--min-std 0.02"
 
 For each training seed it runs the real default train commands (`train_il.py`,
 `train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--extra`) into a
@@ -12,6 +13,13 @@ temporary folder, then rolls each policy out over `--episodes` seeded episodes (
 standing still (the car moved less than 1 m in its last 2 s: "stopped"), or another
 time-out (it drove past its target: "drifted"). The last lines give, per policy and goal,
 the median and the range over the seeds. Training seconds are the scripts' own.
+
+`--intent` (with ILDIST on all three goals) also reads intent with each seed's three
+Gaussian policies, as intent_inference.py does: the simulated keyboard human over
+`--episodes` episodes (seeds 0 ..) under both rules, the scripted expert, the recorded
+drives of --data-dir, and a driver who holds Up from the first step through the crossing
+(HOLD_UP_EPISODES episodes, as tests/test_intent_live.py does at the keyboard): how many of
+those the course's rule reads as straight.
 """
 from __future__ import annotations
 
@@ -28,13 +36,20 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
+import carlo  # noqa: E402
 import evaluation  # noqa: E402
+import intent  # noqa: E402
 import training  # noqa: E402
+from carlo.drivers import make_driver  # noqa: E402
+from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
+from goal_policies import GoalPolicies, plan_episodes  # noqa: E402
 from utils import goals  # noqa: E402
 
 SCENARIO = "intersection"
 STANDING_STEPS, STANDING_DISTANCE = 20, 1.0  # a time-out this still at its end "stopped"
 SAVED = re.compile(r"saved .* (\d+\.\d) s of training")
+HOLD_UP_EPISODES = 3
+HELD_UP = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # no steering key, Up held
 
 
 def train(kind: str, goal: str, data_dir: str, policy_dir: str, seed: int, extra: list[str]) -> float:
@@ -64,6 +79,46 @@ def score(kind: str, goal: str, policy_dir: str, episodes: int) -> dict:
             "stopped": float(np.mean(timed_out & still)), "drifted": float(np.mean(timed_out & ~still))}
 
 
+def held_up_straight(policies: GoalPolicies, episodes: int = HOLD_UP_EPISODES) -> int:
+    """In how many of `episodes` drives (seeds 0 ..) holding Up from the first step the
+    course's rule predicts straight."""
+    env = carlo.CarloVectorEnv(SCENARIO, episodes, goal=["straight"] * episodes)
+    obs, _ = env.reset(seed=list(range(episodes)))
+    running, log_likelihood, counted = np.ones(episodes, dtype=bool), [], []
+    while running.any():
+        means, covariances = policies.gaussians(obs)
+        log_likelihood.append(intent.log_likelihoods(np.tile(HELD_UP, (episodes, 1)), means, covariances))
+        counted.append(running & intent.scored_steps(SCENARIO, obs))
+        obs, _, terminated, truncated, _ = env.step(np.tile(HELD_UP, (episodes, 1)))
+        running &= ~(terminated | truncated)
+    steps = len(counted)
+    _, predictions = intent.drive_scores(np.concatenate(log_likelihood), np.tile(np.arange(episodes), steps),
+                                         np.concatenate(counted), episodes)
+    return int(np.sum(predictions == goals[SCENARIO].index("straight")))
+
+
+def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
+    """What intent inference makes of the drivers with the three ILDIST policies."""
+    policies = GoalPolicies(SCENARIO, policy_dir)
+    found = {}
+    for driver in ("human", "expert"):
+        plan = plan_episodes(SCENARIO, episodes, 0)
+        result = intent.run_intent_inference(SCENARIO, make_driver(driver, SCENARIO, plan.goals, plan.driver_rng),
+                                             policies, plan.goals, plan.seeds)
+        found[driver] = result.accuracy
+        if driver == "human":  # the other rule on the same steps
+            steps, n, num_goals = result.log_likelihoods.shape
+            _, loglik = intent.drive_scores(result.log_likelihoods.reshape(-1, num_goals), np.tile(np.arange(n), steps),
+                                            result.scored.reshape(-1), n, "loglik")
+            found["human loglik"] = float(np.mean(loglik == result.goals))
+    data, drive, true_goals, files = intent.read_demonstrations(SCENARIO, data_dir)
+    for rule in intent.RULES:
+        found[f"recorded {rule}"] = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals,
+                                                                files, rule).accuracy
+    found["hold Up straight"] = held_up_straight(policies)
+    return found
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", default="data", help="the demonstrations (default data)")
@@ -74,9 +129,13 @@ def main(argv=None) -> int:
                         help="the goals to train and score (CoIL always trains on all)")
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
     parser.add_argument("--extra", default="", help="more flags for every train command")
+    parser.add_argument("--intent", action="store_true",
+                        help="also read intent with each seed's ILDIST policies (needs ILDIST and all goals)")
     args = parser.parse_args(argv)
+    if args.intent and ("ILDIST" not in args.kinds or len(args.goals) < len(goals[SCENARIO])):
+        parser.error("argument --intent: needs --kinds ILDIST and every goal")
     data_dir = os.path.abspath(args.data_dir)
-    rates = {}
+    rates, intents = {}, {}
     for seed in args.seeds:
         with tempfile.TemporaryDirectory() as policy_dir:
             for kind in args.kinds:
@@ -91,10 +150,19 @@ def main(argv=None) -> int:
                           f"drifted {outcome['drifted']:.3f}", flush=True)
                 print(f"seed {seed} {kind:6s} trained in {', '.join(f'{s:.0f}' for s in seconds)} s",
                       flush=True)
+            if args.intent:
+                found = intent_accuracies(policy_dir, data_dir, args.episodes)
+                for name, value in found.items():
+                    intents.setdefault(name, []).append(value)
+                print(f"seed {seed} intent: " + ", ".join(f"{name} {value:.3f}" if name != "hold Up straight"
+                                                          else f"{name} {value} of {HOLD_UP_EPISODES}"
+                                                          for name, value in found.items()), flush=True)
     print(f"\n{args.data_dir}, {args.episodes} episodes, training seeds {args.seeds}:")
     for (kind, goal), values in rates.items():
         print(f"{kind:6s} {goal:8s} median {np.median(values):.3f} (range {min(values):.3f} .. "
               f"{max(values):.3f})")
+    for name, values in intents.items():
+        print(f"intent {name:18s} median {np.median(values):.3f} (range {min(values):.3f} .. {max(values):.3f})")
     return 0
 
 

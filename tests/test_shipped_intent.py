@@ -13,11 +13,6 @@ ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
 EPISODES = 300
 TARGET = 0.95  # issue 9: right >= 0.95 of the time in every scenario, 300 episodes
 DEMONSTRATIONS_TARGET = 0.90  # issue 9's bar for a person's recorded drives
-# Not met in the intersection by the course's rule: the keyboard human begins left turns as
-# late as the course's person did, and those drives read as straight (docs/answers.md,
-# issue 9: 0.947 here). What we hold it to there is the course's own figure for its rule on
-# its person's drives, with Gaussians trained on them; the log-likelihood rule meets 0.95.
-INTERSECTION_POSTERIOR_FLOOR = 0.93
 
 
 def accuracy(*args) -> float:
@@ -31,16 +26,15 @@ def accuracy(*args) -> float:
     return float(found.group(1))
 
 
-@pytest.mark.parametrize("scenario", ["lanechange", "circularroad"])
+@pytest.mark.parametrize("scenario", ["intersection", "lanechange", "circularroad"])
 def test_the_simulated_keyboard_human_is_read(scenario):
     assert accuracy("--scenario", scenario, "--driver", "human",
                     "--episodes", str(EPISODES)) >= TARGET
 
 
-def test_the_simulated_keyboard_human_is_read_in_the_intersection():
-    human = ("--scenario", "intersection", "--driver", "human", "--episodes", str(EPISODES))
-    assert accuracy(*human) >= INTERSECTION_POSTERIOR_FLOOR
-    assert accuracy(*human, "--rule", "loglik") >= TARGET
+def test_the_other_rule_reads_the_simulated_keyboard_human_in_the_intersection():
+    assert accuracy("--scenario", "intersection", "--driver", "human", "--episodes",
+                    str(EPISODES), "--rule", "loglik") >= TARGET
 
 
 def test_the_keyboard_human_s_demonstrations_are_read():

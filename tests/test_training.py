@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import train_ildist
 import training
 import utils
 
@@ -209,6 +210,21 @@ def test_ildist_covariance_is_positive_definite(runs):
     cov = model(obs).numpy()[:, 2:].reshape(-1, 2, 2).astype(np.float64)
     np.testing.assert_allclose(cov[:, 0, 1], cov[:, 1, 0], rtol=1e-6)
     assert np.all(np.linalg.eigvalsh(cov) > 0)
+    # The intersection's floor (a person's drives): no standard deviation below it.
+    floor = train_ildist.KEYBOARD_MIN_STD ** 2
+    assert np.all(np.diagonal(cov, axis1=1, axis2=2) >= floor * (1 - 1e-5))
+
+
+def test_ildist_floor_is_the_smallest_covariance_the_network_can_give():
+    """With the Cholesky factor's outputs driven to zero (softplus of a large negative),
+    the covariance is the floor, min_std^2 I."""
+    x = sample_obs(256)
+    model = train_ildist.build_model(x, "intersection", "floored", min_std=0.2)
+    layer = model.get_layer("cholesky")
+    kernel, bias = layer.get_weights()
+    layer.set_weights([np.zeros_like(kernel), np.array([-50.0, 0.0, -50.0], np.float32)])
+    cov = model(x).numpy()[:, 2:]
+    np.testing.assert_allclose(cov, np.tile([0.04, 0.0, 0.0, 0.04], (len(x), 1)), atol=1e-7)
 
 
 def test_coil_command_picks_the_head_row_by_row(runs):
@@ -277,6 +293,7 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
     ("ILDIST", ["--scenario", "lanechange", "--goal", "straight"], ["invalid choice: 'straight'", "left, right, all"]),
     ("CoIL", ["--scenario", "highway"], ["invalid choice: 'highway'", "intersection"]),
     ("IL", ["--scenario", "intersection", "--goal", "left", "--lr", "-1"], ["--lr"]),
+    ("ILDIST", ["--scenario", "intersection", "--goal", "left", "--min-std", "0"], ["--min-std", "positive"]),
     ("IL", ["--scenario", "intersection", "--goal", "left", "--restore", "--policy-dir", "nowhere"],
      ["no saved policy at nowhere", "without --restore"]),
     ("CoIL", ["--scenario", "intersection", "--data-dir", "nowhere"], ["no demonstrations at nowhere", "collect_data.py"]),
@@ -389,17 +406,24 @@ def test_a_long_run_saves_a_checkpoint_while_it_trains(tmp_path, monkeypatch):
 
 
 def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
-    """train_ildist.py trains longer on the intersection's human drives (docs/answers.md,
-    Problem 2); elsewhere the defaults stay, and a flag given wins everywhere."""
+    """train_ildist.py trains longer, with a wider floor under its standard deviations, on
+    the intersection's human drives (docs/answers.md, Problems 2 and 4); elsewhere the
+    defaults stay, and a flag given wins everywhere."""
     def parsed(*argv):
         return training.parse_args("ILDIST", "x", epochs=200, lr=3e-3, lr_half_life=50,
-                                   argv=list(argv), intersection={"epochs": 400, "lr_half_life": 100})
+                                   argv=list(argv), min_std=0.01,
+                                   intersection={"epochs": 400, "lr_half_life": 100, "min_std": 0.03})
 
     there = parsed("--scenario", "intersection", "--goal", "left")
-    assert (there.epochs, there.lr_half_life) == (400, 100)
+    assert (there.epochs, there.lr_half_life, there.min_std) == (400, 100, 0.03)
     elsewhere = parsed("--scenario", "lanechange", "--goal", "left")
-    assert (elsewhere.epochs, elsewhere.lr_half_life) == (200, 50)
-    given = parsed("--scenario", "intersection", "--goal", "left", "--epochs", "3", "--lr-half-life", "7")
-    assert (given.epochs, given.lr_half_life) == (3, 7)
+    assert (elsewhere.epochs, elsewhere.lr_half_life, elsewhere.min_std) == (200, 50, 0.01)
+    given = parsed("--scenario", "intersection", "--goal", "left", "--epochs", "3", "--lr-half-life", "7",
+                   "--min-std", "0.05")
+    assert (given.epochs, given.lr_half_life, given.min_std) == (3, 7, 0.05)
+    # The deterministic kinds have no floor to set.
+    with pytest.raises(SystemExit):
+        training.parse_args("IL", "x", epochs=1, lr=1e-3, lr_half_life=1,
+                            argv=["--scenario", "intersection", "--goal", "left", "--min-std", "0.1"])
     with pytest.raises(SystemExit):
         parsed("--scenario", "intersection", "--goal", "left", "--epochs", "0")
