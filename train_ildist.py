@@ -27,9 +27,10 @@ MIN_STD = 0.01
 # the top of that range. With 0.01 the straight network alone, trained on drives that
 # never press, could claim a released key to within 0.01, while a turn's network spreads
 # over pressing and not yet pressing: every step before a late turn then voted straight
-# at 0.8-0.95, and the course's rule read our simulated human right in 0.945 of drives
-# (0.02: 0.971, 0.03: 0.981, 0.05: 0.985 but a driver holding Up read as turning;
-# docs/answers.md, Problem 4). The car is driven with the mean, which the floor hardly moves.
+# at 0.7-0.94, and the course's rule read our simulated human right in 0.945 of 1000
+# drives (0.02: 0.959, 0.03: 0.982, 0.05: 0.988 but a driver holding Up read as turning;
+# `python bench/human_recipe.py --kinds ILDIST --intent`, docs/answers.md, issue 9). The
+# car is driven with the mean, which the floor hardly moves.
 KEYBOARD_MIN_STD = 0.03
 
 

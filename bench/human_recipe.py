@@ -84,12 +84,13 @@ def held_up_straight(policies: GoalPolicies, episodes: int = HOLD_UP_EPISODES) -
     course's rule predicts straight."""
     env = carlo.CarloVectorEnv(SCENARIO, episodes, goal=["straight"] * episodes)
     obs, _ = env.reset(seed=list(range(episodes)))
+    held = np.tile(HELD_UP, (episodes, 1))
     running, log_likelihood, counted = np.ones(episodes, dtype=bool), [], []
     while running.any():
         means, covariances = policies.gaussians(obs)
-        log_likelihood.append(intent.log_likelihoods(np.tile(HELD_UP, (episodes, 1)), means, covariances))
+        log_likelihood.append(intent.log_likelihoods(held, means, covariances))
         counted.append(running & intent.scored_steps(SCENARIO, obs))
-        obs, _, terminated, truncated, _ = env.step(np.tile(HELD_UP, (episodes, 1)))
+        obs, _, terminated, truncated, _ = env.step(held)
         running &= ~(terminated | truncated)
     steps = len(counted)
     _, predictions = intent.drive_scores(np.concatenate(log_likelihood), np.tile(np.arange(episodes), steps),
