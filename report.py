@@ -1252,14 +1252,12 @@ def build_markdown(args, command: str, sections: dict) -> str:
         curves, rounds = s["learning_curves"]
         lines += ["## Beyond the handout: how much demonstration is enough, and DAgger", "",
                   "Read from the CSVs of `python bench/learning_curves.py` and `python "
-                  "bench/dagger_vs_bc.py` (they train 252 and 96 policies, about 26 and 25 "
+                  "bench/dagger_vs_bc.py` (they train 252 and 81 policies, about 26 and 9 "
                   "minutes on two cores; this report does not rerun them). Success over 300 seeded episodes, the "
                   "median over training seeds 0, 1 and 2 (their range in brackets where it is "
                   "wider than 0.005); each point is the train script's default recipe on the first "
-                  "N drives per goal (`--drives N`), on today's drives. The DAgger comparison "
-                  "below is older: the recipe of commit 2b9b4a0 (mirrored lane keeping, turned "
-                  "copies only, ILDIST 200 epochs, IL 300) on that commit's drives (the keyboard "
-                  "human before its revision), not rerun. The findings are in "
+                  "N drives per goal (`--drives N`), on today's drives, and so is the DAgger "
+                  "comparison below. The findings are in "
                   "`learning_curves.md` and `docs/answers.md`, Problem 2.", "",
                   markdown_table(curves), "",
                   "![learning_curves.png](learning_curves.png)", "",
