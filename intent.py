@@ -252,6 +252,13 @@ class IntentResult:
     def accuracy(self) -> float:
         return float(np.mean(self.predictions == self.goals))
 
+    def predictions_by(self, rule: str) -> np.ndarray:
+        """(N,) the overall predictions `rule` makes of the same counted steps (the run's
+        own are `predictions`, by `self.rule`): no second drive."""
+        steps, n, num_goals = self.log_likelihoods.shape
+        return drive_scores(self.log_likelihoods.reshape(steps * n, num_goals),
+                            np.tile(np.arange(n), steps), self.scored.reshape(-1), n, rule)[1]
+
     def knowing_positions(self, rule: str | None = None) -> np.ndarray:
         """(N,) y - iy where each episode comes to know its goal under `rule` (default the
         result's): intent.knowing_positions over the counted steps; NaN if never."""

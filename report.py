@@ -900,7 +900,7 @@ SIMULATED_DRIVERS = {"expert": "simulated expert", "human": "simulated keyboard 
 
 def simulated_rule_results(runs: list[IntentRun]) -> list[RuleResult]:
     """Both rules over each simulated-driver run: the same steps' log-likelihoods, summed
-    the two ways (intent.drive_scores), no second drive."""
+    the two ways (IntentResult.predictions_by), no second drive."""
     results = []
     for run in runs:
         drives = SIMULATED_DRIVERS.get(run.driver, run.driver)
@@ -909,10 +909,7 @@ def simulated_rule_results(runs: list[IntentRun]) -> list[RuleResult]:
             entry = RuleResult(drives, run.scenario, models, rule, run.status)
             result = run.result
             if result is not None:
-                steps, n, num_goals = result.log_likelihoods.shape
-                _, entry.predictions = intent.drive_scores(
-                    result.log_likelihoods.reshape(-1, num_goals), np.tile(np.arange(n), steps),
-                    result.scored.reshape(-1), n, rule)
+                entry.predictions = result.predictions_by(rule)
                 entry.true_goals = result.goals
                 if run.scenario == "intersection":
                     entry.knowing = result.knowing_positions(rule)

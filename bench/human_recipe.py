@@ -108,10 +108,7 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
                                              policies, plan.goals, plan.seeds)
         found[driver] = result.accuracy
         if driver == "human":  # the other rule on the same steps
-            steps, n, num_goals = result.log_likelihoods.shape
-            _, loglik = intent.drive_scores(result.log_likelihoods.reshape(-1, num_goals), np.tile(np.arange(n), steps),
-                                            result.scored.reshape(-1), n, "loglik")
-            found["human loglik"] = float(np.mean(loglik == result.goals))
+            found["human loglik"] = float(np.mean(result.predictions_by("loglik") == result.goals))
     data, drive, true_goals, files = intent.read_demonstrations(SCENARIO, data_dir)
     for rule in intent.RULES:
         found[f"recorded {rule}"] = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals,

@@ -317,6 +317,9 @@ def test_simulated_episodes_score_by_either_rule():
     for result in results.values():
         assert result.predictions.tolist() == np.argmax(result.scores, axis=1).tolist()
         assert result.knowing_positions().shape == (4,)
+    # Either run rescored by the other rule gives that rule's own run, without driving again.
+    np.testing.assert_array_equal(posterior.predictions_by("loglik"), loglik.predictions)
+    np.testing.assert_array_equal(loglik.predictions_by("posterior"), posterior.predictions)
     texts = intent.episode_texts(loglik, 0)
     assert len(texts) == loglik.steps[0] + 1
 
