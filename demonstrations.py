@@ -30,6 +30,11 @@ KEY_LEVELS = np.array([utils.steering_lims["intersection"], KEYBOARD_THROTTLE_LI
 # whatever their goal: the braking and the set-up of a turn (a right turn's swing out, the
 # first taps) come later.
 FAR_BEFORE_CROSSING = 25.0
+# Nearer, up to the crossing's middle, a turning drive still heads up its lane until the
+# turn is under way (within APPROACH_HEADING of north). A policy that begins its turn a
+# little early is off the person's path there, and copies of those rows teach it to get
+# back onto the path instead of cutting the corner (into the corner pedestrian, going right).
+APPROACH_HEADING = 0.3  # rad, about 17 degrees
 # Recovery examples: a copy of a lane-keeping row with the heading turned by up to
 # RECOVERY_HEADING (about 9 degrees) either way and the car moved sideways by up to
 # RECOVERY_SHIFT, labelled with the person's steering plus the steering that turns the car
@@ -39,7 +44,8 @@ FAR_BEFORE_CROSSING = 25.0
 # own rows say nothing of how to get back. Two sets of copies: RECOVERY_SHARE of the rows
 # get one turned, another RECOVERY_SHARE one turned and moved.
 RECOVERY_HEADING = 0.15  # rad
-RECOVERY_SHIFT = 0.5  # m
+RECOVERY_SHIFT = 1.5  # m: a drifting car may be anywhere in its lane (its centre within
+# 1.2 m of the lane's centre) and a little beyond, wherever the person was
 RECOVERY_TIME = 1.0  # s
 SHIFT_LOOKAHEAD = 2.0  # s
 RECOVERY_SHARE = 0.5
@@ -64,8 +70,9 @@ def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
       and a policy that copies it may stand still for ever. A slow start is no stop.
     - The rows before a drive's first key press are left out: the person was still
       finding the keys.
-    - Recovery copies of the lane-keeping rows (all of a straight drive, and every row far
-      before the crossing), two sets of a random RECOVERY_SHARE each: the heading turned;
+    - Recovery copies of the lane-keeping rows (all of a straight drive, every row far
+      before the crossing, and a turning drive's rows before the crossing's middle while
+      it heads up the lane), two sets of a random RECOVERY_SHARE each: the heading turned;
       the heading turned and the car moved sideways ("shift"). The steering that brings
       the car back is added to the label.
     """
@@ -86,7 +93,10 @@ def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
         kept.append(drive)
     waiting = sum(len(d) for d in drives) - sum(len(d) for d in kept)
     rows = np.concatenate(kept) if kept else rows[:0]
-    lane_keeping = (rows[:, Y] - rows[:, INTERSECTION_Y] < -FAR_BEFORE_CROSSING) | (goal == "straight")
+    y_rel = rows[:, Y] - rows[:, INTERSECTION_Y]
+    heading_off_north = np.abs(np.mod(rows[:, HEADING] - np.pi / 2 + np.pi, 2 * np.pi) - np.pi)
+    lane_keeping = ((y_rel < -FAR_BEFORE_CROSSING) | (goal == "straight")
+                    | ((y_rel < 0) & (heading_off_north < APPROACH_HEADING)))
     # Two sets of copies, each of a random RECOVERY_SHARE of the lane-keeping rows: one
     # turned, one turned and moved (a drifting car is off in heading and position at once).
     turned = recovery(rows[lane_keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)

@@ -1253,8 +1253,9 @@ def build_markdown(args, command: str, sections: dict) -> str:
                   "minutes on two cores; this report does not rerun them). Success over 300 seeded episodes, the "
                   "median over training seeds 0, 1 and 2 (their range in brackets where it is "
                   "wider than 0.005); each point is the train script's default recipe on the first "
-                  "N drives per goal (`--drives N`), on today's drives, and so is the DAgger "
-                  "comparison below. The findings are in "
+                  "N drives per goal (`--drives N`), as the benches last ran it, and so is the "
+                  "DAgger comparison below (`learning_curves.md` says on which drives and recipe). "
+                  "The findings are in "
                   "`learning_curves.md` and `docs/answers.md`, Problem 2.", "",
                   markdown_table(curves), "",
                   "![learning_curves.png](learning_curves.png)", "",

@@ -178,20 +178,26 @@ HUMAN_LOOK_AHEAD_TIME = (0.6, 1.2)  # s
 HUMAN_PRESS_ERROR = (0.05, 0.09)  # rad: a heading this far off the aim starts a press ...
 HUMAN_RELEASE_ERROR = (0.0, 0.03)  # rad: ... which ends once the error is this small
 HUMAN_LANE_AIM = 0.15  # m (std): where one takes the lane's centre to be, per drive
-# The path a person means to take through a turn: the radius of their arc (full lock,
-# +-0.5, turns the car on 7.6 m; turning left from the lane at full lock ends in the exit
-# lane's centre if begun about 5 m before the crossing, where the course's person began)
-# and where in the exit lane they mean to end up.
-HUMAN_TURN_RADIUS = {"left": (7.6, 9.0), "right": (7.6, 8.2)}
-HUMAN_TURN_LOOK = (0.3, 0.55)  # x the radius: how far along a turn one looks
-HUMAN_EXIT_OFFSET = {"left": (-0.9, 0.7), "right": (0.4, 1.4)}  # m above the exit lane's centre
-# The right turn passes the corner pedestrian on its inside: people swing out a little first.
-HUMAN_RIGHT_TURN_SWING = (0.7, 1.3)  # m left of the lane's centre before a right turn ...
-HUMAN_SWING_FROM = (6.0, 15.0)  # ... from this far before the turn
-# Some, going left, move towards the road's centre line long before the turn. That move is
-# on purpose: they steer to the new line, allowing less slack about it than in lane keeping.
+# The path a person means to take through a turn: the radius of their arc and where in the
+# exit lane they mean to end up. Full lock (+-0.5) turns the car's centre on a 7.6 m circle,
+# but its slip angle (0.26 rad) points it inwards the moment the key goes down, so a quarter
+# turn held at full lock takes only about 5.5 m forward (and 9.5 m sideways). The course's
+# left turns are taps (presses of 3 steps, 90%: 15) on a wider arc; its right turns are long
+# holds (90%: 27 steps), on the arc full lock drives.
+HUMAN_TURN_RADIUS = {"left": (7.6, 9.0), "right": (5.5, 6.5)}
+HUMAN_TURN_LOOK = (0.3, 0.55)  # x the radius: how far along a turn one looks, into it ...
+HUMAN_EXIT_LOOK = 2.0  # ... and out of it, once past the arc's middle, up to this many times as far
+# A right turn passes the corner pedestrian on its inside: held at full lock from the lane's
+# centre it clears the pedestrian (by 0.5 m) only if it ends 0.75 m or more above the exit
+# lane's centre, so people end their right turns high and drift down afterwards.
+HUMAN_EXIT_OFFSET = {"left": (-0.9, 0.7), "right": (0.6, 1.6)}  # m above the exit lane's centre
+# Some swing out first instead, from further back (the course's early right presses).
+HUMAN_RIGHT_SWING, HUMAN_RIGHT_TURN_SWING, HUMAN_SWING_FROM = 0.2, (0.7, 1.3), (6.0, 15.0)
+# Some, going left, move towards the road's centre line long before the turn.
 HUMAN_EARLY_LEFT, HUMAN_EARLY_LEFT_SHIFT, HUMAN_EARLY_LEFT_FROM = 0.15, (1.0, 2.0), (20.0, 45.0)
-HUMAN_EARLY_LEFT_TOLERANCE = 0.3  # m
+# Either move is on purpose: people steer to the new line, allowing less slack about it
+# than in lane keeping.
+HUMAN_MOVE_OVER_TOLERANCE = 0.3  # m
 # A key goes down or up part-way through a step in this share of presses and releases of
 # the steering keys (the step records the part held); the throttle's always show it.
 HUMAN_PARTIAL_STEERING = 0.4
@@ -288,13 +294,14 @@ class IntersectionKeyboardHuman:
         self.lane_tolerance = _uniform(rng, HUMAN_LANE_TOLERANCE, n)
         self.lane_x = RIGHT_LANE_X + HUMAN_LANE_AIM * rng.standard_normal(n)
         early_left = (self.turn > 0) & (rng.random(n) < HUMAN_EARLY_LEFT)
-        self.swing = np.where(self.turn < 0, _uniform(rng, HUMAN_RIGHT_TURN_SWING, n),
+        right_swing = (self.turn < 0) & (rng.random(n) < HUMAN_RIGHT_SWING)
+        self.swing = np.where(right_swing, _uniform(rng, HUMAN_RIGHT_TURN_SWING, n),
                               early_left * _uniform(rng, HUMAN_EARLY_LEFT_SHIFT, n))
         self.swing_from = np.where(early_left, _uniform(rng, HUMAN_EARLY_LEFT_FROM, n),
                                    _uniform(rng, HUMAN_SWING_FROM, n))
-        # The slack about the lane's line while swinging: an early left move is on purpose.
-        self.swing_tolerance = np.where(early_left, np.minimum(self.lane_tolerance,
-                                                               HUMAN_EARLY_LEFT_TOLERANCE),
+        # The slack about the line one moves over to (no move: the lane's own slack).
+        self.swing_tolerance = np.where(early_left | right_swing,
+                                        np.minimum(self.lane_tolerance, HUMAN_MOVE_OVER_TOLERANCE),
                                         self.lane_tolerance)
         exit_offset = per_goal(HUMAN_EXIT_OFFSET)
         self.exit_lane = np.where(self.turn > 0, LANE_OFFSET, -LANE_OFFSET)
@@ -334,7 +341,7 @@ class IntersectionKeyboardHuman:
         cy = self.exit_y - radius  # the arc's centre ...
         swinging = y_rel > cy - self.swing_from
         approach_x = self.lane_x - swinging * self.swing
-        cx = approach_x - turn * radius  # ... and its x
+        cx = self.arc_centre_x(approach_x)  # ... and its x
         # Within `lane_tolerance` of a lane's centre people are content: they look straight
         # down the lane from where they are.
         lane_tolerance = np.where(swinging, self.swing_tolerance, tolerance)
@@ -342,7 +349,7 @@ class IntersectionKeyboardHuman:
         exit_y = self.exit_lane + np.clip(y_rel - self.exit_lane, -tolerance, tolerance)
         # How far along the path the car is (0 where the arc begins).
         angle = np.arctan2(y_rel - cy, turn * (x - cx) + (~turning))
-        on_exit = turning & (turn * (cx - x) >= 0)  # past the arc's centre
+        on_exit = self.past_arc_middle(x)
         on_arc = turning & (y_rel >= cy) & ~on_exit
         along = np.where(on_arc, radius * np.clip(angle, 0, np.pi / 2), y_rel - cy)
         along = np.where(on_exit, radius * np.pi / 2 + turn * (cx - x), along)
@@ -357,6 +364,15 @@ class IntersectionKeyboardHuman:
         aim_x = np.where(straight, lane_x, aim_x)
         aim_y = np.where(straight, y_rel + look, aim_y)
         return aim_x, aim_y, on_arc | on_exit, on_exit
+
+    def arc_centre_x(self, approach_x):
+        """x of the centre of the arc each turning drive means to take from `approach_x`."""
+        return approach_x - self.turn * self.radius
+
+    def past_arc_middle(self, x) -> np.ndarray:
+        """Whether each turning drive is past its arc's middle (beyond its centre's x), on its
+        way out of the turn."""
+        return (self.turn != 0) & (self.turn * (self.arc_centre_x(self.lane_x - self.swing) - x) >= 0)
 
     def _seen_obs(self) -> np.ndarray:
         """What each person sees now: the observation `reaction` steps ago."""
@@ -394,9 +410,12 @@ class IntersectionKeyboardHuman:
         # Steering: towards the point looked at, with a dead band.
         look = self.look_ahead + self.look_ahead_time * speed
         # Into a turn people look at the curve close ahead, not far along it: this keeps the
-        # right turn from cutting into the corner pedestrian.
+        # right turn from cutting into the corner pedestrian. Coming out of it, they look
+        # further down the new road again.
         near_turn = (self.turn != 0) & (y_rel > self.exit_y - self.radius - look)
-        look = np.where(near_turn, np.minimum(look, self.turn_look * self.radius), look)
+        turn_look = self.turn_look * self.radius
+        turn_look = np.where(self.past_arc_middle(x), HUMAN_EXIT_LOOK * turn_look, turn_look)
+        look = np.where(near_turn, np.minimum(look, turn_look), look)
         aim_x, aim_y, in_turn, turned = self.aim_point(x, y_rel, look)
 
         # People glance away where the road asks nothing of them: not in a turn, not while

@@ -40,6 +40,18 @@ def test_stopping_drives_and_the_wait_for_the_first_key_are_left_out():
     assert np.all(np.abs(rows[:, 4] - 60.0) < 1e-4)
 
 
+def test_a_turning_drive_gets_recovery_copies_only_while_it_heads_up_its_lane():
+    drive = straight_drive(60.0, 40.0, 60)  # y - iy from -20 to +9.5, every row near the crossing
+    drive[30:40, 3] = np.pi / 2 + 2 * demos.APPROACH_HEADING  # turning: y - iy -5 .. -0.5
+    rows, _ = run([drive], goal="left")
+    originals, copies = rows[:60], rows[60:]
+    np.testing.assert_allclose(originals, drive, atol=1e-4)
+    # copies only of the rows before the turn (y - iy < -5, heading north); none of the
+    # turning rows, none past the crossing's middle
+    assert len(copies) > 10
+    assert np.all(copies[:, 1] - copies[:, 4] < -5.0 + 1e-4)
+
+
 def test_a_slow_start_before_the_first_key_is_no_stop():
     # the car rolls slowly for 15 rows before the person finds Up: kept, less those rows
     slow_start = straight_drive(60.0, 0.0, 40, wait=15)

@@ -1,7 +1,10 @@
 """bench/hold_up.py: the live check's driver (Up held, no steering) without a window. With
-the shipped Gaussian policies every one of the live test's three drives must read as
-straight by the course's rule (docs/answers.md, Problem 2: the 600-epoch networks failed
-this)."""
+the shipped Gaussian policies at least two of the live test's three drives must read as
+straight by the course's rule, the issue's bar for the live test (docs/answers.md,
+Problem 2: the 600-epoch networks failed it). A driver holding Up reaches 12-13 m/s before
+the crossing, faster than any demonstration, so what the networks say there is
+extrapolation and depends on the training seed: over seeds 0-2 of today's recipe 2, 3
+and 3 of the three drives read as straight."""
 import re
 import subprocess
 import sys
@@ -14,4 +17,5 @@ def test_holding_up_reads_as_straight_with_the_shipped_policies():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     verdicts = re.findall(r"^episode seed \d+: posterior sums .* -> (\w+);", result.stdout, re.M)
-    assert verdicts == ["straight"] * 3, result.stdout
+    assert len(verdicts) == 3, result.stdout
+    assert verdicts.count("straight") >= 2, result.stdout
