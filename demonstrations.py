@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 import utils
-from carlo.experts import HALF_WHEELBASE
+from carlo.experts import HALF_WHEELBASE, wrap_angle
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
 from carlo.scenarios.intersection import IntersectionScenario
 
@@ -94,7 +94,7 @@ def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
     waiting = sum(len(d) for d in drives) - sum(len(d) for d in kept)
     rows = np.concatenate(kept) if kept else rows[:0]
     y_rel = rows[:, Y] - rows[:, INTERSECTION_Y]
-    heading_off_north = np.abs(np.mod(rows[:, HEADING] - np.pi / 2 + np.pi, 2 * np.pi) - np.pi)
+    heading_off_north = np.abs(wrap_angle(rows[:, HEADING] - np.pi / 2))
     lane_keeping = ((y_rel < -FAR_BEFORE_CROSSING) | (goal == "straight")
                     | ((y_rel < 0) & (heading_off_north < APPROACH_HEADING)))
     # Two sets of copies, each of a random RECOVERY_SHARE of the lane-keeping rows: one

@@ -26,7 +26,7 @@ from collections import deque
 import numpy as np
 
 from .agents import CAR_FRICTION
-from .experts import BANG_STEERING, HALF_WHEELBASE, _wrap, get_expert
+from .experts import BANG_STEERING, HALF_WHEELBASE, get_expert, wrap_angle
 from .scenarios import SCENARIOS
 from .scenarios.base import DT, KEYBOARD_THROTTLE_LIMIT, LANE_MARKER_WIDTH, LANE_WIDTH
 from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X, IntersectionScenario
@@ -429,7 +429,7 @@ class IntersectionKeyboardHuman:
         # they see happened, and expect the car to have turned by that much (a forward
         # model of the car driven by a copy of their own commands).
         expected_heading = heading + self._turn_since_seen(speed)
-        error = _wrap(np.arctan2(aim_y - y_rel, aim_x - x) - expected_heading)
+        error = wrap_angle(np.arctan2(aim_y - y_rel, aim_x - x) - expected_heading)
         key = self.steering_key
         # A press starts only while the car moves: at a standstill steering shows nothing.
         new_key = np.where((np.abs(error) > self.press_error) & (speed > HUMAN_STEER_FROM_SPEED),

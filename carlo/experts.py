@@ -264,7 +264,8 @@ def _steering_for_curvature(curvature: np.ndarray) -> np.ndarray:
     return np.arctan(2.0 * np.tan(beta))  # tan(beta) = lr / (lf + lr) tan(delta)
 
 
-def _wrap(angle):
+def wrap_angle(angle):
+    """The angle wrapped into [-pi, pi)."""
     return np.mod(angle + np.pi, TWO_PI) - np.pi
 
 
@@ -284,7 +285,7 @@ def track_path(path: LanePath, x, y_rel, speed, heading):
     curvature = path.curvature[preview]
     # On an arc the car's heading trails its direction of travel by the slip angle beta.
     beta = np.arcsin(np.clip(path.curvature[i] * HALF_WHEELBASE, -0.99, 0.99))
-    heading_error = _wrap(path_heading - beta - heading)
+    heading_error = wrap_angle(path_heading - beta - heading)
     steering = (_steering_for_curvature(curvature) + HEADING_GAIN * heading_error
                 - np.arctan(LATERAL_GAIN * cross_track / (speed + SOFT_SPEED)))
     ahead = np.minimum(i + np.round(speed * SPEED_PREVIEW / PATH_SPACING).astype(int), last)
