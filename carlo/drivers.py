@@ -331,11 +331,12 @@ class IntersectionKeyboardHuman:
         self.steering_noise = np.zeros((n, 2))  # the resting and the active part
 
     # -- what the person means to drive --
-    def aim_point(self, x, y_rel, look):
+    def aim_point(self, x, y_rel, look, on_exit):
         """The point `look` metres ahead along each drive's intended path, relative
         coordinates (x, y - iy). The path: up the lane at x = lane_x, a quarter circle of
         `radius` turning towards the goal and ending at y = exit_y, then out along the exit
-        lane (straight: the lane alone)."""
+        lane (straight: the lane alone). `on_exit`: `past_arc_middle(x)`. Also returns
+        whether each drive is in its turn (on the arc or past its middle)."""
         turn, radius, tolerance = self.turn, self.radius, self.lane_tolerance
         turning = turn != 0
         cy = self.exit_y - radius  # the arc's centre ...
@@ -349,7 +350,6 @@ class IntersectionKeyboardHuman:
         exit_y = self.exit_lane + np.clip(y_rel - self.exit_lane, -tolerance, tolerance)
         # How far along the path the car is (0 where the arc begins).
         angle = np.arctan2(y_rel - cy, turn * (x - cx) + (~turning))
-        on_exit = self.past_arc_middle(x)
         on_arc = turning & (y_rel >= cy) & ~on_exit
         along = np.where(on_arc, radius * np.clip(angle, 0, np.pi / 2), y_rel - cy)
         along = np.where(on_exit, radius * np.pi / 2 + turn * (cx - x), along)
@@ -363,7 +363,7 @@ class IntersectionKeyboardHuman:
         straight = ~turning
         aim_x = np.where(straight, lane_x, aim_x)
         aim_y = np.where(straight, y_rel + look, aim_y)
-        return aim_x, aim_y, on_arc | on_exit, on_exit
+        return aim_x, aim_y, on_arc | on_exit
 
     def arc_centre_x(self, approach_x):
         """x of the centre of the arc each turning drive means to take from `approach_x`."""
@@ -413,10 +413,11 @@ class IntersectionKeyboardHuman:
         # right turn from cutting into the corner pedestrian. Coming out of it, they look
         # further down the new road again.
         near_turn = (self.turn != 0) & (y_rel > self.exit_y - self.radius - look)
+        turned = self.past_arc_middle(x)
         turn_look = self.turn_look * self.radius
-        turn_look = np.where(self.past_arc_middle(x), HUMAN_EXIT_LOOK * turn_look, turn_look)
+        turn_look = np.where(turned, HUMAN_EXIT_LOOK * turn_look, turn_look)
         look = np.where(near_turn, np.minimum(look, turn_look), look)
-        aim_x, aim_y, in_turn, turned = self.aim_point(x, y_rel, look)
+        aim_x, aim_y, in_turn = self.aim_point(x, y_rel, look, turned)
 
         # People glance away where the road asks nothing of them: not in a turn, not while
         # steering.
