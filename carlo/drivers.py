@@ -219,7 +219,8 @@ HUMAN_BRAKE_FROM = (-26.0, -10.0)  # m before the crossing (y - iy) where one ge
 HUMAN_BRAKE_TAP = (0.3, 0.9)
 CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
 HUMAN_HESITATION = 0.08  # chance per drive of slowing almost to a stop before the crossing
-HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there
+HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there, once slower than
+HUMAN_STOPPED_SPEED = 0.3  # m/s
 HUMAN_LAPSE_INTERVAL = 8.0  # s: on average one glance away ...
 HUMAN_LAPSE_DURATION = (0.2, 0.8)  # s: ... this long, the keys held as they were
 # The recorded action is the key plus noise (the course's files: +-0.5 with noise, clipped
@@ -265,7 +266,8 @@ class IntersectionKeyboardHuman:
       is large enough to notice. A press starts on the wrong arrow now and then.
     - throttle: Up while slower than the speed they aim for (cruise, then the crossing or
       the turn, then the exit), nothing while coasting, Down in taps when too fast before
-      the crossing. A few drives stop almost dead before the crossing, wait, and go on.
+      the crossing. A few drives stop almost dead before the crossing, wait, and go on (or,
+      still rolling as the crossing begins, drive on).
     - lapses: now and then they look away; the keys stay as they were.
     - the first key of a drive comes after a moment of finding the keys.
     The action is the keys plus motor noise (for steering a resting jitter plus a slower
@@ -450,10 +452,15 @@ class IntersectionKeyboardHuman:
         aim_speed = np.where(y_rel < self.brake_from, self.cruise_speed, self.crossing_speed)
         aim_speed = np.where(self.turn == 0, np.where(before_crossing, aim_speed, self.exit_speed),
                              np.where(turned, self.exit_speed, aim_speed))
-        # A hesitant drive stops almost dead once near the crossing, waits, and goes on.
+        # A hesitant drive stops almost dead once near the crossing, waits, and goes on. One
+        # still rolling when it reaches the crossing has missed its stop and drives on: nobody
+        # stops in the middle of a crossing, or coasts on aiming to.
         near = self.hesitates & (y_rel >= self.brake_from) & before_crossing & ~in_turn
         self.hesitation = np.where(near & (self.hesitation == 0), 1, self.hesitation)
-        self.hesitation = np.where((self.hesitation == 1) & (speed < 0.3), 2, self.hesitation)
+        self.hesitation = np.where((self.hesitation == 1) & (speed < HUMAN_STOPPED_SPEED), 2,
+                                   self.hesitation)
+        missed_stop = (self.hesitation == 1) & (y_rel >= CROSSING_EDGE)
+        self.hesitation = np.where(missed_stop, 3, self.hesitation)
         self.waited += (self.hesitation == 2) & attending
         self.hesitation = np.where((self.hesitation == 2) & (self.waited >= self.hesitation_wait),
                                    3, self.hesitation)

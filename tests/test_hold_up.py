@@ -3,8 +3,10 @@ the shipped Gaussian policies at least two of the live test's three drives must 
 straight by the course's rule, the issue's bar for the live test (docs/answers.md,
 Problem 2: the 600-epoch networks failed it). A driver holding Up reaches 12-13 m/s before
 the crossing, faster than any demonstration, so what the networks say there is
-extrapolation and depends on the training seed: over seeds 0-2 of today's recipe 2, 3
-and 3 of the three drives read as straight."""
+extrapolation and depends on the training seed and the drives: over seeds 0-2 of today's
+recipe all three drives read as straight for each seed, and the shipped networks (seed 0)
+read 10 of 10; on the drives before the hesitant drivers' missed stops were mended it was
+2, 3 and 3 of three."""
 import re
 import subprocess
 import sys

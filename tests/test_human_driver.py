@@ -48,8 +48,8 @@ def test_keys_with_noise_and_a_person_s_success(goal):
     """Steering is 0 or +-0.5 and throttle 0 or +-1.5, each with bounded noise; steps in
     between are the ones where a key went down or up part-way through; noise past the
     course's recorded range (steering +-0.6, throttle +-1.8) is folded back. People mostly
-    make it and fail sometimes (measured, 400 kept drives a goal: 400 of 431 left, 428
-    straight, 468 right)."""
+    make it and fail sometimes (measured, 400 kept drives a goal: 400 of 421 left, 403
+    straight, 419 right)."""
     actions, success = drive(goal, 150, seed=100 + goal)
     steering, throttle = actions[:, 0], actions[:, 1]
     near_key = lambda values, level, width: np.min(  # noqa: E731
@@ -62,3 +62,30 @@ def test_keys_with_noise_and_a_person_s_success(goal):
     turning = np.mean(steering >= 0.3) if goal == 0 else np.mean(steering <= -0.3)
     assert (turning > 0.1) if goal != 1 else (np.mean(np.abs(steering) >= 0.3) < 0.02)
     assert 0.75 <= success.mean() < 1.0, success.mean()
+
+
+def test_a_hesitant_driver_who_misses_the_stop_drives_on():
+    """A hesitant person brakes to stop before the crossing, waits and goes on. One still
+    rolling when the crossing begins drives on instead of coasting through it aiming to
+    stop: no drive times out creeping past the crossing."""
+    episodes, goal = 100, 1
+    env = carlo.CarloVectorEnv("intersection", num_envs=episodes, goal=goal)
+    obs, _ = env.reset(seed=7)
+    human = make_driver("human", "intersection", np.full(episodes, goal), np.random.default_rng(7))
+    human.hesitates[:] = True
+    running, success = np.ones(episodes, dtype=bool), np.zeros(episodes, dtype=bool)
+    missed_stop = np.zeros(episodes, dtype=bool)
+    final = np.zeros_like(obs)
+    while running.any():
+        actions = human.act(obs)
+        y_rel = obs[:, 1] - obs[:, 4]
+        missed_stop |= running & (human.hesitation == 3) & ~(human.waited > 0) & (y_rel < 0)
+        obs, _, terminated, truncated, info = env.step(actions)
+        ended = running & (terminated | truncated)
+        success[ended] = info["is_success"][ended]
+        final[ended] = obs[ended]
+        running &= ~ended
+    creeping = ~success & (final[:, 1] > final[:, 4]) & (final[:, 2] < 3.0)
+    assert not creeping.any(), np.flatnonzero(creeping)
+    assert success.mean() >= 0.8, success.mean()
+    assert missed_stop.sum() >= 10  # stopping in time is not a given

@@ -1,0 +1,115 @@
+"""The default recipe on other people: demonstrations by keyboard humans unlike ours.
+
+    python bench/human_variants.py                       # every variant, training seed 0
+    python bench/human_variants.py --variants hesitant wanderer --seeds 0 1 2
+    python bench/human_variants.py --variants brake-tapper --kinds IL --episodes 300
+
+The course's own human drives are kept aside, and our recipe is checked on them. Where our
+simulated person is not that person (bench/human_statistics.py lists the rows still off),
+the recipe must not depend on the difference. Each variant here is a different person: a
+few of `carlo.drivers`' traits drawn from other ranges, each a way in which people are
+known to differ, chosen in the direction in which the course's drives differ from ours or
+towards the known failure modes of cloning (stopping, drifting). For each variant it
+collects 400 successful drives per goal with `collect_data.py`'s rule (seed `--data-seed`),
+prints the keyboard human's success rate and how many of bench/human_statistics.py's rows
+land, then runs bench/human_recipe.py on those files (the default train commands, their
+success over `--episodes` seeded episodes, and with `--intent` intent inference on the
+variant's recorded drives; the simulated human that `--intent` also reads live is ours,
+unchanged, so that line says how networks trained on another person read ours).
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+import carlo.drivers as drivers  # noqa: E402
+from carlo.collection import collect  # noqa: E402
+from carlo.files import save_array  # noqa: E402
+
+SCENARIO, GOALS, DRIVES = "intersection", ("left", "straight", "right"), 400
+# name: (who this person is, the traits drawn from other ranges)
+VARIANTS = {
+    "wanderer": ("lets the car drift further in its lane before correcting (the course's "
+                 "straight drives steer less: 0.09 presses per drive, ours 0.25)",
+                 {"HUMAN_LANE_TOLERANCE": (1.2, 2.0)}),
+    "brake-tapper": ("brakes earlier, in shorter taps (the course's left drives: more brake "
+                     "presses; its right drives brake earlier)",
+                     {"HUMAN_BRAKE_TAP": (0.15, 0.5), "HUMAN_BRAKE_FROM": (-30.0, -12.0)}),
+    "hesitant": ("stops almost dead before the crossing in a quarter of the drives, three "
+                 "times as often (the failure mode: a clone that stops)",
+                 {"HUMAN_HESITATION": 0.25}),
+    "slow": ("reacts in 0.3-0.6 s, not 0.2-0.4 s, and glances away twice as often",
+             {"HUMAN_REACTION": (0.3, 0.6), "HUMAN_LAPSE_INTERVAL": 4.0}),
+}
+
+
+@contextlib.contextmanager
+def person(traits: dict):
+    """`carlo.drivers` with these trait ranges for the keyboard human, restored after."""
+    unknown = [name for name in traits if not hasattr(drivers, name)]
+    if unknown:  # setting a name the human never reads would change nothing, silently
+        raise ValueError(f"carlo.drivers has no trait {', '.join(unknown)}")
+    saved = {name: getattr(drivers, name) for name in traits}
+    try:
+        for name, value in traits.items():
+            setattr(drivers, name, value)
+        yield
+    finally:
+        for name, value in saved.items():
+            setattr(drivers, name, value)
+
+
+def collect_variant(traits: dict, data_dir: str, seed: int) -> dict:
+    """400 successful drives per goal by the changed person into data_dir; the person's
+    success rate per goal."""
+    rates = {}
+    with person(traits):
+        for goal in GOALS:
+            data, info = collect(SCENARIO, goal, DRIVES, seed, verbose=False, driver="human")
+            save_array(os.path.join(data_dir, f"{SCENARIO}_{goal}.npy"), data)
+            rates[goal] = DRIVES / info["seeds_tried"]
+    return rates
+
+
+def statistics_summary(data_dir: str) -> str:
+    """bench/human_statistics.py's verdict on the files: how many rows land, which are off."""
+    result = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "human_statistics.py"),
+                             "--data-dir", data_dir], capture_output=True, text=True, cwd=ROOT)
+    lines = result.stdout.splitlines()
+    off = [" ".join(line.split()[:-1]) for line in lines if line.rstrip().endswith(" OFF")]
+    return "\n".join([f"   {lines[-1]}" if lines else "   (no statistics)"] + [f"    off: {row}" for row in off])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    parser.add_argument("--data-seed", type=int, default=0, help="collection seed (default 0)")
+    parser.add_argument("--seeds", nargs="+", default=["0"], help="training seeds (default 0)")
+    parser.add_argument("--kinds", nargs="+", help="policy kinds (default: every kind)")
+    parser.add_argument("--episodes", default="1000", help="evaluation episodes (default 1000)")
+    parser.add_argument("--intent", action="store_true", help="also read intent (bench/human_recipe.py --intent)")
+    args = parser.parse_args(argv)
+    for name in args.variants:
+        who, traits = VARIANTS[name]
+        print(f"\n== {name}: {who}\n   traits: {traits}", flush=True)
+        with tempfile.TemporaryDirectory() as data_dir:
+            rates = collect_variant(traits, data_dir, args.data_seed)
+            print("   keyboard human success: " + ", ".join(f"{g} {r:.3f}" for g, r in rates.items()))
+            print(statistics_summary(data_dir), flush=True)
+            command = [sys.executable, os.path.join(ROOT, "bench", "human_recipe.py"), "--data-dir", data_dir,
+                       "--seeds", *args.seeds, "--episodes", args.episodes]
+            command += ["--kinds", *args.kinds] if args.kinds else []
+            command += ["--intent"] if args.intent else []
+            subprocess.run(command, check=True, cwd=ROOT)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
