@@ -1249,7 +1249,7 @@ def build_markdown(args, command: str, sections: dict) -> str:
         curves, rounds = s["learning_curves"]
         lines += ["## Beyond the handout: how much demonstration is enough, and DAgger", "",
                   "Read from the CSVs of `python bench/learning_curves.py` and `python "
-                  "bench/dagger_vs_bc.py` (they train 252 and 93 policies, about 23 and 6 "
+                  "bench/dagger_vs_bc.py` (they train 252 and 99 policies, about 22 and 7 "
                   "minutes on two cores; this report does not rerun them). Success over 300 seeded episodes, the "
                   "median over training seeds 0, 1 and 2 (their range in brackets where it is "
                   "wider than 0.005); each point is the train script's default recipe on the first "

@@ -219,8 +219,8 @@ HUMAN_BRAKE_FROM = (-26.0, -10.0)  # m before the crossing (y - iy) where one ge
 HUMAN_BRAKE_TAP = (0.3, 0.9)
 CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
 HUMAN_HESITATION = 0.08  # chance per drive of slowing almost to a stop before the crossing
-HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there, once slower than
-HUMAN_STOPPED_SPEED = 0.3  # m/s
+HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there, once stopped: ...
+HUMAN_STOPPED_SPEED = 0.3  # m/s ... slower than this
 HUMAN_LAPSE_INTERVAL = 8.0  # s: on average one glance away ...
 HUMAN_LAPSE_DURATION = (0.2, 0.8)  # s: ... this long, the keys held as they were
 # The recorded action is the key plus noise (the course's files: +-0.5 with noise, clipped
