@@ -26,10 +26,12 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
+BENCH = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(BENCH)
+sys.path[:0] = [ROOT, BENCH]
 
 import carlo.drivers as drivers  # noqa: E402
+import human_statistics  # noqa: E402
 from carlo.collection import collect  # noqa: E402
 from carlo.files import save_array  # noqa: E402
 
@@ -80,11 +82,10 @@ def collect_variant(traits: dict, data_dir: str, seed: int) -> dict:
 
 def statistics_summary(data_dir: str) -> str:
     """bench/human_statistics.py's verdict on the files: how many rows land, which are off."""
-    result = subprocess.run([sys.executable, os.path.join(ROOT, "bench", "human_statistics.py"),
-                             "--data-dir", data_dir], capture_output=True, text=True, cwd=ROOT)
-    lines = result.stdout.splitlines()
-    off = [" ".join(line.split()[:-1]) for line in lines if line.rstrip().endswith(" OFF")]
-    return "\n".join([f"   {lines[-1]}" if lines else "   (no statistics)"] + [f"    off: {row}" for row in off])
+    rows = human_statistics.drive_statistics(human_statistics.load_drives(data_dir))
+    off = [f"    off: {row.statistic}, {row.goal}: {row.ours_text()} (course {row.course})"
+           for row in rows if not row.ok]
+    return "\n".join([f"   {sum(row.ok for row in rows)} of {len(rows)} rows within the course's spread"] + off)
 
 
 def main(argv=None) -> int:
