@@ -3,6 +3,7 @@
     python bench/human_variants.py                       # every variant, training seed 0
     python bench/human_variants.py --variants hesitant wanderer --seeds 0 1 2
     python bench/human_variants.py --variants brake-tapper --kinds IL --episodes 300
+    python bench/human_variants.py --no-train            # collect, compare, read with the shipped networks
 
 The course's own human drives are kept aside, and our recipe is checked on them. Where our
 simulated person is not that person (bench/human_statistics.py lists the rows still off),
@@ -16,6 +17,11 @@ land, then runs bench/human_recipe.py on those files (the default train commands
 success over `--episodes` seeded episodes, and with `--intent` intent inference on the
 variant's recorded drives; the simulated human that `--intent` also reads live is ours,
 unchanged, so that line says how networks trained on another person read ours).
+
+Before training it also reads the variant's recorded drives with the shipped Gaussian
+policies (`--policy-dir`, default policies/), both rules, as `intent_inference.py
+--demonstrations` does: that is how the course's drives are checked (networks trained on
+our person reading another person's drives; the issue's bar is 0.90).
 """
 from __future__ import annotations
 
@@ -32,8 +38,10 @@ sys.path[:0] = [ROOT, BENCH]
 
 import carlo.drivers as drivers  # noqa: E402
 import human_statistics  # noqa: E402
+import intent  # noqa: E402
 from carlo.collection import collect  # noqa: E402
 from carlo.files import save_array  # noqa: E402
+from goal_policies import GoalPolicies  # noqa: E402
 
 SCENARIO, GOALS, DRIVES = "intersection", ("left", "straight", "right"), 400
 # name: (who this person is, the traits drawn from other ranges)
@@ -49,7 +57,14 @@ VARIANTS = {
                  {"HUMAN_HESITATION": 0.25}),
     "slow": ("reacts in 0.3-0.6 s, not 0.2-0.4 s, and glances away twice as often",
              {"HUMAN_REACTION": (0.3, 0.6), "HUMAN_LAPSE_INTERVAL": 4.0}),
+    "late-turner": ("looks closer into a turn, 0.2-0.4 of its radius ahead, not 0.3-0.55, so "
+                    "left turns begin later (the course's onset: median 5.2 m before the "
+                    "crossing, ours 6.5; the late start is what intent inference misreads)",
+                    {"HUMAN_TURN_LOOK": (0.2, 0.4)}),
 }
+VARIANTS["slow-late-turner"] = ("the slow driver who also turns late: the two people intent "
+                                "inference misreads most, in one",
+                                {**VARIANTS["slow"][1], **VARIANTS["late-turner"][1]})
 
 
 @contextlib.contextmanager
@@ -88,6 +103,20 @@ def statistics_summary(data_dir: str) -> str:
     return "\n".join([f"   {sum(row.ok for row in rows)} of {len(rows)} rows within the course's spread"] + off)
 
 
+def shipped_reading(data_dir: str, policies, name: str) -> str:
+    """Intent inference on the variant's recorded drives with `policies` (a GoalPolicies,
+    loaded from folder `name`), by each rule: accuracy, and per goal the drives read right."""
+    data, drive, true_goals, files = intent.read_demonstrations(SCENARIO, data_dir)
+    lines = []
+    for rule in intent.RULES:
+        result = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals, files, rule)
+        right = ", ".join(f"{goal} {int(((true_goals == g) & (result.predictions == g)).sum())}"
+                          f" of {int((true_goals == g).sum())}" for g, goal in enumerate(GOALS))
+        lines.append(f"   the networks in {name} read its drives ({rule}): "
+                     f"Accuracy = {result.accuracy:.4f} ({right})")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
@@ -96,7 +125,12 @@ def main(argv=None) -> int:
     parser.add_argument("--kinds", nargs="+", help="policy kinds (default: every kind)")
     parser.add_argument("--episodes", default="1000", help="evaluation episodes (default 1000)")
     parser.add_argument("--intent", action="store_true", help="also read intent (bench/human_recipe.py --intent)")
+    parser.add_argument("--policy-dir", default="policies",
+                        help="the Gaussian policies that read each variant's drives (default: the shipped ones)")
+    parser.add_argument("--no-train", action="store_true",
+                        help="collect, compare and read only: skip bench/human_recipe.py")
     args = parser.parse_args(argv)
+    shipped = GoalPolicies(SCENARIO, os.path.join(ROOT, args.policy_dir))
     for name in args.variants:
         who, traits = VARIANTS[name]
         print(f"\n== {name}: {who}\n   traits: {traits}", flush=True)
@@ -104,6 +138,9 @@ def main(argv=None) -> int:
             rates = collect_variant(traits, data_dir, args.data_seed)
             print("   keyboard human success: " + ", ".join(f"{g} {r:.3f}" for g, r in rates.items()))
             print(statistics_summary(data_dir), flush=True)
+            print(shipped_reading(data_dir, shipped, args.policy_dir), flush=True)
+            if args.no_train:
+                continue
             command = [sys.executable, os.path.join(ROOT, "bench", "human_recipe.py"), "--data-dir", data_dir,
                        "--seeds", *args.seeds, "--episodes", args.episodes]
             command += ["--kinds", *args.kinds] if args.kinds else []

@@ -8,6 +8,7 @@ import pytest
 
 import carlo.drivers as drivers
 from carlo.collection import collect
+from utils import split_drives
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _spec = importlib.util.spec_from_file_location("human_variants", os.path.join(ROOT, "bench", "human_variants.py"))
@@ -39,3 +40,17 @@ def test_the_wanderer_lets_the_lane_be():
         return int(np.sum(pressed[1:] & ~pressed[:-1]))
 
     assert presses(variants.VARIANTS["wanderer"][1]) < 0.5 * presses({})
+
+
+def test_the_late_turner_begins_its_left_turns_later():
+    """Looking closer into the turn shows: the first left press comes nearer the crossing."""
+    def onset_median(traits):
+        with variants.person(traits):
+            data, _ = collect("intersection", "left", 400, 0, verbose=False, driver="human")
+        onsets = []
+        for drive in split_drives("intersection", data):
+            pressed = np.flatnonzero(np.abs(drive[:, 5]) > 0.3)
+            onsets.append(drive[pressed[0], 1] - drive[pressed[0], 4])
+        return np.median(onsets)
+
+    assert onset_median(variants.VARIANTS["late-turner"][1]) > onset_median({}) + 0.4
