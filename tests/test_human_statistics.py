@@ -1,6 +1,5 @@
 """bench/human_statistics.py: its statistics on hand-built drives, its verdicts, and its
 command line (the error for a missing file, the CSV)."""
-import importlib.util
 import math
 import os
 import subprocess
@@ -10,12 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from conftest import ROOT, bench_module
+
 SCRIPT = os.path.join(ROOT, "bench", "human_statistics.py")
-_spec = importlib.util.spec_from_file_location("human_statistics", SCRIPT)
-hs = importlib.util.module_from_spec(_spec)
-sys.modules["human_statistics"] = hs  # dataclasses look their module up there
-_spec.loader.exec_module(hs)
+hs = bench_module("human_statistics")
 
 LANE = 42.45
 

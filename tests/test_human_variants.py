@@ -1,19 +1,14 @@
 """bench/human_variants.py: each variant changes traits the keyboard human really has, the
 change shows in its drives, and the simulator's own values come back afterwards."""
-import importlib.util
-import os
-
 import numpy as np
 import pytest
 
 import carlo.drivers as drivers
 from carlo.collection import collect
+from conftest import bench_module
 from utils import split_drives
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-_spec = importlib.util.spec_from_file_location("human_variants", os.path.join(ROOT, "bench", "human_variants.py"))
-variants = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(variants)
+variants = bench_module("human_variants")
 
 
 @pytest.mark.parametrize("name", list(variants.VARIANTS))

@@ -1,13 +1,14 @@
 """Intent inference with the shipped ILDIST policies reads a person (issue 9, item 4): the
 simulated keyboard human in every scenario, and the keyboard human's demonstrations, with
 the script's own (the course's) rule. Each runs the real script, seeded."""
-import importlib.util
 import os
 import re
 import subprocess
 import sys
 
 import pytest
+
+from conftest import bench_module
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
@@ -45,8 +46,6 @@ def test_the_keyboard_human_s_demonstrations_are_read():
 def test_another_person_s_demonstrations_are_read(tmp_path):
     """The course's drives are read by networks trained on our person: so must the drives of
     the person bench/human_variants.py finds hardest to read, the slow late turner."""
-    spec = importlib.util.spec_from_file_location("human_variants", os.path.join(REPO, "bench", "human_variants.py"))
-    variants = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(variants)
+    variants = bench_module("human_variants")
     variants.collect_variant(variants.VARIANTS["slow-late-turner"][1], str(tmp_path), seed=0)
     assert accuracy("--scenario", "intersection", "--demonstrations", str(tmp_path)) >= DEMONSTRATIONS_TARGET
