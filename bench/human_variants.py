@@ -1,6 +1,6 @@
 """The default recipe on other people: demonstrations by keyboard humans unlike ours.
 
-    python bench/human_variants.py                       # every variant, training seed 0
+    python bench/human_variants.py                       # every variant, training seed 0 (about 4 min each)
     python bench/human_variants.py --variants hesitant wanderer --seeds 0 1 2
     python bench/human_variants.py --variants brake-tapper --kinds IL --episodes 300
     python bench/human_variants.py --no-train            # collect, compare, read with the shipped networks
