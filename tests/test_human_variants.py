@@ -1,6 +1,5 @@
 """bench/human_variants.py: each variant changes traits the keyboard human really has, the
 change shows in its drives, and the simulator's own values come back afterwards."""
-import numpy as np
 import pytest
 
 import carlo.drivers as drivers
@@ -9,6 +8,7 @@ from conftest import bench_module
 from utils import split_drives
 
 variants = bench_module("human_variants")
+human_statistics = bench_module("human_statistics")
 
 
 @pytest.mark.parametrize("name", list(variants.VARIANTS))
@@ -26,26 +26,21 @@ def test_an_unknown_trait_is_an_error():
             pass
 
 
+def measured(traits: dict, goal: str, statistic: str) -> float:
+    """bench/human_statistics.py's `statistic` on 400 drives to `goal` by the changed person."""
+    with variants.person(traits):
+        data, _ = collect("intersection", goal, 400, 0, verbose=False, driver="human")
+    return human_statistics.measure({goal: split_drives("intersection", data)})[statistic, goal]
+
+
 def test_the_wanderer_lets_the_lane_be():
     """Its larger slack in the lane shows: fewer steering presses going straight."""
-    def presses(traits):
-        with variants.person(traits):
-            data, _ = collect("intersection", "straight", 400, 0, verbose=False, driver="human")
-        pressed = np.abs(data[:, 5]) > 0.3
-        return int(np.sum(pressed[1:] & ~pressed[:-1]))
-
-    assert presses(variants.VARIANTS["wanderer"][1]) < 0.5 * presses({})
+    presses = "steering presses per drive"
+    assert (measured(variants.VARIANTS["wanderer"][1], "straight", presses)
+            < 0.5 * measured({}, "straight", presses))
 
 
 def test_the_late_turner_begins_its_left_turns_later():
     """Looking closer into the turn shows: the first left press comes nearer the crossing."""
-    def onset_median(traits):
-        with variants.person(traits):
-            data, _ = collect("intersection", "left", 400, 0, verbose=False, driver="human")
-        onsets = []
-        for drive in split_drives("intersection", data):
-            pressed = np.flatnonzero(np.abs(drive[:, 5]) > 0.3)
-            onsets.append(drive[pressed[0], 1] - drive[pressed[0], 4])
-        return np.median(onsets)
-
-    assert onset_median(variants.VARIANTS["late-turner"][1]) > onset_median({}) + 0.4
+    onset = "turn onset y - iy, median"
+    assert measured(variants.VARIANTS["late-turner"][1], "left", onset) > measured({}, "left", onset) + 0.4
