@@ -48,14 +48,14 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
-import intent
+from hri import intent
 from carlo.drivers import make_driver
-from evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
-from goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
-from intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
+from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
+from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
+from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
                     counted_text, episode_texts, infer_demonstrations, overlay_text,
                     plot_intents, run_intent_inference, scored_steps)
-from training import fail
+from hri.training import fail
 from utils import check_goal_argument, goals, scenario_names
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times

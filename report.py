@@ -47,8 +47,8 @@ import pandas as pd
 
 import carlo
 from carlo.files import save_figure, write_atomically
-import evaluation
-import intent
+from hri import evaluation
+from hri import intent
 from carlo.agents import CAR_FRICTION, CAR_SIZE
 from carlo.entities import bicycle_step
 from carlo.experts import get_expert
@@ -195,7 +195,7 @@ class PolicyRun:
 def policy_act(kind: str, scenario: str, goal: str, policy_dir: str, missing: str = "not trained"):
     """(act, status): the saved policy as an act function, as the test scripts build it,
     or None and the reason (`missing` for a missing file)."""
-    import training
+    from hri import training
 
     path = training.policy_path(policy_dir, scenario, goal, kind)
     if not os.path.exists(path):
@@ -701,7 +701,7 @@ def plot_demonstrations(sets: list[DemonstrationSet], out: str, quick: bool) -> 
 def training_logs(policy_dir: str) -> dict:
     """{(kind, scenario, goal, trained on): log DataFrame} for the shipped policies' CSV logs
     and those of their path-tracker twins in <policy-dir>/expert."""
-    import training
+    from hri import training
 
     logs = {}
     for kind, scenario, goal, target, trained_on in policy_runs():
@@ -806,7 +806,7 @@ def evaluate_intents(args, progress) -> list[IntentRun]:
     """intent_inference.py --driver D --episodes N --seed S, for each run: goals drawn per
     episode from default_rng(seed), the driver's noise from default_rng([seed, 1])."""
     from carlo.drivers import make_driver
-    from goal_policies import goal_policies_status, plan_episodes
+    from hri.goal_policies import goal_policies_status, plan_episodes
 
     runs = []
     for scenario, driver in INTENT_RUNS:
@@ -923,7 +923,7 @@ def evaluate_intent_demonstrations(args, progress) -> list[RuleResult]:
     networks and those trained on the path tracker's drives (<policy-dir>/expert), by
     every rule: intent.read_demonstrations, then one pass of the counted rows through the
     networks per pair, and each rule's sum of them."""
-    from goal_policies import goal_policies_status
+    from hri.goal_policies import goal_policies_status
 
     scenario = "intersection"
     n_obs = obs_sizes[scenario]
@@ -1063,8 +1063,8 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
     """shared_autonomy.py --driver D --episodes N --seed S for each scenario and driver:
     goals from default_rng(seed), the driver's noise from default_rng([seed, 1]). Where
     <policy-dir>/human holds models of the keyboard human, it is also run with those."""
-    from assistance import run_shared_autonomy
-    from goal_policies import goal_policies_status, plan_episodes
+    from hri.assistance import run_shared_autonomy
+    from hri.goal_policies import goal_policies_status, plan_episodes
 
     runs = []
     for scenario in ASSISTANCE_SCENARIOS:
@@ -1118,7 +1118,7 @@ def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
 
 
 def plot_assistance_runs(runs: list[AssistanceRun], out: str) -> list[tuple[str, str]]:
-    from assistance import plot_assistance
+    from hri.assistance import plot_assistance
 
     figures = []
     for scenario in ASSISTANCE_SCENARIOS:

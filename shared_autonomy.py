@@ -44,13 +44,13 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
-from assistance import (SCENARIOS, Assistant, assistance_episodes, models_line, plot_assistance,
+from hri.assistance import (SCENARIOS, Assistant, assistance_episodes, models_line, plot_assistance,
                         record_demonstrations, run_shared_autonomy, summary_lines)
 from carlo.experts import get_expert
-from evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
-from goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
-from intent import PLOT_EPISODES, REPLAY_EPISODES
-from training import fail
+from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
+from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
+from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
+from hri.training import fail
 from utils import check_goal_argument, goals, scenario_names
 
 KEYBOARD_EPISODES = 10  # the course

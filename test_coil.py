@@ -19,7 +19,7 @@ import os
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
-from evaluation import (coil_act, combine, evaluation_parser, gif_path, load_policy_or_exit,
+from hri.evaluation import (coil_act, combine, evaluation_parser, gif_path, load_policy_or_exit,
                         parse_test_args, rollout, show_episodes, summary_lines)
 from utils import goals
 

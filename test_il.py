@@ -12,7 +12,7 @@ import os
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
-from evaluation import (evaluation_parser, gif_path, il_act, load_policy_or_exit,
+from hri.evaluation import (evaluation_parser, gif_path, il_act, load_policy_or_exit,
                         parse_test_args, rollout, show_episodes, summary_lines)
 
 if __name__ == "__main__":

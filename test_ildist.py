@@ -13,7 +13,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 
 import numpy as np
 
-from evaluation import (evaluation_parser, gif_path, ildist_act, load_policy_or_exit,
+from hri.evaluation import (evaluation_parser, gif_path, ildist_act, load_policy_or_exit,
                         parse_test_args, rollout, show_episodes, summary_lines)
 
 if __name__ == "__main__":

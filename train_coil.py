@@ -12,7 +12,7 @@ continues the saved policy with its optimizer state.
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
 training loop) is `training.fit`.
 """
-import training
+from hri import training
 import utils
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:

@@ -31,9 +31,9 @@ import tempfile
 
 import numpy as np
 
-import dagger
-import evaluation
-import training
+from hri import dagger
+from hri import evaluation
+from hri import training
 import utils
 from carlo.files import save_array, write_atomically
 

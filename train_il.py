@@ -10,7 +10,7 @@ training log beside it. `--goal all` trains one network on every goal's data sta
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
 training loop) is `training.fit`.
 """
-import training
+from hri import training
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.

@@ -12,7 +12,7 @@ state.
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
 training loop) is `training.fit`.
 """
-import training
+from hri import training
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.

@@ -30,8 +30,8 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import numpy as np  # noqa: E402
 
 from carlo.experts import get_expert  # noqa: E402
-from assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
-from goal_policies import load_policies_or_exit, plan_episodes  # noqa: E402
+from hri.assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
+from hri.goal_policies import load_policies_or_exit, plan_episodes  # noqa: E402
 
 VARIANTS = [  # (label, NoisyHumanDriver options)
     ("default: 0.3 s delay, 3 deg tolerance, lapse every 5 s", {}),

@@ -85,7 +85,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3, help="runs per wall-time figure (median)")
     args = parser.parse_args()
 
-    import training
+    from hri import training
 
     temporary = tempfile.TemporaryDirectory()
     scenario, goal = args.scenario, args.goal
@@ -114,7 +114,7 @@ def main():
         print(f"{label:58s} {seconds:6.2f} s{remark}")
 
     # In one process: what one policy call on 100 observations costs, four ways.
-    import evaluation
+    from hri import evaluation
 
     model = training.load_policy(policy_file)
     obs = np.random.default_rng(0).normal(size=(100, 5)).astype(np.float32)

@@ -25,7 +25,7 @@ sys.path.insert(0, REPO)
 
 import pandas as pd  # noqa: E402
 
-import training  # noqa: E402
+from hri import training  # noqa: E402
 from utils import goals  # noqa: E402
 
 # The policies issue 4 ships, with their targets (item 5) and time budgets (item 6).
@@ -57,7 +57,7 @@ def timed(command):
 
 def success_rates(kind, scenario, goal, policy_dir, episodes):
     """[(goal evaluated, success rate)]: CoIL is scored once per command."""
-    import evaluation
+    from hri import evaluation
 
     model = training.load_policy(training.policy_path(policy_dir, scenario, goal, kind))
     if kind == "CoIL":

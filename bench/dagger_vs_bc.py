@@ -31,7 +31,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-import training  # noqa: E402
+from hri import training  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
 

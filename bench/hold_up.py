@@ -22,9 +22,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import carlo  # noqa: E402
-import intent  # noqa: E402
+from hri import intent  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
-from goal_policies import load_policies_or_exit  # noqa: E402
+from hri.goal_policies import load_policies_or_exit  # noqa: E402
 
 SCENARIO = "intersection"
 HELD = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # no steering key, Up held

@@ -37,12 +37,12 @@ sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import carlo  # noqa: E402
-import evaluation  # noqa: E402
-import intent  # noqa: E402
-import training  # noqa: E402
+from hri import evaluation  # noqa: E402
+from hri import intent  # noqa: E402
+from hri import training  # noqa: E402
 from carlo.drivers import make_driver  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
-from goal_policies import GoalPolicies, plan_episodes  # noqa: E402
+from hri.goal_policies import GoalPolicies, plan_episodes  # noqa: E402
 from utils import goals  # noqa: E402
 
 SCENARIO = "intersection"

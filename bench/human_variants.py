@@ -38,10 +38,10 @@ sys.path[:0] = [ROOT, BENCH]
 
 import carlo.drivers as drivers  # noqa: E402
 import human_statistics  # noqa: E402
-import intent  # noqa: E402
+from hri import intent  # noqa: E402
 from carlo.collection import collect  # noqa: E402
 from carlo.files import save_array  # noqa: E402
-from goal_policies import GoalPolicies  # noqa: E402
+from hri.goal_policies import GoalPolicies  # noqa: E402
 
 SCENARIO, GOALS, DRIVES = "intersection", ("left", "straight", "right"), 400
 # name: (who this person is, the traits drawn from other ranges)

@@ -42,7 +42,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
-import training  # noqa: E402
+from hri import training  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
 
@@ -64,8 +64,8 @@ QUICK = {"drives": (10,), "seeds": (0,), "episodes": 10, "epochs": 1}
 # ---- one run, in a worker ----------------------------------------------------------------
 def run_job(job: dict) -> list[dict]:
     """Train one policy with its script and score it on its goal(s); one result per goal."""
-    import dagger
-    import evaluation
+    from hri import dagger
+    from hri import evaluation
 
     kind = job["kind"]
     policy_dir = os.path.join(job["work"], "_".join(str(job[key]) for key in (

@@ -124,7 +124,7 @@ def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert"
     import keras
     from keras import ops
 
-    import training
+    from hri import training
     from carlo.drivers import make_driver
 
     keras.utils.set_random_seed(0)

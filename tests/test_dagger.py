@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import dagger
-import training
+from hri import dagger
+from hri import training
 import utils
 from carlo.experts import intersection_expert
 

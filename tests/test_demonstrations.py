@@ -2,7 +2,7 @@
 made by hand."""
 import numpy as np
 
-import demonstrations as demos
+from hri import demonstrations as demos
 from carlo.scenarios.intersection import RIGHT_LANE_X
 
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import carlo
-import evaluation
-from evaluation import gaussian_actions, rollout, summary_lines, wilson_interval
+from hri import evaluation
+from hri.evaluation import gaussian_actions, rollout, summary_lines, wilson_interval
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LANE_X = 42.45  # the intersection's right-hand lane (spec section 4)

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-import intent
+from hri import intent
 import intent_inference
 from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_script, shipped
 from utils import gaussian_log_density, goal_posterior, goals, split_drives

@@ -113,7 +113,7 @@ def test_carlo_imports_form_no_circle():
 @pytest.mark.parametrize("module", sorted(carlo_modules()))
 def test_carlo_imports_nothing_of_the_project_above_it_nor_learning(module):
     above = project_top_level_names()
-    assert {"training", "utils", "evaluation", "intent"} <= above  # what the check covers
+    assert {"hri", "utils"} <= above  # what the check covers
     names = imported_names(module, carlo_modules()[module])
     wrong = sorted(name for name in names
                    if name.split(".")[0] in above or name.split(".")[0] in LEARNING)

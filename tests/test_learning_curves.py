@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import training
+from hri import training
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

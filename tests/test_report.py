@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from carlo import collection
-import evaluation
+from hri import evaluation
 import report
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
@@ -309,7 +309,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     assert row_of(markdown, "IL", "intersection", "left", "path tracker")[0] == "not shipped"
     assert row_of(markdown, "ILDIST", "circularroad", "outer", "scripted driver")[0] == "not trained"
     assert row_of(markdown, "circularroad", "expert")[0] == "not trained"  # intent: no ILDIST
-    import training
+    from hri import training
 
     model = training.load_policy(training.policy_path(str(standin_policies), "intersection", "straight", "IL"))
     direct = evaluation.rollout("intersection", "straight", evaluation.il_act(model, "intersection"), 6, 0)

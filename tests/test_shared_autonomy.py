@@ -8,7 +8,7 @@ import pytest
 
 from carlo.drivers import CommonRandomNumbers, NoisyHumanDriver, make_driver
 from carlo.experts import lanechange_expert
-from assistance import POSTERIOR_WINDOW, Assistant
+from hri.assistance import POSTERIOR_WINDOW, Assistant
 from conftest import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
 from utils import goals, load_data, robot_action
 

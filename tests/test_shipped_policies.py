@@ -9,7 +9,7 @@ import os
 
 import pytest
 
-import evaluation
+from hri import evaluation
 from utils import goals
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -37,7 +37,7 @@ TARGETS = [
 
 
 def shipped_act(kind, scenario, goal):
-    training = pytest.importorskip("training")
+    training = pytest.importorskip("hri.training")
     path = training.policy_path(POLICY_DIR, scenario, goal, kind)
     if not os.path.exists(path):
         pytest.skip(f"{os.path.relpath(path, REPO)} is not shipped "

@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 import train_ildist
-import training
+from hri import training
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -246,7 +246,7 @@ def load_policy_or_exit(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
     scenario. A missing or unfit file ends the script with a one-line error (exit 2) that
     says what to do (for a missing file: the train command), not a traceback."""
-    import training
+    from hri import training
 
     path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
     try:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from carlo.drivers import DRIVERS, draw_episode_goals
-from training import TrainingError, fail, load_policy, policy_path
+from hri.training import TrainingError, fail, load_policy, policy_path
 from utils import goals, obs_sizes
 
 # The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human,
@@ -24,7 +24,7 @@ class GoalPolicies:
     """Each goal's ILDIST network of a scenario, called once per goal on a whole batch."""
 
     def __init__(self, scenario: str, policy_dir: str):
-        from evaluation import check_model, compiled
+        from hri.evaluation import check_model, compiled
 
         self.scenario = scenario
         self.policy_dir = policy_dir

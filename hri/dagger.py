@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-import evaluation
+from hri import evaluation
 import utils
 from carlo.drivers import make_driver
 

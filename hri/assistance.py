@@ -25,7 +25,7 @@ from carlo.files import save_array, save_figure
 from carlo.scenarios.base import DT, STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from carlo.scenarios.circularroad import lane_distance
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
-from intent import PLOT_EPISODES, REPLAY_EPISODES
+from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
 from utils import ROBOT_STEERING_LIMIT, data_path, goal_posterior, goals, robot_action
 
 SCENARIOS = STEERING_ONLY_SCENARIOS  # lanechange, circularroad: the human only steers

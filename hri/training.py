@@ -174,7 +174,7 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
     `intersection` may give other defaults of "epochs", "lr_half_life" and "min_std" there
     (a person's drives). A Gaussian policy's script gives `min_std`, the default of its
     --min-std (the floor of the predicted standard deviations)."""
-    import demonstrations
+    from hri import demonstrations
 
     intersection = intersection or {}
     defaults = {"epochs": epochs, "lr_half_life": lr_half_life}
@@ -267,7 +267,7 @@ def load_demonstrations(args) -> dict:
     drives at the keyboard, each goal's drives first go through
     `demonstrations.learnable_drives` (what fixes stopping and drifting); it says what it
     did in one line per file."""
-    import demonstrations
+    from hri import demonstrations
 
     names = utils.goals[args.scenario] if args.goal == "all" else [args.goal]
     parts = []
