@@ -19,54 +19,56 @@ import os
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
-from hri.evaluation import (coil_act, combine, evaluation_parser, gif_path, load_policy_or_exit,
+from hri.errors import reported
+from hri.evaluation import (coil_act, combine, evaluation_parser, gif_path, load_checked_policy,
                         parse_test_args, rollout, show_episodes, summary_lines)
 from utils import goals
 
 if __name__ == "__main__":
-    args = parse_test_args(evaluation_parser(__doc__.splitlines()[0], goal_default="all"))
-    model = load_policy_or_exit(args, "CoIL")
-    names = goals[args.scenario]
+    with reported():
+        args = parse_test_args(evaluation_parser(__doc__.splitlines()[0], goal_default="all"))
+        model = load_checked_policy(args, "CoIL")
+        names = goals[args.scenario]
 
-    if args.visualize:
-        from carlo.rendering import display_available
+        if args.visualize:
+            from carlo.rendering import display_available
 
-        window = display_available()
-        if window:
-            # A window: the arrow keys pick the branch at every step, starting from --goal.
-            from carlo.keyboard import GoalController
+            window = display_available()
+            if window:
+                # A window: the arrow keys pick the branch at every step, starting from --goal.
+                from carlo.keyboard import GoalController
 
-            start = names.index(args.goal) if args.goal in names else 0
-            keys = {}
+                start = names.index(args.goal) if args.goal in names else 0
+                keys = {}
 
-            def attach(figure):
-                keys["goals"] = GoalController(figure, len(names))
-                start_key = {goal: key for key, goal in GoalController.KEY_GOALS.items()}[start]
-                keys["goals"].key_pressed(start_key)
+                def attach(figure):
+                    keys["goals"] = GoalController(figure, len(names))
+                    start_key = {goal: key for key, goal in GoalController.KEY_GOALS.items()}[start]
+                    keys["goals"].key_pressed(start_key)
 
-            act = coil_act(model, args.scenario, lambda: keys["goals"].goal)
-            # The user picks the branch, so reaching any target counts.
-            episode_goals, on_window, on_episode = "all", attach, None
+                act = coil_act(model, args.scenario, lambda: keys["goals"].goal)
+                # The user picks the branch, so reaching any target counts.
+                episode_goals, on_window, on_episode = "all", attach, None
+            else:
+                # Headless: the command is --goal; with 'all', episodes cycle through the goals.
+                command = {"u": 0}
+                act = coil_act(model, args.scenario, lambda: command["u"])
+                episode_goals = ([names[i % len(names)] for i in range(args.episodes)]
+                                 if args.goal == "all" else args.goal)
+                on_window, on_episode = None, lambda i, goal_index: command.update(u=goal_index)
+            result, gif = show_episodes(args.scenario, episode_goals, act, args.episodes, args.seed,
+                                        gif_path("test_coil", args.scenario, args.goal),
+                                        on_window=on_window, on_episode=on_episode,
+                                        headless=not window)
+            print("\n".join(summary_lines(result)))
+            if gif:
+                print(f"Animation written to {gif}")
         else:
-            # Headless: the command is --goal; with 'all', episodes cycle through the goals.
-            command = {"u": 0}
-            act = coil_act(model, args.scenario, lambda: command["u"])
-            episode_goals = ([names[i % len(names)] for i in range(args.episodes)]
-                             if args.goal == "all" else args.goal)
-            on_window, on_episode = None, lambda i, goal_index: command.update(u=goal_index)
-        result, gif = show_episodes(args.scenario, episode_goals, act, args.episodes, args.seed,
-                                    gif_path("test_coil", args.scenario, args.goal),
-                                    on_window=on_window, on_episode=on_episode,
-                                    headless=not window)
-        print("\n".join(summary_lines(result)))
-        if gif:
-            print(f"Animation written to {gif}")
-    else:
-        commanded = names if args.goal == "all" else [args.goal]
-        results = []
-        for goal in commanded:  # command u = the goal, in every episode
-            act = coil_act(model, args.scenario, names.index(goal))
-            results.append(rollout(args.scenario, goal, act, args.episodes, args.seed))
-            if args.goal == "all":
-                print(f"Goal {goal}: " + "; ".join(summary_lines(results[-1])))
-        print("\n".join(summary_lines(combine(results) if args.goal == "all" else results[0])))
+            commanded = names if args.goal == "all" else [args.goal]
+            results = []
+            for goal in commanded:  # command u = the goal, in every episode
+                act = coil_act(model, args.scenario, names.index(goal))
+                results.append(rollout(args.scenario, goal, act, args.episodes, args.seed))
+                if args.goal == "all":
+                    print(f"Goal {goal}: " + "; ".join(summary_lines(results[-1])))
+            print("\n".join(summary_lines(combine(results) if args.goal == "all" else results[0])))

@@ -12,26 +12,28 @@ import os
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
-from hri.evaluation import (evaluation_parser, gif_path, il_act, load_policy_or_exit,
+from hri.errors import reported
+from hri.evaluation import (evaluation_parser, gif_path, il_act, load_checked_policy,
                         parse_test_args, rollout, show_episodes, summary_lines)
 
 if __name__ == "__main__":
-    parser = evaluation_parser(__doc__.splitlines()[0])
-    parser.add_argument("--kind", choices=("IL", "DAgger"), default="IL",
-                        help="which behaviour-cloning network: train_il.py's (IL, the default) "
-                             "or train_dagger.py's (DAgger)")
-    args = parse_test_args(parser)
-    model = load_policy_or_exit(args, args.kind)
+    with reported():
+        parser = evaluation_parser(__doc__.splitlines()[0])
+        parser.add_argument("--kind", choices=("IL", "DAgger"), default="IL",
+                            help="which behaviour-cloning network: train_il.py's (IL, the default) "
+                                 "or train_dagger.py's (DAgger)")
+        args = parse_test_args(parser)
+        model = load_checked_policy(args, args.kind)
 
-    # The policy: observation in, [steering, throttle] out.
-    act = il_act(model, args.scenario)
+        # The policy: observation in, [steering, throttle] out.
+        act = il_act(model, args.scenario)
 
-    if args.visualize:
-        result, gif = show_episodes(args.scenario, args.goal, act, args.episodes, args.seed,
-                                    gif_path("test_il" if args.kind == "IL" else "test_dagger",
-                                             args.scenario, args.goal))
-    else:
-        result, gif = rollout(args.scenario, args.goal, act, args.episodes, args.seed), None
-    print("\n".join(summary_lines(result)))
-    if gif:
-        print(f"Animation written to {gif}")
+        if args.visualize:
+            result, gif = show_episodes(args.scenario, args.goal, act, args.episodes, args.seed,
+                                        gif_path("test_il" if args.kind == "IL" else "test_dagger",
+                                                 args.scenario, args.goal))
+        else:
+            result, gif = rollout(args.scenario, args.goal, act, args.episodes, args.seed), None
+        print("\n".join(summary_lines(result)))
+        if gif:
+            print(f"Animation written to {gif}")

@@ -13,27 +13,29 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 
 import numpy as np
 
-from hri.evaluation import (evaluation_parser, gif_path, ildist_act, load_policy_or_exit,
+from hri.errors import reported
+from hri.evaluation import (evaluation_parser, gif_path, ildist_act, load_checked_policy,
                         parse_test_args, rollout, show_episodes, summary_lines)
 
 if __name__ == "__main__":
-    parser = evaluation_parser(__doc__.splitlines()[0])
-    parser.add_argument("--sample", action="store_true",
-                        help="sample each action from the predicted Gaussian instead of "
-                             "driving with its mean")
-    args = parse_test_args(parser)
-    model = load_policy_or_exit(args, "ILDIST")
+    with reported():
+        parser = evaluation_parser(__doc__.splitlines()[0])
+        parser.add_argument("--sample", action="store_true",
+                            help="sample each action from the predicted Gaussian instead of "
+                                 "driving with its mean")
+        args = parse_test_args(parser)
+        model = load_checked_policy(args, "ILDIST")
 
-    # The policy: observation in, N(mean, covariance) out; act with the mean or a sample.
-    rng = np.random.default_rng(args.seed) if args.sample else None
-    act = ildist_act(model, args.scenario, rng)
+        # The policy: observation in, N(mean, covariance) out; act with the mean or a sample.
+        rng = np.random.default_rng(args.seed) if args.sample else None
+        act = ildist_act(model, args.scenario, rng)
 
-    name = "test_ildist_sample" if args.sample else "test_ildist"
-    if args.visualize:
-        result, gif = show_episodes(args.scenario, args.goal, act, args.episodes, args.seed,
-                                    gif_path(name, args.scenario, args.goal))
-    else:
-        result, gif = rollout(args.scenario, args.goal, act, args.episodes, args.seed), None
-    print("\n".join(summary_lines(result)))
-    if gif:
-        print(f"Animation written to {gif}")
+        name = "test_ildist_sample" if args.sample else "test_ildist"
+        if args.visualize:
+            result, gif = show_episodes(args.scenario, args.goal, act, args.episodes, args.seed,
+                                        gif_path(name, args.scenario, args.goal))
+        else:
+            result, gif = rollout(args.scenario, args.goal, act, args.episodes, args.seed), None
+        print("\n".join(summary_lines(result)))
+        if gif:
+            print(f"Animation written to {gif}")

@@ -18,6 +18,7 @@ import numpy as np
 
 import carlo
 from carlo.scenarios.base import DEFAULT_T, DT
+from hri.errors import UserError
 from utils import check_goal_argument, goals, obs_sizes, scenario_names
 
 VISUALIZE_EPISODES = 10  # the course's --visualize default
@@ -242,10 +243,10 @@ def compiled(model, input_specs: Sequence[tuple[int | None, str]]):
 POLICY_OUTPUTS = {"IL": 2, "ILDIST": 6, "CoIL": 2}  # ILDIST: mean, then the 2x2 covariance
 
 
-def load_policy_or_exit(args: argparse.Namespace, kind: str):
+def load_checked_policy(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
-    scenario. A missing or unfit file ends the script with a one-line error (exit 2) that
-    says what to do (for a missing file: the train command), not a traceback."""
+    scenario. A missing or unfit file is a UserError (exit 2) whose one line says what to
+    do (for a missing file: the train command)."""
     from hri import training
 
     path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
@@ -253,7 +254,7 @@ def load_policy_or_exit(args: argparse.Namespace, kind: str):
         model = training.load_policy(path)  # a missing file names its train command
         check_model(model, args.scenario, training.DERIVED_KINDS.get(kind, kind), path)
     except (FileNotFoundError, ValueError, training.TrainingError) as err:
-        training.fail(str(err))
+        raise UserError(str(err)) from err
     return model
 
 

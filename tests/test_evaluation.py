@@ -10,6 +10,7 @@ import pytest
 
 import carlo
 from hri import evaluation
+from hri.errors import UserError, exit_on
 from hri.evaluation import gaussian_actions, rollout, summary_lines, wilson_interval
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -303,10 +304,14 @@ def test_policy_of_the_wrong_kind_is_a_clear_error(policy_dir, capsys):
     import argparse
 
     args = argparse.Namespace(scenario="intersection", goal="left", policy_dir=str(policy_dir))
-    with pytest.raises(SystemExit) as exit_info:  # an IL net saved under an ILDIST name
-        evaluation.load_policy_or_exit(args, "ILDIST")
+    with pytest.raises(UserError) as error:  # an IL net saved under an ILDIST name
+        evaluation.load_checked_policy(args, "ILDIST")
+    assert error.value.code == 2
+    with pytest.raises(SystemExit) as exit_info:  # what the script makes of it
+        exit_on(error.value)
     assert exit_info.value.code == 2
     message = capsys.readouterr().err
+    assert message.count("\n") == 1 and ": error: " in message
     assert "intersection_left_ILDIST.keras takes inputs [(None, 5)] and gives (None, 2)" in message
     assert "ILDIST policy for intersection" in message and "gives 6 outputs" in message
 
