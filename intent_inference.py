@@ -7,12 +7,13 @@
 
 Each goal g has a Gaussian policy P(a | o, g), the ILDIST network of Problem 2. By Bayes'
 rule with a uniform prior, P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'), which
-`utils.goal_posterior` computes in log space. While the car approaches the intersection
+`goal_posterior` below computes in log space: the part of this file the handout asks you
+to fill in; the script hands it to the library (hri/intent.py). While the car approaches the intersection
 the window shows the most likely goal and its probability, and each step adds to a running
 score; the goal with the highest score is the overall prediction. Lanechange and
 circularroad have no intersection: there every step of the episode counts.
 
-How the steps add up, `--rule` (the functions are in intent.py):
+How the steps add up, `--rule` (the functions are in hri/intent.py):
 - `posterior` (the course's, the default): the score of g is the sum of P(g | o, a) over
   the counted steps, an equal-weight vote of the steps.
 - `loglik`: the score of g is the sum of log P(a | o, g), the log of the Bayes posterior of
@@ -48,117 +49,51 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
-from hri import intent
 from carlo.drivers import make_driver
+from hri import intent
+from hri.errors import UserError, reported
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
-from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
+from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
-                    counted_text, episode_texts, infer_demonstrations, overlay_text,
-                    plot_intents, run_intent_inference, scored_steps)
-from hri.training import fail
-from utils import check_goal_argument, goals, scenario_names
+                        counted_text, episode_texts, infer_demonstrations, overlay_text,
+                        plot_intents, run_intent_inference, scored_steps)
+from utils import check_goal_argument, gaussian_log_density, goals, scenario_names
+
+
+# ---- the assignment's part: the goal posterior (Problem 4(i)-(ii)) -----------------------
+def goal_posterior(actions, means, covariances) -> np.ndarray:
+    """P(g | o, a) for each goal g, from each goal's Gaussian policy P(a | o, g).
+
+    actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
+    covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
+    ILDIST network of goal g). With a uniform prior P(g | o), Bayes' rule gives
+    P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'). It is computed from log-densities with
+    log-sum-exp, so it stays a proper distribution when every density underflows (an action
+    far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
+    Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    """
+    actions = np.asarray(actions, dtype=np.float64)
+    single = actions.ndim == 1
+    if single:
+        actions, means, covariances = actions[None], np.asarray(means)[None], np.asarray(covariances)[None]
+    means, covariances = np.asarray(means, dtype=np.float64), np.asarray(covariances, dtype=np.float64)
+    if not np.all(np.isfinite(actions)):
+        raise ValueError("actions hold values that are not finite (NaN or infinity)")
+    if actions.ndim != 2 or means.ndim != 3 or means.shape[0] != actions.shape[0]:
+        raise ValueError(f"actions {actions.shape} and means {means.shape}: expected actions "
+                         "(N, 2) and means (N, G, 2), one distribution per observation and goal")
+    if means.shape[-1:] != (2,) or covariances.shape != means.shape + (2,):
+        raise ValueError(f"means {means.shape} and covariances {covariances.shape}: expected "
+                         "(N, G, 2) and (N, G, 2, 2)")
+    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)
+    largest = log_likelihood.max(axis=1, keepdims=True)
+    log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
+    posterior = np.exp(log_likelihood - log_evidence)
+    return posterior[0] if single else posterior
+
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times
 HEADLESS_EPISODES = 100
-
-
-def show_intents(result: IntentResult, gif: str, episodes: int = REPLAY_EPISODES):
-    from carlo.rendering import display_available
-
-    shown = range(min(episodes, len(result.goals)))
-    recorded = [(result.seeds[i], result.poses[:result.steps[i] + 1, i], episode_texts(result, i))
-                for i in shown]
-    return replay(result.scenario, recorded, display_available(), gif)
-
-
-# ---- you at the keyboard -----------------------------------------------------------------
-def drive_by_keyboard(args, policies: GoalPolicies) -> int:
-    """The course's interactive intent inference: one window, `args.episodes` episodes."""
-    from carlo.experts import get_expert
-    from carlo.keyboard import open_driving_window
-    from carlo.rendering import NoDisplayError
-
-    scenario, names = args.scenario, goals[args.scenario]
-    env = carlo.SCENARIOS[scenario](goal="all")
-    env.reset(seed=args.seed)
-    try:
-        renderer, keyboard = open_driving_window(env, f"Intent inference: {scenario}", PLAYBACK_FPS)
-    except NoDisplayError as err:
-        fail(f"{err}; or run without a window: --driver expert", code=2)
-    scripted_throttle = get_expert(scenario)
-    rng = np.random.default_rng(args.seed)
-    went, predicted, records = [], [], []
-    try:
-        for episode in range(args.episodes):
-            obs, _ = env.reset(seed=args.seed + episode)
-            renderer.set_world(env.world)
-            score = np.zeros(len(names))
-            counted, done, posteriors, counts = False, False, [], []
-            while not done and not keyboard.closed:
-                throttle = (keyboard.throttle if scenario == "intersection"  # the goal does not
-                            else scripted_throttle(obs, 0, rng)[0, 1])      # change the throttle
-                action = np.array([keyboard.steering, throttle])
-                means, covariances = policies.gaussians(obs[None])
-                log_likelihood = intent.log_likelihoods(action[None], means, covariances)
-                posterior = intent.step_scores(log_likelihood, "posterior")[0]
-                counting = bool(scored_steps(scenario, obs[None])[0])
-                if counting:
-                    score += intent.step_scores(log_likelihood, args.rule)[0]
-                counted |= counting
-                renderer.write(overlay_text(names, posterior, score, counting, counted and not counting))
-                obs, _, terminated, truncated, info = env.step(action)
-                done = terminated or truncated
-                posteriors.append(posterior)
-                counts.append(counting)
-                if not renderer.draw():
-                    break
-            if keyboard.closed or renderer.closed:
-                break
-            prediction = int(np.argmax(score)) if counted else -1
-            outcome = env.goal_reached(obs, info)
-            went.append(outcome)
-            predicted.append(prediction)
-            records.append((np.array(posteriors), np.array(counts), prediction, outcome))
-            right = sum(w == p for w, p in zip(went, predicted) if w >= 0)
-            judged = sum(w >= 0 for w in went)
-            verdict = ("no goal reached" if outcome < 0 else
-                       f"you went {names[outcome]}: {'right' if prediction == outcome else 'wrong'}")
-            line = (f"Episode {episode + 1}: overall prediction "
-                    f"{names[prediction] if prediction >= 0 else 'none'}, {verdict} "
-                    f"({right} of {judged} right so far)")
-            print(line, flush=True)
-            renderer.write(overlay_text(names, posterior, score, False, counted) + "\n" + verdict)
-            for _ in range(END_PAUSE_FRAMES):
-                if not renderer.draw():
-                    break
-    finally:
-        renderer.close()
-    judged = [(w, p) for w, p in zip(went, predicted) if w >= 0]
-    if judged:
-        true_goals, guesses = (np.array(v) for v in zip(*judged))
-        print("\n".join(confusion_lines(scenario, true_goals, guesses)))
-        print(f"Accuracy = {round(float(np.mean(true_goals == guesses)), 4)} "
-              f"({int(np.sum(true_goals == guesses))} of {len(judged)} episodes that reached a goal)")
-    if args.plot and records:
-        path = os.path.join(args.out_dir, f"intent_inference_{scenario}_keyboard.png")
-        path = plot_keyboard_intents(scenario, records, path)
-        print(f"Goal probabilities plotted to {path}")
-    return 0
-
-
-def plot_keyboard_intents(scenario: str, records, path: str) -> str:
-    posteriors, counts, predictions, outcomes = zip(*records[:PLOT_EPISODES])
-    n = len(posteriors)
-    steps = np.array([len(p) for p in posteriors])
-    longest = steps.max()
-    padded = np.zeros((longest, n, len(goals[scenario])))
-    scored = np.zeros((longest, n), dtype=bool)
-    for i in range(n):
-        padded[:steps[i], i], scored[:steps[i], i] = posteriors[i], counts[i]
-    result = IntentResult(scenario, np.array([max(o, 0) for o in outcomes]), np.arange(n),
-                          np.array(predictions), np.zeros((n, 1)), steps, np.array(outcomes),
-                          padded, scored, np.zeros((longest + 1, n, 3)))
-    return plot_intents(result, path, n)
 
 
 # ---- the command line --------------------------------------------------------------------
@@ -223,28 +158,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
-def report_demonstrations(args) -> int:
-    """--demonstrations DIR: the goal of every recorded drive, by args.rule."""
-    scenario = args.scenario
-    try:  # before loading TensorFlow: a missing or unsplittable file is said at once
-        data, drive, true_goals, files = intent.read_demonstrations(scenario, args.demonstrations)
-    except (FileNotFoundError, ValueError) as err:
-        fail(str(err), code=2)
-    policies = load_policies_or_exit(scenario, args.policy_dir)
-    try:
-        result = infer_demonstrations(scenario, policies, data, drive, true_goals, files, args.rule)
-    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
-        fail(str(err), code=1)
-    read = ", ".join(f"{count} from {path}" for path, count in files.items())
-    print(f"Intent inference, {scenario}, {len(true_goals)} recorded drives ({read}); the "
-          f"score {intent.RULE_DESCRIPTIONS[args.rule]} over {counted_text(scenario)}")
-    print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
-    print(f"Accuracy = {round(result.accuracy, 4)}")
-    if scenario == "intersection":
-        print(intent.knowing_line(result.knowing))
-    return 0
-
-
+# ---- the run: arguments, policies, episodes, what they give ------------------------------
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario = args.scenario
@@ -254,20 +168,21 @@ def main(argv=None) -> int:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
         if not display_available():  # say so before the seconds TensorFlow takes to load
-            fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver expert", code=2)
-        return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir))
+            raise UserError(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver expert")
+        return drive_by_keyboard(args, load_goal_policies(scenario, args.policy_dir))
 
     plan = plan_episodes(scenario, args.episodes, args.seed, args.goal)
     try:  # before loading TensorFlow: a driver that cannot drive here is said at once
         driver = make_driver(args.driver, scenario, plan.goals, plan.driver_rng)
     except ValueError as err:
-        fail(f"argument --driver: {err}", code=2)
-    policies = load_policies_or_exit(scenario, args.policy_dir)
+        raise UserError(f"argument --driver: {err}") from err
+    policies = load_goal_policies(scenario, args.policy_dir)
     seeds = plan.seeds
     try:
-        result = run_intent_inference(scenario, driver, policies, plan.goals, seeds, args.rule)
+        result = run_intent_inference(scenario, driver, policies, plan.goals, seeds, args.rule,
+                                      goal_posterior=goal_posterior)
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
-        fail(str(err), code=1)
+        raise UserError(str(err), code=1) from err
     print(f"Intent inference, {scenario}, {args.driver} driver, {args.episodes} episodes "
           f"(seeds {seeds[0]}..{seeds[-1]}); the score {intent.RULE_DESCRIPTIONS[args.rule]} "
           f"over {counted_text(scenario)}")
@@ -285,5 +200,130 @@ def main(argv=None) -> int:
     return 0
 
 
+# ---- recorded drives (--demonstrations) --------------------------------------------------
+def report_demonstrations(args) -> int:
+    """--demonstrations DIR: the goal of every recorded drive, by args.rule."""
+    scenario = args.scenario
+    try:  # before loading TensorFlow: a missing or unsplittable file is said at once
+        data, drive, true_goals, files = intent.read_demonstrations(scenario, args.demonstrations)
+    except (FileNotFoundError, ValueError) as err:
+        raise UserError(str(err)) from err
+    policies = load_goal_policies(scenario, args.policy_dir)
+    try:
+        result = infer_demonstrations(scenario, policies, data, drive, true_goals, files, args.rule,
+                                      goal_posterior=goal_posterior)
+    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
+        raise UserError(str(err), code=1) from err
+    read = ", ".join(f"{count} from {path}" for path, count in files.items())
+    print(f"Intent inference, {scenario}, {len(true_goals)} recorded drives ({read}); the "
+          f"score {intent.RULE_DESCRIPTIONS[args.rule]} over {counted_text(scenario)}")
+    print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
+    print(f"Accuracy = {round(result.accuracy, 4)}")
+    if scenario == "intersection":
+        print(intent.knowing_line(result.knowing))
+    return 0
+
+
+# ---- you at the keyboard -----------------------------------------------------------------
+def drive_by_keyboard(args, policies: GoalPolicies) -> int:
+    """The course's interactive intent inference: one window, `args.episodes` episodes."""
+    from carlo.experts import get_expert
+    from carlo.keyboard import open_driving_window
+    from carlo.rendering import NoDisplayError
+
+    scenario, names = args.scenario, goals[args.scenario]
+    env = carlo.SCENARIOS[scenario](goal="all")
+    env.reset(seed=args.seed)
+    try:
+        renderer, keyboard = open_driving_window(env, f"Intent inference: {scenario}", PLAYBACK_FPS)
+    except NoDisplayError as err:
+        raise UserError(f"{err}; or run without a window: --driver expert") from err
+    scripted_throttle = get_expert(scenario)
+    rng = np.random.default_rng(args.seed)
+    went, predicted, records = [], [], []
+    try:
+        for episode in range(args.episodes):
+            obs, _ = env.reset(seed=args.seed + episode)
+            renderer.set_world(env.world)
+            score = np.zeros(len(names))
+            counted, done, posteriors, counts = False, False, [], []
+            while not done and not keyboard.closed:
+                throttle = (keyboard.throttle if scenario == "intersection"  # the goal does not
+                            else scripted_throttle(obs, 0, rng)[0, 1])      # change the throttle
+                action = np.array([keyboard.steering, throttle])
+                means, covariances = policies.gaussians(obs[None])
+                posterior = goal_posterior(action[None], means, covariances)[0]
+                counting = bool(scored_steps(scenario, obs[None])[0])
+                if counting:
+                    score += intent.step_scores(action[None], means, covariances, args.rule,
+                                                goal_posterior)[0]
+                counted |= counting
+                renderer.write(overlay_text(names, posterior, score, counting, counted and not counting))
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+                posteriors.append(posterior)
+                counts.append(counting)
+                if not renderer.draw():
+                    break
+            if keyboard.closed or renderer.closed:
+                break
+            prediction = int(np.argmax(score)) if counted else -1
+            outcome = env.goal_reached(obs, info)
+            went.append(outcome)
+            predicted.append(prediction)
+            records.append((np.array(posteriors), np.array(counts), prediction, outcome))
+            right = sum(w == p for w, p in zip(went, predicted) if w >= 0)
+            judged = sum(w >= 0 for w in went)
+            verdict = ("no goal reached" if outcome < 0 else
+                       f"you went {names[outcome]}: {'right' if prediction == outcome else 'wrong'}")
+            line = (f"Episode {episode + 1}: overall prediction "
+                    f"{names[prediction] if prediction >= 0 else 'none'}, {verdict} "
+                    f"({right} of {judged} right so far)")
+            print(line, flush=True)
+            renderer.write(overlay_text(names, posterior, score, False, counted) + "\n" + verdict)
+            for _ in range(END_PAUSE_FRAMES):
+                if not renderer.draw():
+                    break
+    finally:
+        renderer.close()
+    judged = [(w, p) for w, p in zip(went, predicted) if w >= 0]
+    if judged:
+        true_goals, guesses = (np.array(v) for v in zip(*judged))
+        print("\n".join(confusion_lines(scenario, true_goals, guesses)))
+        print(f"Accuracy = {round(float(np.mean(true_goals == guesses)), 4)} "
+              f"({int(np.sum(true_goals == guesses))} of {len(judged)} episodes that reached a goal)")
+    if args.plot and records:
+        path = os.path.join(args.out_dir, f"intent_inference_{scenario}_keyboard.png")
+        path = plot_keyboard_intents(scenario, records, path)
+        print(f"Goal probabilities plotted to {path}")
+    return 0
+
+
+def plot_keyboard_intents(scenario: str, records, path: str) -> str:
+    posteriors, counts, predictions, outcomes = zip(*records[:PLOT_EPISODES])
+    n = len(posteriors)
+    steps = np.array([len(p) for p in posteriors])
+    longest = steps.max()
+    padded = np.zeros((longest, n, len(goals[scenario])))
+    scored = np.zeros((longest, n), dtype=bool)
+    for i in range(n):
+        padded[:steps[i], i], scored[:steps[i], i] = posteriors[i], counts[i]
+    result = IntentResult(scenario, np.array([max(o, 0) for o in outcomes]), np.arange(n),
+                          np.array(predictions), np.zeros((n, 1)), steps, np.array(outcomes),
+                          padded, scored, np.zeros((longest + 1, n, 3)))
+    return plot_intents(result, path, n)
+
+
+# ---- pictures ----------------------------------------------------------------------------
+def show_intents(result: IntentResult, gif: str, episodes: int = REPLAY_EPISODES):
+    from carlo.rendering import display_available
+
+    shown = range(min(episodes, len(result.goals)))
+    recorded = [(result.seeds[i], result.poses[:result.steps[i] + 1, i], episode_texts(result, i))
+                for i in shown]
+    return replay(result.scenario, recorded, display_available(), gif)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    with reported():
+        sys.exit(main())

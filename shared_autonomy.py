@@ -11,8 +11,12 @@ steps' posteriors P(g | o, a_H) (uniform before the first step). It then adds
 
 where m(g, o) is the scripted driver's noise-free action for goal g (`carlo.experts`) and
 E[a_H | o, g] the mean of goal g's ILDIST network, the robot's model of the human; the car
-gets a_human + a_robot (`utils.robot_action`). Shared autonomy is defined for lanechange
-and circularroad, the scenarios where the human only steers.
+gets a_human + a_robot. Shared autonomy is defined for lanechange and circularroad, the
+scenarios where the human only steers.
+
+The parts of this file the handout asks you to fill in are `goal_posterior` (P(g | o, a),
+as in intent_inference.py) and `robot_action` (a_robot); the script hands them to the
+library (hri/assistance.py).
 
 With `--driver human|expert` a simulated human (`carlo.drivers`) goes for a goal drawn per
 episode; each episode runs twice from the same start and with the same random numbers, the
@@ -44,70 +48,75 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
-from hri.assistance import (SCENARIOS, Assistant, assistance_episodes, models_line, plot_assistance,
-                        record_demonstrations, run_shared_autonomy, summary_lines)
 from carlo.experts import get_expert
+from hri.assistance import (SCENARIOS, Assistant, assistance_episodes, models_line, plot_assistance,
+                            record_demonstrations, run_shared_autonomy, summary_lines)
+from hri.errors import UserError, reported
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
-from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
+from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
-from hri.training import fail
-from utils import check_goal_argument, goals, scenario_names
+from utils import (ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT, check_goal_argument,
+                   gaussian_log_density, goals, scenario_names)
+
+
+# ---- the assignment's parts (Problem 4(vi)): the goal posterior, the robot's action ------
+def goal_posterior(actions, means, covariances) -> np.ndarray:
+    """P(g | o, a) for each goal g, from each goal's Gaussian policy P(a | o, g).
+
+    actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
+    covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
+    ILDIST network of goal g). With a uniform prior P(g | o), Bayes' rule gives
+    P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'). It is computed from log-densities with
+    log-sum-exp, so it stays a proper distribution when every density underflows (an action
+    far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
+    Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    """
+    actions = np.asarray(actions, dtype=np.float64)
+    single = actions.ndim == 1
+    if single:
+        actions, means, covariances = actions[None], np.asarray(means)[None], np.asarray(covariances)[None]
+    means, covariances = np.asarray(means, dtype=np.float64), np.asarray(covariances, dtype=np.float64)
+    if not np.all(np.isfinite(actions)):
+        raise ValueError("actions hold values that are not finite (NaN or infinity)")
+    if actions.ndim != 2 or means.ndim != 3 or means.shape[0] != actions.shape[0]:
+        raise ValueError(f"actions {actions.shape} and means {means.shape}: expected actions "
+                         "(N, 2) and means (N, G, 2), one distribution per observation and goal")
+    if means.shape[-1:] != (2,) or covariances.shape != means.shape + (2,):
+        raise ValueError(f"means {means.shape} and covariances {covariances.shape}: expected "
+                         "(N, G, 2) and (N, G, 2, 2)")
+    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)
+    largest = log_likelihood.max(axis=1, keepdims=True)
+    log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
+    posterior = np.exp(log_likelihood - log_evidence)
+    return posterior[0] if single else posterior
+
+
+def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
+                 steering_limit: float = ROBOT_STEERING_LIMIT,
+                 throttle_limit: float = ROBOT_THROTTLE_LIMIT) -> np.ndarray:
+    """The shared-autonomy robot's action a_R = sum_g P_g [m(g, o) - E[a_H | o, g]], clipped.
+
+    goal_probabilities: (N, G), P_g per episode (the course: the mean of the last 100
+    posteriors). optimal_actions: (N, G, 2), m(g, o), the action that best serves goal g.
+    expected_human_actions: (N, G, 2), E[a_H | o, g], the mean of goal g's Gaussian policy.
+    The sum is what the robot adds so that, in expectation, human + robot act as the goal's
+    optimal driver would. It is clipped to |steering| <= steering_limit and |throttle| <=
+    throttle_limit (default 0.05 and 0), so the human stays in charge. Returns (N, 2).
+    """
+    probabilities = np.asarray(goal_probabilities, dtype=np.float64)
+    optimal = np.asarray(optimal_actions, dtype=np.float64)
+    expected = np.asarray(expected_human_actions, dtype=np.float64)
+    if probabilities.ndim != 2 or not optimal.shape == expected.shape == probabilities.shape + (2,):
+        raise ValueError(f"goal probabilities {probabilities.shape}, optimal actions "
+                         f"{np.shape(optimal_actions)} and expected human actions "
+                         f"{np.shape(expected_human_actions)}: expected (N, G), (N, G, 2), (N, G, 2)")
+    action = np.einsum("ng,ngk->nk", probabilities, optimal - expected)
+    limits = np.array([steering_limit, throttle_limit], dtype=np.float64)
+    return np.clip(action, -limits, limits)
+
 
 KEYBOARD_EPISODES = 10  # the course
 HEADLESS_EPISODES = 100
-
-
-# ---- you at the keyboard -----------------------------------------------------------------
-def drive_by_keyboard(args, policies: GoalPolicies) -> int:
-    from carlo.keyboard import open_driving_window
-    from carlo.rendering import NoDisplayError
-
-    scenario, names = args.scenario, goals[args.scenario]
-    env = carlo.SCENARIOS[scenario](goal="all")
-    env.reset(seed=args.seed)
-    try:
-        renderer, keyboard = open_driving_window(env, f"Shared autonomy: {scenario}", PLAYBACK_FPS)
-    except NoDisplayError as err:
-        fail(f"{err}; or run without a window: --driver human", code=2)
-    expert = get_expert(scenario)
-    rng = np.random.default_rng(args.seed)
-    successes, finished = 0, 0
-    try:
-        for episode in range(args.episodes):
-            obs, _ = env.reset(seed=args.seed + episode)
-            renderer.set_world(env.world)
-            assistant = Assistant(scenario, policies, 1)
-            done = False
-            while not done and not keyboard.closed:
-                robot, probabilities, means, covariances = assistant.act(obs[None])
-                if args.no_assistance:
-                    robot = np.zeros_like(robot)
-                human = np.array([[keyboard.steering, expert(obs, 0, rng)[0, 1]]])  # the throttle
-                assistant.observe(human, means, covariances)                      # is goal-free
-                renderer.write("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities[0]))
-                               + f"\nrobot steering {robot[0, 0]:+.3f}"
-                               + (" (assistance off)" if args.no_assistance else ""))
-                obs, _, terminated, truncated, info = env.step((human + robot)[0])
-                done = terminated or truncated
-                if not renderer.draw():
-                    break
-            if keyboard.closed or renderer.closed:
-                break
-            successes += bool(info["is_success"])
-            finished += 1
-            outcome = ("collision" if info["collision"] else
-                       "success" if info["is_success"] else "no lane reached")
-            print(f"Episode {episode + 1}: {outcome} ({successes} of {episode + 1} successes)", flush=True)
-            renderer.write(outcome)
-            for _ in range(END_PAUSE_FRAMES):
-                if not renderer.draw():
-                    break
-    finally:
-        renderer.close()
-    assisted = "without assistance" if args.no_assistance else "with assistance"
-    print(f"Success Rate ({assisted}) = {round(successes / finished, 4) if finished else 'none'} "
-          f"({successes} of {finished} episodes finished)")
-    return 0
 
 
 # ---- the command line --------------------------------------------------------------------
@@ -171,6 +180,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return args
 
 
+# ---- the run: arguments, policies, episodes, what they give ------------------------------
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario = args.scenario
@@ -184,20 +194,21 @@ def main(argv=None) -> int:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 
         if not display_available():  # say so before the seconds TensorFlow takes to load
-            fail(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver human", code=2)
-        return drive_by_keyboard(args, load_policies_or_exit(scenario, args.policy_dir, hint))
+            raise UserError(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver human")
+        return drive_by_keyboard(args, load_goal_policies(scenario, args.policy_dir, hint))
 
     if args.record is not None:
         print("\n".join(record_demonstrations(scenario, args.driver, args.episodes, args.seed,
                                               args.record)))
         return 0
-    policies = load_policies_or_exit(scenario, args.policy_dir, hint)
+    policies = load_goal_policies(scenario, args.policy_dir, hint)
     plan = plan_episodes(scenario, args.episodes, args.seed, args.goal)
     try:
         result = run_shared_autonomy(scenario, args.driver, policies, plan.goals, plan.seeds,
-                                     plan.driver_rng)
+                                     plan.driver_rng, goal_posterior=goal_posterior,
+                                     robot_action=robot_action)
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
-        fail(str(err), code=1)
+        raise UserError(str(err), code=1) from err
     print("\n".join(summary_lines(result)))
     stem = os.path.join(args.out_dir, f"shared_autonomy_{scenario}_{args.driver}")
     if args.plot:
@@ -212,5 +223,60 @@ def main(argv=None) -> int:
     return 0
 
 
+# ---- you at the keyboard -----------------------------------------------------------------
+def drive_by_keyboard(args, policies: GoalPolicies) -> int:
+    from carlo.keyboard import open_driving_window
+    from carlo.rendering import NoDisplayError
+
+    scenario, names = args.scenario, goals[args.scenario]
+    env = carlo.SCENARIOS[scenario](goal="all")
+    env.reset(seed=args.seed)
+    try:
+        renderer, keyboard = open_driving_window(env, f"Shared autonomy: {scenario}", PLAYBACK_FPS)
+    except NoDisplayError as err:
+        raise UserError(f"{err}; or run without a window: --driver human") from err
+    expert = get_expert(scenario)
+    rng = np.random.default_rng(args.seed)
+    successes, finished = 0, 0
+    try:
+        for episode in range(args.episodes):
+            obs, _ = env.reset(seed=args.seed + episode)
+            renderer.set_world(env.world)
+            assistant = Assistant(scenario, policies, 1, goal_posterior=goal_posterior,
+                                  robot_action=robot_action)
+            done = False
+            while not done and not keyboard.closed:
+                robot, probabilities, means, covariances = assistant.act(obs[None])
+                if args.no_assistance:
+                    robot = np.zeros_like(robot)
+                human = np.array([[keyboard.steering, expert(obs, 0, rng)[0, 1]]])  # the throttle
+                assistant.observe(human, means, covariances)                      # is goal-free
+                renderer.write("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities[0]))
+                               + f"\nrobot steering {robot[0, 0]:+.3f}"
+                               + (" (assistance off)" if args.no_assistance else ""))
+                obs, _, terminated, truncated, info = env.step((human + robot)[0])
+                done = terminated or truncated
+                if not renderer.draw():
+                    break
+            if keyboard.closed or renderer.closed:
+                break
+            successes += bool(info["is_success"])
+            finished += 1
+            outcome = ("collision" if info["collision"] else
+                       "success" if info["is_success"] else "no lane reached")
+            print(f"Episode {episode + 1}: {outcome} ({successes} of {episode + 1} successes)", flush=True)
+            renderer.write(outcome)
+            for _ in range(END_PAUSE_FRAMES):
+                if not renderer.draw():
+                    break
+    finally:
+        renderer.close()
+    assisted = "without assistance" if args.no_assistance else "with assistance"
+    print(f"Success Rate ({assisted}) = {round(successes / finished, 4) if finished else 'none'} "
+          f"({successes} of {finished} episodes finished)")
+    return 0
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    with reported():
+        sys.exit(main())

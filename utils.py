@@ -124,7 +124,8 @@ ROBOT_THROTTLE_LIMIT = 0.0  # ... and no throttle: the speed stays the human's (
 
 def gaussian_log_density(actions, means, covariances) -> np.ndarray:
     """log N(action | mean, covariance) of bivariate Gaussians in closed form, in NumPy
-    (the twin of training.gaussian_nll, its negative, which trains the ILDIST networks).
+    (the twin of the negative log-likelihood that train_ildist.py trains the ILDIST networks
+    with). Problem 4's goal posterior and the 'loglik' rule of intent inference read it.
 
     actions, means: (..., 2); covariances: (..., 2, 2), or flattened row-major (..., 4) as
     the ILDIST networks output them after the mean. Leading axes broadcast. With d = a - mu,
@@ -155,61 +156,6 @@ def gaussian_log_density(actions, means, covariances) -> np.ndarray:
     d1, d2 = actions[..., 0] - means[..., 0], actions[..., 1] - means[..., 1]
     quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / determinant
     return -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)
-
-
-def goal_posterior(actions, means, covariances) -> np.ndarray:
-    """P(g | o, a) for each goal g, from each goal's Gaussian policy P(a | o, g).
-
-    actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
-    covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
-    ILDIST network of goal g). With a uniform prior P(g | o), Bayes' rule gives
-    P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'). It is computed from log-densities with
-    log-sum-exp, so it stays a proper distribution when every density underflows (an action
-    far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
-    Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
-    """
-    actions = np.asarray(actions, dtype=np.float64)
-    single = actions.ndim == 1
-    if single:
-        actions, means, covariances = actions[None], np.asarray(means)[None], np.asarray(covariances)[None]
-    means, covariances = np.asarray(means, dtype=np.float64), np.asarray(covariances, dtype=np.float64)
-    if not np.all(np.isfinite(actions)):
-        raise ValueError("actions hold values that are not finite (NaN or infinity)")
-    if actions.ndim != 2 or means.ndim != 3 or means.shape[0] != actions.shape[0]:
-        raise ValueError(f"actions {actions.shape} and means {means.shape}: expected actions "
-                         "(N, 2) and means (N, G, 2), one distribution per observation and goal")
-    if means.shape[-1:] != (2,) or covariances.shape != means.shape + (2,):
-        raise ValueError(f"means {means.shape} and covariances {covariances.shape}: expected "
-                         "(N, G, 2) and (N, G, 2, 2)")
-    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)
-    largest = log_likelihood.max(axis=1, keepdims=True)
-    log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
-    posterior = np.exp(log_likelihood - log_evidence)
-    return posterior[0] if single else posterior
-
-
-def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
-                 steering_limit: float = ROBOT_STEERING_LIMIT,
-                 throttle_limit: float = ROBOT_THROTTLE_LIMIT) -> np.ndarray:
-    """The shared-autonomy robot's action a_R = sum_g P_g [m(g, o) - E[a_H | o, g]], clipped.
-
-    goal_probabilities: (N, G), P_g per episode (the course: the mean of the last 100
-    posteriors). optimal_actions: (N, G, 2), m(g, o), the action that best serves goal g.
-    expected_human_actions: (N, G, 2), E[a_H | o, g], the mean of goal g's Gaussian policy.
-    The sum is what the robot adds so that, in expectation, human + robot act as the goal's
-    optimal driver would. It is clipped to |steering| <= steering_limit and |throttle| <=
-    throttle_limit (default 0.05 and 0), so the human stays in charge. Returns (N, 2).
-    """
-    probabilities = np.asarray(goal_probabilities, dtype=np.float64)
-    optimal = np.asarray(optimal_actions, dtype=np.float64)
-    expected = np.asarray(expected_human_actions, dtype=np.float64)
-    if probabilities.ndim != 2 or not optimal.shape == expected.shape == probabilities.shape + (2,):
-        raise ValueError(f"goal probabilities {probabilities.shape}, optimal actions "
-                         f"{np.shape(optimal_actions)} and expected human actions "
-                         f"{np.shape(expected_human_actions)}: expected (N, G), (N, G, 2), (N, G, 2)")
-    action = np.einsum("ng,ngk->nk", probabilities, optimal - expected)
-    limits = np.array([steering_limit, throttle_limit], dtype=np.float64)
-    return np.clip(action, -limits, limits)
 
 
 def progress_bar(label: str, total: int, done: int = 0):

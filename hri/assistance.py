@@ -4,11 +4,13 @@ steering towards the goal it infers, and the paired runs that measure it.
 `shared_autonomy.py` and the report both call these. The robot keeps the last
 POSTERIOR_WINDOW posteriors P(g | o, a_H) of each episode; their mean is P_g, and it adds
 
-    a_robot = sum_g P_g [m(g, o) - E[a_H | o, g]],  clipped to |steering| <= 0.05, throttle 0
+    a_robot = sum_g P_g [m(g, o) - E[a_H | o, g]],  clipped to |steering| <= 0.05, throttle 0,
 
-(`utils.robot_action`), where m(g, o) is the scripted driver's noise-free action for goal g
-(`carlo.experts`) and E[a_H | o, g] the mean of goal g's ILDIST network, the robot's model
-of the human (`goal_policies.GoalPolicies`).
+where m(g, o) is the scripted driver's noise-free action for goal g (`carlo.experts`) and
+E[a_H | o, g] the mean of goal g's ILDIST network, the robot's model of the human
+(`goal_policies.GoalPolicies`). Neither the posterior nor a_robot is computed here: the
+caller hands in `goal_posterior(actions, means, covariances)` and `robot_action(P_g,
+optimal actions, expected human actions)`, the script's (`shared_autonomy.py`).
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ from carlo.scenarios.base import DT, STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from carlo.scenarios.circularroad import lane_distance
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
-from utils import ROBOT_STEERING_LIMIT, data_path, goal_posterior, goals, robot_action
+from utils import ROBOT_STEERING_LIMIT, data_path, goals
 
 SCENARIOS = STEERING_ONLY_SCENARIOS  # lanechange, circularroad: the human only steers
 # What the shipped models of the human learnt from (README, "Reproduce from nothing").
@@ -55,12 +57,16 @@ def lane_error(scenario: str, obs: np.ndarray, episode_goals: np.ndarray) -> np.
 
 class Assistant:
     """The robot of shared autonomy for N episodes: it keeps each one's last
-    POSTERIOR_WINDOW posteriors and gives a_robot for the next step."""
+    POSTERIOR_WINDOW posteriors, `goal_posterior(actions, means, covariances)` (N, G), and
+    gives a_robot for the next step, `robot_action(P_g, optimal actions, expected human
+    actions)` (N, 2)."""
 
     def __init__(self, scenario: str, policies, num_envs: int,
-                 window: int = POSTERIOR_WINDOW):
+                 window: int = POSTERIOR_WINDOW, *, goal_posterior, robot_action):
         self.scenario = scenario
         self.policies = policies
+        self.goal_posterior = goal_posterior
+        self.robot_action = robot_action
         self.expert = get_expert(scenario)
         self.num_goals = len(goals[scenario])
         self.history = deque(maxlen=window)
@@ -79,11 +85,11 @@ class Assistant:
         means, covariances = self.policies.gaussians(obs)
         optimal = np.stack([self.expert(obs, g, noise=False) for g in range(self.num_goals)], axis=1)
         probabilities = self.goal_probabilities
-        return robot_action(probabilities, optimal, means), probabilities, means, covariances
+        return self.robot_action(probabilities, optimal, means), probabilities, means, covariances
 
     def observe(self, human_actions: np.ndarray, means: np.ndarray, covariances: np.ndarray):
         """Add this step's P(g | o, a_H) to the window; returns it."""
-        posterior = goal_posterior(human_actions, means, covariances)
+        posterior = self.goal_posterior(human_actions, means, covariances)
         self.history.append(posterior)
         return posterior
 
@@ -112,10 +118,12 @@ class AssistanceResult:
 
 
 def run_shared_autonomy(scenario: str, driver_name: str, policies, episode_goals,
-                        seeds, rng: np.random.Generator, **driver_options) -> AssistanceResult:
+                        seeds, rng: np.random.Generator, *, goal_posterior, robot_action,
+                        **driver_options) -> AssistanceResult:
     """Run each episode twice in one lockstep batch: rows 0..N-1 the human alone, rows
     N..2N-1 the same starts with the robot's help. The robot's posteriors are computed in
-    both (what it would believe), its action is added only in the second half."""
+    both (what it would believe), its action is added only in the second half.
+    `goal_posterior` and `robot_action` are the robot's (`Assistant`)."""
     episode_goals = np.asarray(episode_goals, dtype=np.int64)
     n = len(episode_goals)
     both_goals = np.concatenate([episode_goals, episode_goals])
@@ -123,7 +131,8 @@ def run_shared_autonomy(scenario: str, driver_name: str, policies, episode_goals
     # Row i and row n + i (one episode, alone and assisted) share their random numbers.
     driver = make_driver(driver_name, scenario, both_goals,
                          CommonRandomNumbers(rng, np.tile(np.arange(n), 2)), **driver_options)
-    assistant = Assistant(scenario, policies, 2 * n)
+    assistant = Assistant(scenario, policies, 2 * n, goal_posterior=goal_posterior,
+                          robot_action=robot_action)
     assisted = np.repeat([False, True], n)
     obs, _ = env.reset(seed=[int(s) for s in np.concatenate([seeds, seeds])])
     running = np.ones(2 * n, dtype=bool)

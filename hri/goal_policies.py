@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from carlo.drivers import DRIVERS, draw_episode_goals
-from hri.training import TrainingError, fail, load_policy, policy_path
+from hri.errors import UserError
+from hri.training import TrainingError, load_policy, policy_path
 from utils import goals, obs_sizes
 
 # The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human,
@@ -42,13 +43,14 @@ class GoalPolicies:
         return outputs[..., :2], outputs[..., 2:6].reshape(outputs.shape[:2] + (2, 2))
 
 
-def load_policies_or_exit(scenario: str, policy_dir: str, hint: str = "") -> GoalPolicies:
-    """The scenario's goal policies, or a one-line error naming what to train (exit 2).
-    (TrainingError, an unreadable policy file, is a ValueError.)"""
+def load_goal_policies(scenario: str, policy_dir: str, hint: str = "") -> GoalPolicies:
+    """The scenario's goal policies; a missing or unusable file is a UserError (exit 2)
+    whose message names what to train, then `hint`. (TrainingError, an unreadable policy
+    file, is a ValueError.)"""
     try:
         return GoalPolicies(scenario, policy_dir)
     except (FileNotFoundError, ValueError) as err:
-        fail(str(err) + hint)
+        raise UserError(str(err) + hint) from err
 
 
 def goal_policies_status(scenario: str, policy_dir: str):

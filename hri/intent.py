@@ -2,20 +2,23 @@
 
 `intent_inference.py` and the report both call these; no TensorFlow is imported here (the
 goals' policies come in as an object with a `gaussians(obs)` method,
-`goal_policies.GoalPolicies`). The rules take per-step log-likelihoods `log_likelihood`,
-an (N, G) array with log P(a_t | o_t, g) of step t's recorded action under goal g's
-Gaussian (ILDIST) policy, together with `drive`, the (N,) index of the drive (episode) each step belongs to, and
-`counted`, an (N,) mask of the steps that count (in the intersection: those approaching
-it). The rows of one drive must be in time order; drives may interleave (the rows of N
-lockstep episodes, time-major, are fine).
+`goal_policies.GoalPolicies`), and the goal posterior P(g | o, a) is not computed here
+either: the caller hands in its `goal_posterior(actions, means, covariances)` (the
+script's, `intent_inference.goal_posterior`).
 
-Two rules turn a drive's counted steps into per-goal scores; the prediction is the goal of
-the highest score (-1 where the drive has no counted step):
+The rules sum per-step scores `steps`, an (N, G) array with what step t adds to goal g
+(`step_scores`), together with `drive`, the (N,) index of the drive (episode) each step
+belongs to, and `counted`, an (N,) mask of the steps that count (in the intersection:
+those approaching it). The rows of one drive must be in time order; drives may interleave
+(the rows of N lockstep episodes, time-major, are fine).
+
+Two rules give the per-step scores; a drive's prediction is the goal of the highest sum
+over its counted steps (-1 where the drive has no counted step):
 
 - `posterior` (the course's, the default): the sum over the steps of P(g | o_t, a_t), the
-  per-step Bayes posterior with a uniform prior. Each step casts one vote of total weight
-  1, split between the goals; a step whose action tells the goals apart no better than
-  another weighs just as much.
+  per-step Bayes posterior with a uniform prior (`goal_posterior`). Each step casts one
+  vote of total weight 1, split between the goals; a step whose action tells the goals
+  apart no better than another weighs just as much.
 - `loglik`: the sum over the steps of log P(a_t | o_t, g). With a uniform prior and the
   goal fixed through the drive, and the steps independent given the goal, this is the log
   of the Bayes posterior of the goal given the whole approach, up to a constant that is
@@ -79,61 +82,65 @@ def log_likelihoods(actions, means, covariances) -> np.ndarray:
     return gaussian_log_density(actions[:, None, :], means, covariances)
 
 
-def counted_log_likelihoods(gaussians, obs, actions, counted, num_goals: int) -> np.ndarray:
-    """(N, G) log-likelihoods of the counted rows, 0 elsewhere (never read by the rules).
+def step_scores(actions, means, covariances, rule: str, goal_posterior=None) -> np.ndarray:
+    """(N, G) what each step adds to its drive's score under `rule`: for 'posterior'
+    P(g | o, a), `goal_posterior(actions, means, covariances)`; for 'loglik' log P(a | o, g),
+    `log_likelihoods`. actions (N, 2), means (N, G, 2), covariances (N, G, 2, 2)."""
+    _check_rule(rule)
+    if rule == "loglik":
+        return log_likelihoods(actions, means, covariances)
+    if goal_posterior is None:
+        raise ValueError("rule 'posterior' needs goal_posterior(actions, means, covariances), "
+                         "the function that gives P(g | o, a)")
+    return np.asarray(goal_posterior(actions, means, covariances), dtype=np.float64)
+
+
+def counted_step_scores(gaussians, obs, actions, counted, num_goals: int, rules=RULES,
+                        goal_posterior=None) -> dict:
+    """{rule: (N, G) `step_scores` of the counted rows, 0 elsewhere (never read by the
+    rules)} for each of `rules`.
 
     `gaussians(obs)` gives the goals' means (M, G, 2) and covariances (M, G, 2, 2) at M
     observations (`goal_policies.GoalPolicies.gaussians`); it is called once, on all the
     counted rows together, and not at all when none counts."""
     obs, counted = np.asarray(obs), np.asarray(counted, dtype=bool)
-    result = np.zeros((len(obs), num_goals))
+    for rule in rules:
+        _check_rule(rule)
+    result = {rule: np.zeros((len(obs), num_goals)) for rule in rules}
     if counted.any():
         means, covariances = gaussians(obs[counted])
-        result[counted] = log_likelihoods(np.asarray(actions)[counted], means, covariances)
+        for rule in rules:
+            result[rule][counted] = step_scores(np.asarray(actions)[counted], means, covariances,
+                                                rule, goal_posterior)
     return result
 
 
-def step_scores(log_likelihood, rule: str = "posterior") -> np.ndarray:
-    """(N, G) what each step adds to the score under `rule`: P(g | o, a) (the softmax of the
-    row, by log-sum-exp as utils.goal_posterior) or log P(a | o, g) itself."""
-    log_likelihood = _check_log_likelihood(log_likelihood)
-    _check_rule(rule)
-    if rule == "loglik":
-        return log_likelihood.copy()
-    largest = log_likelihood.max(axis=1, keepdims=True)
-    log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
-    return np.exp(log_likelihood - log_evidence)
-
-
 # ---- the rules ---------------------------------------------------------------------------
-def drive_scores(log_likelihood, drive, counted=None, num_drives: int | None = None,
-                 rule: str = "posterior"):
-    """Per-drive scores (D, G) and predictions (D,) under `rule` ('posterior' or 'loglik').
+def drive_scores(steps, drive, counted=None, num_drives: int | None = None):
+    """Per-drive scores (D, G) and predictions (D,) from per-step scores.
 
-    log_likelihood (N, G), drive (N,) in 0..D-1, counted (N,) bool (default: every step).
-    A drive's score is the sum of its counted steps' `step_scores`, added in row order; its
-    prediction the argmax (the first goal on a tie), -1 where no step of it counted."""
-    log_likelihood, drive, counted, num_drives = _check_steps(log_likelihood, drive, counted,
-                                                              num_drives)
-    scores = np.zeros((num_drives, log_likelihood.shape[1]))
+    steps (N, G) `step_scores` of one rule, drive (N,) in 0..D-1, counted (N,) bool
+    (default: every step). A drive's score is the sum of its counted steps' scores, added
+    in row order; its prediction the argmax (the first goal on a tie), -1 where no step of
+    it counted."""
+    steps, drive, counted, num_drives = _check_steps(steps, drive, counted, num_drives)
+    scores = np.zeros((num_drives, steps.shape[1]))
     rows = np.flatnonzero(counted)
-    np.add.at(scores, drive[rows], step_scores(log_likelihood[rows], rule))
+    np.add.at(scores, drive[rows], steps[rows])
     any_counted = np.bincount(drive[rows], minlength=num_drives) > 0
     predictions = np.where(any_counted, np.argmax(scores, axis=1), -1)
     return scores, predictions
 
 
-def running_predictions(log_likelihood, drive, counted=None, num_drives: int | None = None,
-                        rule: str = "posterior"):
+def running_predictions(steps, drive, counted=None, num_drives: int | None = None):
     """The prediction after each counted step: (rows, predictions), where `rows` are the
     indices of the counted rows grouped by drive (drive 0's first, each in time order) and
-    `predictions` the argmax of the drive's score summed up to and including that row. The
-    last one of each drive is `drive_scores`' prediction."""
-    log_likelihood, drive, counted, num_drives = _check_steps(log_likelihood, drive, counted,
-                                                              num_drives)
+    `predictions` the argmax of the drive's per-step scores `steps` summed up to and
+    including that row. The last one of each drive is `drive_scores`' prediction."""
+    steps, drive, counted, num_drives = _check_steps(steps, drive, counted, num_drives)
     rows = np.flatnonzero(counted)
     rows = rows[np.argsort(drive[rows], kind="stable")]
-    contributions = step_scores(log_likelihood[rows], rule)
+    contributions = steps[rows]
     starts = np.searchsorted(drive[rows], np.arange(num_drives))
     predictions = np.empty(len(rows), dtype=np.int64)
     for begin, end in zip(starts, np.append(starts[1:], len(rows))):
@@ -142,19 +149,19 @@ def running_predictions(log_likelihood, drive, counted=None, num_drives: int | N
     return rows, predictions
 
 
-def knowing_positions(log_likelihood, drive, true_goals, where, counted=None,
-                      rule: str = "posterior") -> np.ndarray:
+def knowing_positions(steps, drive, true_goals, where, counted=None) -> np.ndarray:
     """(D,) where each drive comes to know its goal: `where` (N,) (for the intersection
     `crossing_offsets`, y - iy) at the first counted step after which the running
-    prediction stays equal to true_goals[d] through the drive's last counted step. NaN
-    where the final prediction is wrong or no step counted."""
+    prediction of the per-step scores `steps` (N, G) stays equal to true_goals[d] through
+    the drive's last counted step. NaN where the final prediction is wrong or no step
+    counted."""
     true_goals = np.asarray(true_goals, dtype=np.int64)
     where = np.asarray(where, dtype=np.float64)
     num_drives = len(true_goals)
-    rows, predictions = running_predictions(log_likelihood, drive, counted, num_drives, rule)
-    if where.shape != (np.shape(log_likelihood)[0],):
+    rows, predictions = running_predictions(steps, drive, counted, num_drives)
+    if where.shape != (np.shape(steps)[0],):
         raise ValueError(f"where {where.shape}: expected one value per step, "
-                         f"({np.shape(log_likelihood)[0]},)")
+                         f"({np.shape(steps)[0]},)")
     result = np.full(num_drives, np.nan)
     drives = np.asarray(drive, dtype=np.int64)[rows]
     wrong = predictions != true_goals[drives]
@@ -252,28 +259,36 @@ class IntentResult:
     def accuracy(self) -> float:
         return float(np.mean(self.predictions == self.goals))
 
+    def step_scores(self, rule: str | None = None) -> np.ndarray:
+        """(steps, N, G) what each step adds under `rule` (default the result's): the
+        posteriors for 'posterior', the log-likelihoods for 'loglik'."""
+        rule = rule or self.rule
+        _check_rule(rule)
+        return self.posteriors if rule == "posterior" else self.log_likelihoods
+
     def predictions_by(self, rule: str) -> np.ndarray:
         """(N,) the overall predictions `rule` makes of the same counted steps (the run's
         own are `predictions`, by `self.rule`): no second drive."""
-        steps, n, num_goals = self.log_likelihoods.shape
-        return drive_scores(self.log_likelihoods.reshape(steps * n, num_goals),
-                            np.tile(np.arange(n), steps), self.scored.reshape(-1), n, rule)[1]
+        steps, n, num_goals = self.posteriors.shape
+        return drive_scores(self.step_scores(rule).reshape(steps * n, num_goals),
+                            np.tile(np.arange(n), steps), self.scored.reshape(-1), n)[1]
 
     def knowing_positions(self, rule: str | None = None) -> np.ndarray:
         """(N,) y - iy where each episode comes to know its goal under `rule` (default the
         result's): intent.knowing_positions over the counted steps; NaN if never."""
-        steps, n, num_goals = self.log_likelihoods.shape
+        steps, n, num_goals = self.posteriors.shape
         return knowing_positions(
-            self.log_likelihoods.reshape(steps * n, num_goals), np.tile(np.arange(n), steps),
-            self.goals, self.offsets.reshape(-1), self.scored.reshape(-1), rule or self.rule)
+            self.step_scores(rule).reshape(steps * n, num_goals), np.tile(np.arange(n), steps),
+            self.goals, self.offsets.reshape(-1), self.scored.reshape(-1))
 
 
 def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
-                         rule: str = "posterior") -> IntentResult:
+                         rule: str = "posterior", *, goal_posterior) -> IntentResult:
     """Drive N episodes with `driver` in lockstep, episode i seeded seeds[i] with goal
-    episode_goals[i], inferring each step's P(g | o, a) from `policies`
-    (goal_policies.GoalPolicies); the overall prediction by `rule` (RULES) over the
-    counted steps."""
+    episode_goals[i], inferring each step's P(g | o, a) by `goal_posterior(actions, means,
+    covariances)` from the Gaussians of `policies` (goal_policies.GoalPolicies); the
+    overall prediction by `rule` (RULES) over the counted steps."""
+    _check_rule(rule)
     episode_goals, seeds = np.asarray(episode_goals), np.asarray(seeds)
     n, num_goals = len(episode_goals), len(goals[scenario])
     env = carlo.CarloVectorEnv(scenario, num_envs=n, goal=episode_goals)
@@ -281,11 +296,12 @@ def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
     running = np.ones(n, dtype=bool)
     steps = np.zeros(n, dtype=np.int64)
     reached = np.full(n, -1, dtype=np.int64)
-    per_step, scored, offsets, poses = [], [], [], [env.poses]
+    per_step, posteriors, scored, offsets, poses = [], [], [], [], [env.poses]
     while running.any():
         actions = driver.act(obs)
         means, covariances = policies.gaussians(obs)
         per_step.append(log_likelihoods(actions, means, covariances))
+        posteriors.append(step_scores(actions, means, covariances, "posterior", goal_posterior))
         scored.append(running & scored_steps(scenario, obs))
         offsets.append(crossing_offsets(scenario, obs))
         obs, _, terminated, truncated, info = env.step(np.where(running[:, None], actions, 0.0))
@@ -294,11 +310,10 @@ def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
         ended = running & (terminated | truncated)
         reached[ended] = info["reached_goal"][ended]
         running &= ~ended
-    per_step, scored = np.array(per_step), np.array(scored)
-    flat = per_step.reshape(-1, num_goals)
-    posteriors = step_scores(flat, "posterior").reshape(per_step.shape)
-    score, predictions = drive_scores(flat, np.tile(np.arange(n), len(scored)),
-                                      scored.reshape(-1), n, rule)
+    per_step, posteriors, scored = np.array(per_step), np.array(posteriors), np.array(scored)
+    summed = posteriors if rule == "posterior" else per_step
+    score, predictions = drive_scores(summed.reshape(-1, num_goals),
+                                      np.tile(np.arange(n), len(scored)), scored.reshape(-1), n)
     return IntentResult(scenario, episode_goals, seeds, predictions, score, steps, reached,
                         posteriors, scored, np.array(poses), per_step, np.array(offsets), rule)
 
@@ -321,17 +336,17 @@ class DemonstrationResult:
 
 def infer_demonstrations(scenario: str, policies, data: np.ndarray,
                          drive: np.ndarray, true_goals: np.ndarray, files: dict,
-                         rule: str = "posterior") -> DemonstrationResult:
+                         rule: str = "posterior", *, goal_posterior=None) -> DemonstrationResult:
     """The goal of every recorded drive (rows `data`, drive index `drive`): the counted rows
-    of all drives go through the policies together, one call per goal."""
+    of all drives go through the policies together, one call per goal. Rule 'posterior'
+    needs `goal_posterior(actions, means, covariances)`, P(g | o, a)."""
     n_obs = obs_sizes[scenario]
     obs, actions = data[:, :n_obs], data[:, n_obs:]
     counted = scored_steps(scenario, obs)
-    log_likelihood = counted_log_likelihoods(policies.gaussians, obs, actions, counted,
-                                                    len(goals[scenario]))
-    scores, predictions = drive_scores(log_likelihood, drive, counted, len(true_goals), rule)
-    knowing = knowing_positions(log_likelihood, drive, true_goals,
-                                       crossing_offsets(scenario, obs), counted, rule)
+    steps = counted_step_scores(policies.gaussians, obs, actions, counted, len(goals[scenario]),
+                                (rule,), goal_posterior)[rule]
+    scores, predictions = drive_scores(steps, drive, counted, len(true_goals))
+    knowing = knowing_positions(steps, drive, true_goals, crossing_offsets(scenario, obs), counted)
     return DemonstrationResult(scenario, true_goals, predictions, scores, knowing, files, rule)
 
 
@@ -368,8 +383,8 @@ def episode_texts(result: IntentResult, i: int) -> list[str]:
     """The overlay of each step of episode i (one per pose, the start included)."""
     names = goals[result.scenario]
     score = np.zeros(len(names))
-    added = (result.posteriors[:, i] if result.rule == "posterior" or result.log_likelihoods is None
-             else step_scores(result.log_likelihoods[:, i], result.rule))
+    added = (result.posteriors[:, i] if result.log_likelihoods is None
+             else result.step_scores()[:, i])
     texts, counted = [], False
     for t in range(result.steps[i]):
         counting = bool(result.scored[t, i])
@@ -419,20 +434,11 @@ def _check_rule(rule: str):
         raise ValueError(f"unknown rule {rule!r}: choose one of {', '.join(RULES)}")
 
 
-def _check_log_likelihood(log_likelihood) -> np.ndarray:
-    log_likelihood = np.asarray(log_likelihood, dtype=np.float64)
-    if log_likelihood.ndim != 2 or log_likelihood.shape[1] < 1:
-        raise ValueError(f"log-likelihoods {log_likelihood.shape}: expected (steps, goals)")
-    if not np.all(np.isfinite(log_likelihood)):
-        raise ValueError("log-likelihoods hold values that are not finite (NaN or infinity)")
-    return log_likelihood
-
-
-def _check_steps(log_likelihood, drive, counted, num_drives):
-    log_likelihood = np.asarray(log_likelihood, dtype=np.float64)
-    if log_likelihood.ndim != 2:
-        raise ValueError(f"log-likelihoods {log_likelihood.shape}: expected (steps, goals)")
-    n = len(log_likelihood)
+def _check_steps(steps, drive, counted, num_drives):
+    steps = np.asarray(steps, dtype=np.float64)
+    if steps.ndim != 2:
+        raise ValueError(f"step scores {steps.shape}: expected (steps, goals)")
+    n = len(steps)
     drive = np.asarray(drive)
     if drive.shape != (n,) or not np.issubdtype(drive.dtype, np.integer) or (n and drive.min() < 0):
         raise ValueError(f"drive {drive.shape} {drive.dtype}: expected {n} drive indices >= 0")
@@ -444,7 +450,7 @@ def _check_steps(log_likelihood, drive, counted, num_drives):
         num_drives = int(drive.max()) + 1 if n else 0
     if n and drive.max() >= num_drives:
         raise ValueError(f"drive index {int(drive.max())} for {num_drives} drives")
-    # only the counted rows are scored, so only they need finite log-likelihoods
-    if not np.all(np.isfinite(log_likelihood[counted])):
-        raise ValueError("log-likelihoods of counted steps are not finite (NaN or infinity)")
-    return log_likelihood, drive, counted, int(num_drives)
+    # only the counted rows are scored, so only they need finite scores
+    if not np.all(np.isfinite(steps[counted])):
+        raise ValueError("step scores of counted steps are not finite (NaN or infinity)")
+    return steps, drive, counted, int(num_drives)

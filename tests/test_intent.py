@@ -1,16 +1,23 @@
-"""Intent inference: the posterior of utils.goal_posterior and intent_inference.py headless."""
+"""Intent inference: the goal posterior of intent_inference.py (and its copy in
+shared_autonomy.py), the rules of hri/intent.py, and intent_inference.py headless."""
 import os
 import re
 
 import numpy as np
 import pytest
 
-from hri import intent
 import intent_inference
+import shared_autonomy
 from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_script, shipped
-from utils import gaussian_log_density, goal_posterior, goals, split_drives
+from hri import intent
+from intent_inference import goal_posterior
+from utils import gaussian_log_density, goals, split_drives
 
 SHIPPED_DATA = os.path.join(ROOT, "data")
+# The handout asks for the posterior in both Problem 4 files; each has its own.
+POSTERIORS = pytest.mark.parametrize("goal_posterior", [
+    intent_inference.goal_posterior, shared_autonomy.goal_posterior],
+    ids=["intent_inference", "shared_autonomy"])
 
 
 # ---- the posterior -----------------------------------------------------------------------
@@ -34,7 +41,8 @@ def test_gaussian_log_density_matches_the_textbook_formula():
     assert flat == pytest.approx(expected, rel=1e-10)
 
 
-def test_posterior_worked_by_hand():
+@POSTERIORS
+def test_posterior_worked_by_hand(goal_posterior):
     # Means +-0.1 in steering, variance 0.01 in both: at a = (0.1, 0) the log-likelihoods
     # differ by (0.2)^2 / (2 * 0.01) = 2, so P(goal 0) = 1 / (1 + e^-2).
     means = np.array([[0.1, 0.0], [-0.1, 0.0]])
@@ -43,7 +51,8 @@ def test_posterior_worked_by_hand():
     assert posterior == pytest.approx([1 / (1 + np.exp(-2)), np.exp(-2) / (1 + np.exp(-2))], abs=1e-12)
 
 
-def test_posterior_matches_bayes_rule_with_correlated_covariances():
+@POSTERIORS
+def test_posterior_matches_bayes_rule_with_correlated_covariances(goal_posterior):
     rng = np.random.default_rng(0)
     n, g = 5, 3
     factors = rng.normal(size=(n, g, 2, 2)) * 0.2
@@ -59,7 +68,8 @@ def test_posterior_matches_bayes_rule_with_correlated_covariances():
     assert np.allclose(posterior.sum(axis=1), 1.0)
 
 
-def test_posterior_survives_densities_that_underflow():
+@POSTERIORS
+def test_posterior_survives_densities_that_underflow(goal_posterior):
     # Standard deviation 0.005: the action 0.3 is 40 sigma from the mean 0.1 and 80 sigma
     # from -0.1. Both densities underflow to 0, so the naive ratio is 0/0 = NaN.
     sigma = 0.005
@@ -78,7 +88,8 @@ def test_posterior_survives_densities_that_underflow():
     assert posterior[0] == pytest.approx([0.5, 0.5])
 
 
-def test_posterior_rejects_a_covariance_that_is_not_positive_definite():
+@POSTERIORS
+def test_posterior_rejects_a_covariance_that_is_not_positive_definite(goal_posterior):
     means = np.zeros((1, 2, 2))
     covariances = np.array([[np.eye(2), [[1.0, 2.0], [2.0, 1.0]]]])  # determinant -3
     with pytest.raises(ValueError, match="not positive definite"):
@@ -171,7 +182,17 @@ def test_the_simulated_human_is_accepted_in_every_scenario(scenario, driver):
     assert args.episodes == intent_inference.HEADLESS_EPISODES
 
 
-# ---- the rules (intent.py) ---------------------------------------------------------------
+# ---- the rules (hri/intent.py) -----------------------------------------------------------
+def reference_steps(log_likelihood, rule):
+    """What a step adds under `rule`, from its log-likelihoods: for 'posterior' Bayes' rule
+    with a uniform prior, P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g')."""
+    log_likelihood = np.asarray(log_likelihood, dtype=np.float64)
+    if rule == "loglik":
+        return log_likelihood
+    likelihood = np.exp(log_likelihood - log_likelihood.max(axis=1, keepdims=True))
+    return likelihood / likelihood.sum(axis=1, keepdims=True)
+
+
 def test_the_vote_and_the_log_likelihood_sum_disagree_on_a_telling_step():
     # One step is all but certain for goal 0 (10 nats); three mildly favour goal 1 (1 nat).
     # Vote: goal 0 gets 1 + 3 sigmoid(-1) = 1.81, goal 1 gets 3 sigmoid(1) = 2.19: goal 1.
@@ -179,19 +200,31 @@ def test_the_vote_and_the_log_likelihood_sum_disagree_on_a_telling_step():
     log_likelihood = np.array([[0.0, -10.0], [-1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]])
     drive = np.zeros(4, dtype=int)
     sigmoid = lambda z: 1 / (1 + np.exp(-z))  # noqa: E731
-    scores, predictions = intent.drive_scores(log_likelihood, drive, rule="posterior")
+    scores, predictions = intent.drive_scores(reference_steps(log_likelihood, "posterior"), drive)
     assert scores[0] == pytest.approx([sigmoid(10) + 3 * sigmoid(-1), sigmoid(-10) + 3 * sigmoid(1)])
     assert predictions.tolist() == [1]
-    scores, predictions = intent.drive_scores(log_likelihood, drive, rule="loglik")
+    scores, predictions = intent.drive_scores(reference_steps(log_likelihood, "loglik"), drive)
     assert scores[0] == pytest.approx([-3.0, -10.0])
     assert predictions.tolist() == [0]
-    # the posterior steps are utils.goal_posterior's exactly
+
+
+def test_step_scores_are_the_posterior_handed_in_or_the_log_likelihoods():
     means = np.array([[[0.1, 0.0], [-0.1, 0.0]]] * 4)
     covariances = np.tile(np.eye(2) * 0.01, (4, 2, 1, 1))
     actions = np.random.default_rng(0).normal(size=(4, 2)) * 0.1
+    # 'posterior': the script's goal_posterior, exactly
     np.testing.assert_array_equal(
-        intent.step_scores(intent.log_likelihoods(actions, means, covariances)),
+        intent.step_scores(actions, means, covariances, "posterior", goal_posterior),
         goal_posterior(actions, means, covariances))
+    # 'loglik': log P(a | o, g), whose normalized exponentials are that posterior
+    loglik = intent.step_scores(actions, means, covariances, "loglik")
+    np.testing.assert_array_equal(loglik, gaussian_log_density(actions[:, None], means, covariances))
+    assert reference_steps(loglik, "posterior") == pytest.approx(goal_posterior(actions, means, covariances),
+                                                                  rel=1e-12)
+    with pytest.raises(ValueError, match="goal_posterior"):  # the library has none of its own
+        intent.step_scores(actions, means, covariances, "posterior")
+    with pytest.raises(ValueError, match="rule"):
+        intent.step_scores(actions, means, covariances, "vote", goal_posterior)
 
 
 def test_drive_scores_count_only_the_counted_steps_of_each_drive():
@@ -200,18 +233,18 @@ def test_drive_scores_count_only_the_counted_steps_of_each_drive():
     drive = np.array([0, 1, 0, 1, 0, 1, 2, 2, 0, 1, 0, 1])  # interleaved, drive 3 has no rows
     counted = np.array([1, 1, 0, 1, 1, 1, 0, 0, 1, 0, 1, 1], dtype=bool)  # drive 2: none counted
     for rule in intent.RULES:
-        scores, predictions = intent.drive_scores(log_likelihood, drive, counted, 4, rule)
-        steps = intent.step_scores(log_likelihood, rule)
+        steps = reference_steps(log_likelihood, rule)
+        scores, predictions = intent.drive_scores(steps, drive, counted, 4)
         for d in range(4):
             rows = (drive == d) & counted
             assert scores[d] == pytest.approx(steps[rows].sum(axis=0))
         assert predictions[2] == predictions[3] == -1
         assert predictions[:2].tolist() == np.argmax(scores[:2], axis=1).tolist()
-        rows, running = intent.running_predictions(log_likelihood, drive, counted, 4, rule)
+        rows, running = intent.running_predictions(steps, drive, counted, 4)
         last = [running[np.flatnonzero(drive[rows] == d)[-1]] for d in (0, 1)]
         assert last == predictions[:2].tolist()
-    with pytest.raises(ValueError, match="rule"):
-        intent.drive_scores(log_likelihood, drive, counted, 4, "vote")
+    with pytest.raises(ValueError, match="not finite"):
+        intent.drive_scores(np.where(counted[:, None], np.nan, steps), drive, counted, 4)
 
 
 def test_where_each_drive_comes_to_know_its_goal():
@@ -232,7 +265,8 @@ def test_where_each_drive_comes_to_know_its_goal():
     log_likelihood = np.array([r[2] for r in rows])
     where = np.array([r[3] for r in rows])
     true_goals = np.array([0, 0, 0, 0])
-    knows = intent.knowing_positions(log_likelihood, drive, true_goals, where, counted, "loglik")
+    knows = intent.knowing_positions(reference_steps(log_likelihood, "loglik"), drive, true_goals,
+                                     where, counted)
     assert knows[0] == -4.0
     assert knows[1] == -9.5  # right from its first counted step
     assert np.isnan(knows[2]) and np.isnan(knows[3])
@@ -243,7 +277,8 @@ def test_where_each_drive_comes_to_know_its_goal():
     line = intent.knowing_line(knows[:3])
     assert "median y - iy = -4.00 m" in line and "0.3333 of drives" in line and "1 never" in line
     # the posterior vote: each step's (0, -k) or (-k, 0) is a vote of sigmoid(k) : sigmoid(-k)
-    knows = intent.knowing_positions(log_likelihood, drive, true_goals, where, counted, "posterior")
+    knows = intent.knowing_positions(reference_steps(log_likelihood, "posterior"), drive,
+                                     true_goals, where, counted)
     assert knows[1] == -9.5 and np.isnan(knows[3])
 
 
@@ -282,7 +317,7 @@ def test_recorded_drives_go_through_the_policies_in_one_batch():
     for rule in intent.RULES:
         policies = LinearPolicies()
         result = intent.infer_demonstrations("intersection", policies, data, drive_index,
-                                                       true_goals, {"x": 5}, rule)
+                                             true_goals, {"x": 5}, rule, goal_posterior=goal_posterior)
         assert policies.calls == 1
         for i, rows in enumerate(drives):
             counted = intent.scored_steps("intersection", rows)
@@ -297,6 +332,9 @@ def test_recorded_drives_go_through_the_policies_in_one_batch():
         assert result.knowing.shape == (5,)
         known = result.knowing[~np.isnan(result.knowing)]
         assert np.all((known > -12) & (known < 3))  # inside the approach, around iy
+    with pytest.raises(ValueError, match="goal_posterior"):
+        intent.infer_demonstrations("intersection", LinearPolicies(), data, drive_index,
+                                    true_goals, {"x": 5}, "posterior")
 
 
 def test_simulated_episodes_score_by_either_rule():
@@ -307,9 +345,13 @@ def test_simulated_episodes_score_by_either_rule():
     for rule in intent.RULES:
         driver = make_driver("expert", "intersection", episode_goals, np.random.default_rng(1))
         results[rule] = intent.run_intent_inference(
-            "intersection", driver, LinearPolicies(), episode_goals, seeds, rule)
+            "intersection", driver, LinearPolicies(), episode_goals, seeds, rule,
+            goal_posterior=goal_posterior)
     posterior, loglik = results["posterior"], results["loglik"]
     np.testing.assert_array_equal(posterior.log_likelihoods, loglik.log_likelihoods)
+    flat = posterior.log_likelihoods.reshape(-1, 3)  # each step's P(g | o, a), by Bayes' rule
+    assert posterior.posteriors.reshape(-1, 3) == pytest.approx(reference_steps(flat, "posterior"),
+                                                                rel=1e-9)
     summed = (posterior.posteriors * posterior.scored[..., None]).sum(axis=0)
     assert posterior.scores == pytest.approx(summed)
     summed = (loglik.log_likelihoods * loglik.scored[..., None]).sum(axis=0)

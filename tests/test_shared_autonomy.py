@@ -1,5 +1,5 @@
-"""Shared autonomy: utils.robot_action, the robot's window of posteriors, the simulated
-drivers, and shared_autonomy.py headless."""
+"""Shared autonomy: shared_autonomy.robot_action, the robot's window of posteriors, the
+simulated drivers, and shared_autonomy.py headless."""
 import os
 import re
 
@@ -8,9 +8,10 @@ import pytest
 
 from carlo.drivers import CommonRandomNumbers, NoisyHumanDriver, make_driver
 from carlo.experts import lanechange_expert
-from hri.assistance import POSTERIOR_WINDOW, Assistant
 from conftest import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
-from utils import goals, load_data, robot_action
+from hri.assistance import POSTERIOR_WINDOW, Assistant
+from shared_autonomy import goal_posterior, robot_action
+from utils import goals, load_data
 
 
 # ---- the robot's action ------------------------------------------------------------------
@@ -41,7 +42,8 @@ class FixedPolicies:
 
 
 def test_the_robot_averages_the_last_100_posteriors():
-    assistant = Assistant("lanechange", FixedPolicies(), num_envs=1)
+    assistant = Assistant("lanechange", FixedPolicies(), num_envs=1,
+                          goal_posterior=goal_posterior, robot_action=robot_action)
     obs = np.array([[40.0, 8.0, np.pi / 2]])
     robot, probabilities, means, covariances = assistant.act(obs)
     assert probabilities == pytest.approx(np.array([[0.5, 0.5]]))  # before any step: uniform
@@ -55,6 +57,24 @@ def test_the_robot_averages_the_last_100_posteriors():
     optimal = np.stack([lanechange_expert(obs, g, noise=False) for g in range(2)], axis=1)
     assert robot == pytest.approx(robot_action(probabilities, optimal, means))
     assert abs(robot[0, 0]) <= 0.05 and robot[0, 1] == 0.0
+
+
+def test_the_assistant_uses_the_parts_it_is_handed():
+    calls = []
+
+    def posterior(actions, means, covariances):
+        calls.append("goal_posterior")
+        return np.full((len(actions), 2), 0.5)
+
+    def action(probabilities, optimal, expected):
+        calls.append("robot_action")
+        return np.full((len(probabilities), 2), 0.01)
+
+    assistant = Assistant("lanechange", FixedPolicies(), 1, goal_posterior=posterior,
+                          robot_action=action)
+    robot, _, means, covariances = assistant.act(np.array([[40.0, 8.0, np.pi / 2]]))
+    assistant.observe(np.array([[0.1, 0.5]]), means, covariances)
+    assert calls == ["robot_action", "goal_posterior"] and robot.tolist() == [[0.01, 0.01]]
 
 
 # ---- the simulated drivers ---------------------------------------------------------------
