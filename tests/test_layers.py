@@ -1,21 +1,34 @@
-"""carlo/ is a layer of its own: its modules import one another without a circle, and
-import nothing of the project above them (the scripts and their libraries) nor of
-TensorFlow. Read from the source with `ast`, imports inside functions included: a lazy
-import is a dependency all the same."""
+"""The layers, read from the layout: a `.py` file at the root with an
+`if __name__ == "__main__":` block is a script, `utils.py` the course's tables, `hri/` the
+library, `carlo/` the simulator, `bench/` the benches. Arrows point down only:
+
+- carlo/ imports one another without a circle, and nothing of the project above it (the
+  scripts, utils, the library) nor of TensorFlow;
+- the library imports no root file but utils;
+- a script imports no other script but the five assignment files, whose parts the report
+  and the tests read;
+- a bench imports no other bench, and no script but the five assignment files;
+- the root holds only scripts and utils.py.
+
+Read from the source with `ast`, imports inside functions included: a lazy import is a
+dependency all the same."""
 import ast
+import functools
 import os
 
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CARLO = os.path.join(ROOT, "carlo")
 LEARNING = ("tensorflow", "keras")
+TABLES = "utils"  # utils.py: the course's tables and data loading
+# The handout's five files: the parts a student fills in, which others may import.
+ASSIGNMENT_FILES = {"train_il", "train_ildist", "train_coil", "intent_inference", "shared_autonomy"}
 
 
-def carlo_modules() -> dict:
-    """{'carlo.scenarios.base': path, ...}: every module of the carlo package."""
+def package_modules(package: str) -> dict:
+    """{'carlo.scenarios.base': path, ...}: every module of the package folder `package`."""
     modules = {}
-    for folder, _, files in os.walk(CARLO):
+    for folder, _, files in os.walk(os.path.join(ROOT, package)):
         for name in files:
             if name.endswith(".py"):
                 path = os.path.join(folder, name)
@@ -24,6 +37,10 @@ def carlo_modules() -> dict:
                     parts.pop()
                 modules[".".join(parts)] = path
     return modules
+
+
+def carlo_modules() -> dict:
+    return package_modules("carlo")
 
 
 def imported_names(module: str, path: str) -> set:
@@ -120,31 +137,95 @@ def test_carlo_imports_nothing_of_the_project_above_it_nor_learning(module):
     assert not wrong, f"{module} imports {', '.join(wrong)}"
 
 
-# ---- the floors above carlo: scripts use the library, never another script ---------------
-SCRIPT_PATTERNS = ("train_", "test_")
-SCRIPTS = {"intent_inference", "shared_autonomy", "play", "collect_data", "report"}
+# ---- the floors above carlo -------------------------------------------------------------
+def has_main_block(source: str) -> bool:
+    """Whether a module's source holds an `if __name__ == "__main__":` block at its top level."""
+    for node in ast.parse(source).body:
+        test = getattr(node, "test", None) if isinstance(node, ast.If) else None
+        if (isinstance(test, ast.Compare) and isinstance(test.left, ast.Name)
+                and test.left.id == "__name__" and len(test.ops) == 1
+                and isinstance(test.ops[0], ast.Eq) and len(test.comparators) == 1
+                and isinstance(test.comparators[0], ast.Constant)
+                and test.comparators[0].value == "__main__"):
+            return True
+    return False
 
 
-def is_script(name: str) -> bool:
-    return name in SCRIPTS or name.startswith(SCRIPT_PATTERNS)
+def root_files() -> dict:
+    """{name: path} of the .py files at the repository's root."""
+    return {entry[:-len(".py")]: os.path.join(ROOT, entry)
+            for entry in sorted(os.listdir(ROOT)) if entry.endswith(".py")}
 
 
-def top_level_modules() -> dict:
-    """{name: path} of the .py files at the repository's root and in bench/."""
-    found = {entry[:-len(".py")]: os.path.join(ROOT, entry)
-             for entry in os.listdir(ROOT) if entry.endswith(".py")}
-    bench = os.path.join(ROOT, "bench")
-    found.update({f"bench/{entry[:-len('.py')]}": os.path.join(bench, entry)
-                  for entry in os.listdir(bench) if entry.endswith(".py")})
-    return found
+@functools.cache
+def root_scripts() -> dict:
+    """{name: path} of the root files somebody runs: those with a `__main__` block."""
+    scripts = {}
+    for name, path in root_files().items():
+        with open(path) as source:
+            if has_main_block(source.read()):
+                scripts[name] = path
+    return scripts
 
 
-@pytest.mark.parametrize("module", sorted(top_level_modules()))
-def test_no_script_or_library_imports_a_script(module):
-    """What two scripts share lives in a library module; a script another one imports has
-    become a library and belongs there (bench/ is held to the same rule)."""
-    names = imported_names(module, top_level_modules()[module])
-    scripts = {name for name in project_top_level_names() if is_script(name)}
-    assert {"train_il", "report", "shared_autonomy"} <= scripts  # what the check covers
-    wrong = sorted(name for name in names if name.split(".")[0] in scripts)
+def bench_modules() -> dict:
+    """{'bench.name': path} of the benches (bench/__init__.py aside)."""
+    return {module: path for module, path in package_modules("bench").items() if module != "bench"}
+
+
+def root_imports(module: str, path: str) -> set:
+    """The root files that `module` imports, by name."""
+    return {name.split(".")[0] for name in imported_names(module, path)} & set(root_files())
+
+
+def test_the_layout_reads_the_layers():
+    assert has_main_block('import sys\nif __name__ == "__main__":\n    sys.exit(0)\n')
+    assert not has_main_block('def f():\n    if __name__ == "__main__":\n        pass\n')
+    assert not has_main_block('if __name__ != "__main__":\n    pass\n')
+    scripts = root_scripts()
+    assert ASSIGNMENT_FILES | {"report", "play", "collect_data", "test_il"} <= set(scripts)
+    assert TABLES in root_files() and TABLES not in scripts
+    assert {"hri.intent", "hri.assistance", "hri.evaluation"} <= set(package_modules("hri"))
+    assert "bench.human_statistics" in bench_modules()
+
+
+@pytest.mark.parametrize("module", sorted(package_modules("hri")))
+def test_the_library_imports_no_root_file_but_utils(module):
+    """The library gets the assignment's parts by argument, never by import."""
+    wrong = sorted(root_imports(module, package_modules("hri")[module]) - {TABLES})
+    assert not wrong, f"{module} imports the root file(s) {', '.join(wrong)}"
+
+
+@pytest.mark.parametrize("module", sorted(root_scripts()))
+def test_a_script_imports_no_other_script_but_the_assignment_files(module):
+    """What two scripts share lives in the library; a script another one imports has become
+    a library and belongs there. The assignment files' parts may be imported."""
+    imported = root_imports(module, root_scripts()[module]) & set(root_scripts())
+    wrong = sorted(imported - ASSIGNMENT_FILES - {module})
     assert not wrong, f"{module} imports the script(s) {', '.join(wrong)}"
+
+
+@pytest.mark.parametrize("module", sorted(bench_modules()))
+def test_a_bench_imports_no_other_bench_nor_a_script_but_the_assignment_files(module):
+    """What a bench and a test share lives in the library."""
+    benches = bench_modules()
+    stems = {name.split(".", 1)[1] for name in benches}
+    imported = set()
+    for name in imported_names(module, benches[module]):
+        parts = name.split(".")
+        if parts[0] == "bench" and len(parts) > 1:
+            imported.add(parts[1])
+        elif parts[0] in stems:  # imported through a sys.path edit
+            imported.add(parts[0])
+    wrong = sorted(imported & stems - {module.split(".", 1)[1]})
+    assert not wrong, f"{module} imports the bench(es) {', '.join(wrong)}"
+    scripts = root_imports(module, benches[module]) & set(root_scripts())
+    wrong = sorted(scripts - ASSIGNMENT_FILES)
+    assert not wrong, f"{module} imports the script(s) {', '.join(wrong)}"
+
+
+@pytest.mark.parametrize("name", sorted(root_files()))
+def test_the_root_holds_only_scripts_and_utils(name):
+    """A library module at the root belongs in hri/."""
+    assert name == TABLES or name in root_scripts(), \
+        f"{name}.py sits at the root without an `if __name__ == \"__main__\":` block"
