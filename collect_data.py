@@ -44,10 +44,10 @@ def parse_args(argv=None):
                         help="successful demonstrations per file, or episodes to evaluate")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
     parser.add_argument("--driver", choices=list(DRIVERS), default=None,
-                        help="who drives: 'human' (a simulated person at the keyboard; 'noisy' "
-                             "is its old name) or 'expert' (the scripted driver; in the "
-                             "intersection a path tracker). Default: the course's demonstrator, "
-                             "the human in the intersection and the scripted drivers elsewhere")
+                        help="who drives: 'human' (a simulated person at the keyboard) or "
+                             "'expert' (the scripted driver; in the intersection a path "
+                             "tracker). Default: the course's demonstrator, the human in the "
+                             "intersection and the scripted drivers elsewhere")
     parser.add_argument("--out", default="data", help="folder the .npy files go to")
     parser.add_argument("--all", action="store_true", help="all seven files (the default)")
     parser.add_argument("--evaluate", action="store_true",

@@ -1,6 +1,6 @@
 """Why shared autonomy helps a keyboard human, or does not: the figures behind the README.
 
-    python bench/bench_assistance.py --scenario lanechange [--episodes 300] \
+    python -m bench.bench_assistance --scenario lanechange [--episodes 300] \
         [--expert-models policies] [--human-models policies/human]
 
 The robot's action a_R = sum_g P_g [m(g, o) - E[a_H | o, g]] depends on its model of the
@@ -8,8 +8,8 @@ human, P(a_H | o, g). This prints, for two such models (the ILDIST networks trai
 expert's demonstrations, as in the course, and the same networks trained on the simulated
 keyboard human's own driving, `shared_autonomy.py --record`):
 
-1. success alone and assisted, for the noisy keyboard human and for the expert;
-2. what the robot's steering does, step by step, in the assisted runs of the noisy human:
+1. success alone and assisted, for the keyboard human and for the expert;
+2. what the robot's steering does, step by step, in the assisted runs of the keyboard human:
    how often it points the way the driver's own goal needs (the sign of m(g*, o)), and
    its mean push in that direction while the human holds no key, holds the right key,
    holds the wrong key, or looks away;
@@ -23,24 +23,26 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import replace
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
+from carlo.drivers import SteeringHumanTraits  # noqa: E402
 from carlo.experts import get_expert  # noqa: E402
 from hri.assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
 from hri.goal_policies import load_policies_or_exit, plan_episodes  # noqa: E402
 
-VARIANTS = [  # (label, NoisyHumanDriver options)
-    ("default: 0.3 s delay, 3 deg tolerance, lapse every 5 s", {}),
-    ("faster: 0.1 s delay", {"reaction_delay": 0.1}),
-    ("slower: 0.5 s delay", {"reaction_delay": 0.5}),
-    ("attentive: a lapse every 20 s", {"lapse_interval": 20.0}),
-    ("never looks away", {"lapse_interval": 1e9}),
-    ("sharper eyes: 1.5 deg tolerance", {"heading_tolerance": 0.025}),
-    ("coarser eyes: 6 deg tolerance", {"heading_tolerance": 0.1}),
+DEFAULT = SteeringHumanTraits()
+VARIANTS = [  # (label, the person's traits)
+    ("default: 0.3 s delay, 3 deg tolerance, lapse every 5 s", DEFAULT),
+    ("faster: 0.1 s delay", replace(DEFAULT, reaction_delay=0.1)),
+    ("slower: 0.5 s delay", replace(DEFAULT, reaction_delay=0.5)),
+    ("attentive: a lapse every 20 s", replace(DEFAULT, lapse_interval=20.0)),
+    ("never looks away", replace(DEFAULT, lapse_interval=1e9)),
+    ("sharper eyes: 1.5 deg tolerance", replace(DEFAULT, heading_tolerance=0.025)),
+    ("coarser eyes: 6 deg tolerance", replace(DEFAULT, heading_tolerance=0.1)),
 ]
 
 
@@ -106,17 +108,17 @@ def main(argv=None) -> int:
           f"{args.seed + args.episodes - 1}), each alone and assisted with common random numbers")
     for name, policies in models.items():
         print(f"\nRobot's model of the human: ILDIST trained on the {name}")
-        noisy = run(args.scenario, "noisy", policies, args.episodes, args.seed)
-        print(outcome_line("noisy keyboard human", noisy))
+        human = run(args.scenario, "human", policies, args.episodes, args.seed)
+        print(outcome_line("keyboard human", human))
         print(outcome_line("expert", run(args.scenario, "expert", policies, args.episodes, args.seed)))
-        print("  the noisy human's assisted runs:")
-        print("\n".join(robot_lines(noisy)))
+        print("  the keyboard human's assisted runs:")
+        print("\n".join(robot_lines(human)))
     if not args.skip_variants:
         print("\nOther keyboard humans, robot's model of the default human "
               f"({args.human_models}):")
-        for label, options in VARIANTS:
-            print(outcome_line(label, run(args.scenario, "noisy", models["keyboard human's demonstrations"],
-                                          args.episodes, args.seed, **options)))
+        for label, traits in VARIANTS:
+            print(outcome_line(label, run(args.scenario, "human", models["keyboard human's demonstrations"],
+                                          args.episodes, args.seed, traits=traits)))
     print(f"\n({time.perf_counter() - start:.0f} s)")
     return 0
 

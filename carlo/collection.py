@@ -25,14 +25,17 @@ DEFAULT_DRIVERS = {"intersection": "human", "lanechange": "expert", "circularroa
 
 
 def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: int,
-                       rng: np.random.Generator, progress=None, driver_name: str = "expert"):
+                       rng: np.random.Generator, progress=None, driver_name: str = "expert",
+                       traits=None):
     """Let the driver drive `num_episodes` envs seeded first_seed, first_seed + 1, ...
+    (`traits`: the keyboard human's, where it drives; None for the project's person).
 
     Returns (episodes, successes): a list of (length, obs_size + 2) float64 arrays, one per
     seed in order, and a bool array of whether each succeeded. The rows hold the action as
     the driver gave it (a keyboard human's noisy keys may pass the limits; the env clips).
     """
-    driver = make_driver(driver_name, scenario, np.full(num_episodes, goal), rng)
+    options = {} if traits is None else {"traits": traits}
+    driver = make_driver(driver_name, scenario, np.full(num_episodes, goal), rng, **options)
     env = CarloVectorEnv(scenario, num_envs=num_episodes, goal=goal)
     obs, _ = env.reset(seed=first_seed)
     active = np.ones(num_episodes, dtype=bool)
@@ -56,9 +59,10 @@ def run_first_episodes(scenario: str, goal: int, first_seed: int, num_episodes: 
 
 
 def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbose: bool = True,
-            driver: str | None = None, progress=None):
+            driver: str | None = None, progress=None, traits=None):
     """`episodes` successful demonstrations as one (rows, obs_size + 2) float64 matrix, by
-    `driver` (default: the course's demonstrator of the scenario, DEFAULT_DRIVERS).
+    `driver` (default: the course's demonstrator of the scenario, DEFAULT_DRIVERS; `traits`:
+    the keyboard human's, where it drives).
 
     Returns (data, info) with info = {"dropped", "seeds_tried", "lengths"}. `progress(n)`,
     if given, hears how many demonstrations are in hand.
@@ -76,7 +80,7 @@ def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbos
         episode_rows, success = run_first_episodes(
             scenario, goal_index, seed + tried, missing, rng,
             progress=None if progress is None else lambda n: progress(done_before + n),
-            driver_name=driver)
+            driver_name=driver, traits=traits)
         for rows, ok in zip(episode_rows, success):
             if ok:
                 kept.append(rows)

@@ -1,4 +1,4 @@
-"""Simulated human drivers for intent inference and shared autonomy (Problem 4).
+"""Simulated drivers for the demonstrations, intent inference and shared autonomy.
 
 A driver drives N episodes at once: `driver.act(obs)` takes the (N, obs_size) batch of
 one step and returns (N, 2) `[steering, throttle]`. Each episode has its own goal
@@ -7,21 +7,26 @@ driver was given, so a seeded run repeats exactly.
 
 - `ExpertDriver`: the scripted expert of `carlo.experts`, the driver whose
   demonstrations the ILDIST networks imitate.
-- `NoisyHumanDriver`: a believable imperfect human at the keyboard, for lanechange and
-  circularroad (where a human only steers and the scripted driver gives the throttle).
+- `SteeringKeyboardHuman`: a person at the keyboard who only steers, in lanechange and
+  circularroad (the scripted driver gives the throttle, as the course has it).
 - `IntersectionKeyboardHuman`: a person driving the intersection with the arrow keys, as
-  the course's demonstrators did (steers and throttles; `KeyboardHuman` picks the right
-  human for a scenario, the driver named 'human', or 'noisy' by its old name).
+  the course's demonstrators did (steers and throttles).
+- `keyboard_human` picks the human of a scenario: the driver named 'human'.
+
+A person's traits are a value handed to the driver: `SteeringHumanTraits` and
+`IntersectionHumanTraits`, whose defaults are the person the project simulates. Another
+person is `dataclasses.replace(IntersectionHumanTraits(), reaction=(0.3, 0.6))`.
 
 `CommonRandomNumbers` lets two rows of a batch draw the same random numbers, so that an
 episode run twice (alone and assisted) meets the same lapses and the same noise.
 
-These live in `carlo/` because they are pure NumPy on top of the experts: nothing here
-imports TensorFlow.
+Pure NumPy on top of the experts: nothing here imports TensorFlow.
 """
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
@@ -32,17 +37,18 @@ from .scenarios.base import DT, KEYBOARD_THROTTLE_LIMIT, LANE_MARKER_WIDTH, LANE
 from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X, IntersectionScenario
 
 # The scenarios where a human only steers (the scripted driver gives the throttle, as in
-# the course): the noisy human drives these, and shared autonomy assists in them.
+# the course): the steering human drives these, and shared autonomy assists in them.
 STEERING_ONLY_SCENARIOS = ("lanechange", "circularroad")
 
-# The simulated keyboard human. Each value describes people, not the task:
-KEY_STEERING = BANG_STEERING  # an arrow key gives the keyboard limit, +-0.15 (spec section 3)
-REACTION_DELAY = 0.3  # s: a two-choice visual reaction (left or right?) plus the key press
-HEADING_TOLERANCE = 0.05  # rad, about 3 degrees: smaller misalignments go unnoticed
-LAPSE_INTERVAL = 5.0  # s: on average one glance away from the screen every 5 s ...
-LAPSE_DURATION = (0.5, 1.5)  # s: ... lasting about a second, as glances away from a road do;
-# during it the hands stay as they were (a held key stays held), as drivers hold the
-# steering wheel still while they look away.
+# The keyboard (spec section 3): an arrow key gives the scenario's limit.
+KEY_STEERING = BANG_STEERING  # +-0.15 in lanechange and circularroad
+KEY_STEERING_INTERSECTION = 0.5  # +-0.5 in the intersection
+KEY_THROTTLE = KEYBOARD_THROTTLE_LIMIT  # +-1.5
+CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
+# The course's recorded [steering, throttle] stays within these bounds: noise past one is
+# folded back (no pile-up at the bound).
+RECORDED_LIMITS = np.array([0.6, 1.8])
+UNIFORM_HALF_WIDTH = np.sqrt(3.0)  # a uniform draw on +-sqrt(3) has std 1
 
 
 class CommonRandomNumbers:
@@ -91,13 +97,27 @@ class ExpertDriver:
         return self.expert(obs, self.goals, self.rng, noise=self.noise)
 
 
-class NoisyHumanDriver:
-    """A human at the keyboard steering towards each episode's goal.
+# ---- the person who only steers (lanechange, circularroad) ------------------------------
+@dataclass(frozen=True)
+class SteeringHumanTraits:
+    """A person who only steers: how late they see, how much misalignment they let be, and
+    how often and how long they look away."""
+
+    reaction_delay: float = 0.3  # s: a two-choice visual reaction (left or right?) and the press
+    heading_tolerance: float = 0.05  # rad, about 3 degrees: smaller misalignments go unnoticed
+    lapse_interval: float = 5.0  # s: on average one glance away from the screen this often ...
+    # ... lasting about a second, as glances away from a road do; the hands stay as they were
+    # (a held key stays held), as drivers hold the wheel still while they look away.
+    lapse_duration: tuple[float, float] = (0.5, 1.5)  # s
+
+
+class SteeringKeyboardHuman:
+    """A person at the keyboard steering towards each episode's goal.
 
     Steering, per episode and step:
-    - the human sees the road `reaction_delay` seconds late (the observation of that many
+    - the person sees the road `reaction_delay` seconds late (the observation of that many
       steps ago; the start until then);
-    - they hold the arrow towards the expert's aim point, +-`key_steering`, only when the
+    - they hold the arrow towards the expert's aim point, +-KEY_STEERING, only when the
       heading is off by more than `heading_tolerance`, i.e. when the expert would steer
       the same way with the heading `heading_tolerance` to either side; otherwise they
       release the keys (steering 0);
@@ -107,13 +127,12 @@ class NoisyHumanDriver:
     course gives a human who only steers.
     """
 
-    def __init__(self, scenario: str, goals, rng,
-                 reaction_delay: float = REACTION_DELAY, heading_tolerance: float = HEADING_TOLERANCE,
-                 lapse_interval: float = LAPSE_INTERVAL, lapse_duration=LAPSE_DURATION,
-                 key_steering: float = KEY_STEERING):
+    def __init__(self, scenario: str, goals, rng, traits: SteeringHumanTraits = SteeringHumanTraits()):
         if scenario not in STEERING_ONLY_SCENARIOS:
-            raise ValueError(f"the noisy human driver steers in {' and '.join(STEERING_ONLY_SCENARIOS)} "
+            raise ValueError(f"the steering human drives in {' and '.join(STEERING_ONLY_SCENARIOS)} "
                              f"(where a human only steers), not in {scenario!r}")
+        reaction_delay, heading_tolerance = traits.reaction_delay, traits.heading_tolerance
+        lapse_interval, lapse_duration = traits.lapse_interval, traits.lapse_duration
         if not (reaction_delay >= 0 and heading_tolerance >= 0 and lapse_interval > 0
                 and 0 <= lapse_duration[0] <= lapse_duration[1]):
             raise ValueError(f"reaction_delay={reaction_delay}, heading_tolerance={heading_tolerance} "
@@ -122,13 +141,13 @@ class NoisyHumanDriver:
         self.scenario = scenario
         self.goals = np.asarray(goals, dtype=np.int64)
         self.rng = rng
+        self.traits = traits
         self.expert = get_expert(scenario)
         self.heading_index = SCENARIOS[scenario].column("heading")
         self.delay_steps = int(round(reaction_delay / DT))
         self.heading_tolerance = heading_tolerance
         self.lapse_probability = DT / lapse_interval
         self.lapse_steps = (int(round(lapse_duration[0] / DT)), int(round(lapse_duration[1] / DT)))
-        self.key_steering = key_steering
         n = len(self.goals)
         self._seen = deque(maxlen=self.delay_steps + 1)
         self.keys = np.zeros(n)  # the steering the keys held give
@@ -136,7 +155,7 @@ class NoisyHumanDriver:
         self.lapsing = np.zeros(n, dtype=bool)  # whether the last act() was in a lapse
 
     def key_press(self, obs: np.ndarray) -> np.ndarray:
-        """-1, 0 or +1 per episode: the arrow a human who sees `obs` holds."""
+        """-1, 0 or +1 per episode: the arrow a person who sees `obs` holds."""
         turns = []
         for offset in (self.heading_tolerance, -self.heading_tolerance):
             seen = np.array(obs, dtype=np.float64)
@@ -157,7 +176,7 @@ class NoisyHumanDriver:
         starting = (self.lapse_left == 0) & starts
         self.lapse_left = np.where(starting, durations, self.lapse_left)
         self.lapsing = self.lapse_left > 0
-        attending = self.key_steering * self.key_press(self._seen[0])
+        attending = KEY_STEERING * self.key_press(self._seen[0])
         self.keys = np.where(self.lapsing, self.keys, attending)
         self.lapse_left = np.maximum(self.lapse_left - 1, 0)
         throttle = self.expert(obs, self.goals, self.rng, noise=True)[:, 1]
@@ -165,79 +184,98 @@ class NoisyHumanDriver:
 
 
 # ---- the keyboard human of the intersection ---------------------------------------------
-# A person at the keyboard, as the course's demonstrators drove (see the docstring of
-# IntersectionKeyboardHuman). Every number describes people or their keyboard; each
-# (low, high) pair is the range a trait is drawn from, uniformly, once per drive: people
-# differ, and one person differs from drive to drive.
-KEY_STEERING_INTERSECTION = 0.5  # spec section 3: the intersection's keyboard steering
-KEY_THROTTLE = KEYBOARD_THROTTLE_LIMIT  # +-1.5
-HUMAN_REACTION = (0.2, 0.4)  # s: seeing a change and pressing or releasing a key
-HUMAN_START_WAIT = (0.2, 0.9)  # s before the first key of a drive: finding the keys
-HUMAN_LOOK_AHEAD = (3.0, 6.0)  # m, plus HUMAN_LOOK_AHEAD_TIME * speed: where one looks
-HUMAN_LOOK_AHEAD_TIME = (0.6, 1.2)  # s
-HUMAN_PRESS_ERROR = (0.05, 0.09)  # rad: a heading this far off the aim starts a press ...
-HUMAN_RELEASE_ERROR = (0.0, 0.03)  # rad: ... which ends once the error is this small
-HUMAN_LANE_AIM = 0.15  # m (std): where one takes the lane's centre to be, per drive
-# The path a person means to take through a turn: the radius of their arc and where in the
-# exit lane they mean to end up. Full lock (+-0.5) turns the car's centre on a 7.6 m circle,
-# but its slip angle (0.26 rad) points it inwards the moment the key goes down, so a quarter
-# turn held at full lock takes only about 5.5 m forward (and 9.5 m sideways). The course's
-# left turns are taps (presses of 3 steps, 90%: 15) on a wider arc; its right turns are long
-# holds (90%: 27 steps), on the arc full lock drives.
-HUMAN_TURN_RADIUS = {"left": (7.6, 9.0), "right": (5.5, 6.5)}
-HUMAN_TURN_LOOK = (0.3, 0.55)  # x the radius: how far along a turn one looks, into it ...
-HUMAN_EXIT_LOOK = 2.0  # ... and out of it, once past the arc's middle, up to this many times as far
-# A right turn passes the corner pedestrian on its inside: held at full lock from the lane's
-# centre it clears the pedestrian (by 0.5 m) only if it ends 0.75 m or more above the exit
-# lane's centre, so people end their right turns high and drift down afterwards.
-HUMAN_EXIT_OFFSET = {"left": (-0.9, 0.7), "right": (0.6, 1.6)}  # m above the exit lane's centre
-# Some swing out first instead, from further back (the course's early right presses).
-HUMAN_RIGHT_SWING, HUMAN_RIGHT_TURN_SWING, HUMAN_SWING_FROM = 0.2, (0.7, 1.3), (6.0, 15.0)
-# Some, going left, move towards the road's centre line long before the turn.
-HUMAN_EARLY_LEFT, HUMAN_EARLY_LEFT_SHIFT, HUMAN_EARLY_LEFT_FROM = 0.15, (1.0, 2.0), (20.0, 45.0)
-# Either move is on purpose: people steer to the new line, allowing less slack about it
-# than in lane keeping.
-HUMAN_MOVE_OVER_TOLERANCE = 0.3  # m
-# A key goes down or up part-way through a step in this share of presses and releases of
-# the steering keys (the step records the part held); the throttle's always show it.
-HUMAN_PARTIAL_STEERING = 0.4
-HUMAN_STEER_FROM_SPEED = 1.0  # m/s: below it no steering press starts
-HUMAN_LANE_TOLERANCE = (0.6, 1.4)  # m off the lane's centre that a person lets be
-HUMAN_WRONG_KEY = 0.01  # chance that a steering press starts on the wrong arrow ...
-HUMAN_WRONG_KEY_STEPS = (1, 2)  # ... noticed and corrected this many steps later
-# Speeds a person aims for, m/s: on the road, at the crossing (and through a turn), and on
-# the way out. Someone who means to turn drives slower from the start; going straight, most slow down
-# for the crossing and its pedestrians.
-HUMAN_CRUISE_SPEED = {"left": (5.0, 9.0), "straight": (6.5, 11.0), "right": (4.5, 8.0)}
-HUMAN_CROSSING_SPEED = {"left": (5.0, 9.0), "straight": (3.0, 7.0), "right": (4.0, 7.5)}
-HUMAN_EXIT_SPEED = (8.0, 15.0)
-HUMAN_SPEED_SLACK = (0.2, 1.0)  # m/s under the aim before pressing Up again
-HUMAN_BRAKE_SLACK = (0.3, 1.0)  # m/s over the aim before braking
-HUMAN_BRAKE_FROM = (-26.0, -10.0)  # m before the crossing (y - iy) where one gets ready to slow
-# People brake in taps, then look again; a tap lasts about this share of the time braking
-# would take to shed the whole excess speed (at the key's -1.5 m/s^2).
-HUMAN_BRAKE_TAP = (0.3, 0.9)
-CROSSING_EDGE = -(LANE_MARKER_WIDTH / 2 + LANE_WIDTH)  # y - iy where the crossing road begins
-HUMAN_HESITATION = 0.08  # chance per drive of slowing almost to a stop before the crossing
-HUMAN_HESITATION_WAIT = (0.5, 2.0)  # s waited there, once stopped: ...
-HUMAN_STOPPED_SPEED = 0.3  # m/s ... slower than this
-HUMAN_LAPSE_INTERVAL = 8.0  # s: on average one glance away ...
-HUMAN_LAPSE_DURATION = (0.2, 0.8)  # s: ... this long, the keys held as they were
-# The recorded action is the key plus noise (the course's files: +-0.5 with noise, clipped
-# only when applied; bounded: throttle never beyond +-1.8, steering +-0.6).
-# Steering noise has two parts. A resting hand jitters a little, almost independently from
-# step to step; motor noise grows with the activity of the hand (signal-dependent noise)
-# and is slower, a hand drifting as it works the keys: its std is STEERING_NOISE_ACTIVE x
-# the recent share of time a steering key was down. Each is an AR(1) process with the
-# given step-to-step correlation.
-STEERING_NOISE_REST, STEERING_REST_CORRELATION = 0.007, 0.2
-STEERING_NOISE_ACTIVE, STEERING_ACTIVE_CORRELATION = 0.1, 0.95
-STEERING_ACTIVITY_TIME = 1.5  # s over which "recent" is taken
-THROTTLE_NOISE_KEYS = 0.22  # throttle: white normal noise of this std around each key level
-# The recorded [steering, throttle] stays within these bounds: noise past one is folded back
-# (no pile-up at the bound).
-RECORDED_LIMITS = np.array([0.6, 1.8])
-UNIFORM_HALF_WIDTH = np.sqrt(3.0)  # a uniform draw on +-sqrt(3) has std 1
+@dataclass(frozen=True)
+class PerGoal:
+    """A trait that depends on the goal: a (low, high) range for each goal that has it."""
+
+    left: tuple[float, float] | None = None
+    straight: tuple[float, float] | None = None
+    right: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class IntersectionHumanTraits:
+    """A person at the keyboard in the intersection, as the course's demonstrators drove
+    (see `IntersectionKeyboardHuman`). Every number describes people or their hands; each
+    (low, high) pair is the range a trait is drawn from, uniformly, once per drive: people
+    differ, and one person differs from drive to drive."""
+
+    reaction: tuple[float, float] = (0.2, 0.4)  # s: seeing a change and pressing or releasing a key
+    start_wait: tuple[float, float] = (0.2, 0.9)  # s before the first key of a drive: finding the keys
+    look_ahead: tuple[float, float] = (3.0, 6.0)  # m, plus look_ahead_time * speed: where one looks
+    look_ahead_time: tuple[float, float] = (0.6, 1.2)  # s
+    press_error: tuple[float, float] = (0.05, 0.09)  # rad: a heading this far off the aim starts a press ...
+    release_error: tuple[float, float] = (0.0, 0.03)  # rad: ... which ends once the error is this small
+    lane_aim: float = 0.15  # m (std): where one takes the lane's centre to be, per drive
+    # The path a person means to take through a turn: the radius of their arc and where in
+    # the exit lane they mean to end up. Full lock (+-0.5) turns the car's centre on a 7.6 m
+    # circle, but its slip angle (0.26 rad) points it inwards the moment the key goes down,
+    # so a quarter turn held at full lock takes only about 5.5 m forward (and 9.5 m
+    # sideways). The course's left turns are taps (presses of 3 steps, 90%: 15) on a wider
+    # arc; its right turns are long holds (90%: 27 steps), on the arc full lock drives.
+    turn_radius: PerGoal = PerGoal(left=(7.6, 9.0), right=(5.5, 6.5))  # m
+    turn_look: tuple[float, float] = (0.3, 0.55)  # x the radius: how far along a turn one looks, into it ...
+    exit_look: float = 2.0  # ... and out of it, once past the arc's middle, up to this many times as far
+    # A right turn passes the corner pedestrian on its inside: held at full lock from the
+    # lane's centre it clears the pedestrian (by 0.5 m) only if it ends 0.75 m or more above
+    # the exit lane's centre, so people end their right turns high and drift down afterwards.
+    exit_offset: PerGoal = PerGoal(left=(-0.9, 0.7), right=(0.6, 1.6))  # m above the exit lane's centre
+    # Some swing out first instead, from further back (the course's early right presses):
+    right_swing: float = 0.2  # the share of right drives that do ...
+    right_swing_shift: tuple[float, float] = (0.7, 1.3)  # m: ... by this much ...
+    swing_from: tuple[float, float] = (6.0, 15.0)  # m: ... from this far before the arc
+    # Some, going left, move towards the road's centre line long before the turn:
+    early_left: float = 0.15  # the share of left drives that do ...
+    early_left_shift: tuple[float, float] = (1.0, 2.0)  # m: ... by this much ...
+    early_left_from: tuple[float, float] = (20.0, 45.0)  # m: ... from this far before the arc
+    # Either move is on purpose: people steer to the new line, allowing less slack about it
+    # than in lane keeping.
+    move_over_tolerance: float = 0.3  # m
+    # A key goes down or up part-way through a step in this share of presses and releases of
+    # the steering keys (the step records the part held); the throttle's always show it.
+    partial_steering: float = 0.4
+    steer_from_speed: float = 1.0  # m/s: below it no steering press starts
+    lane_tolerance: tuple[float, float] = (0.6, 1.4)  # m off the lane's centre that a person lets be
+    wrong_key: float = 0.01  # chance that a steering press starts on the wrong arrow ...
+    wrong_key_steps: tuple[int, int] = (1, 2)  # ... noticed and corrected this many steps later
+    # Speeds a person aims for, m/s: on the road, at the crossing (and through a turn), and
+    # on the way out. Someone who means to turn drives slower from the start; going
+    # straight, most slow down for the crossing and its pedestrians.
+    cruise_speed: PerGoal = PerGoal(left=(5.0, 9.0), straight=(6.5, 11.0), right=(4.5, 8.0))
+    crossing_speed: PerGoal = PerGoal(left=(5.0, 9.0), straight=(3.0, 7.0), right=(4.0, 7.5))
+    exit_speed: tuple[float, float] = (8.0, 15.0)
+    speed_slack: tuple[float, float] = (0.2, 1.0)  # m/s under the aim before pressing Up again
+    brake_slack: tuple[float, float] = (0.3, 1.0)  # m/s over the aim before braking
+    brake_from: tuple[float, float] = (-26.0, -10.0)  # m before the crossing (y - iy) where one gets ready to slow
+    # People brake in taps, then look again; a tap lasts about this share of the time
+    # braking would take to shed the whole excess speed (at the key's -1.5 m/s^2).
+    brake_tap: tuple[float, float] = (0.3, 0.9)
+    hesitation: float = 0.08  # chance per drive of slowing almost to a stop before the crossing
+    hesitation_wait: tuple[float, float] = (0.5, 2.0)  # s waited there, once stopped: ...
+    stopped_speed: float = 0.3  # m/s ... slower than this
+    lapse_interval: float = 8.0  # s: on average one glance away ...
+    lapse_duration: tuple[float, float] = (0.2, 0.8)  # s: ... this long, the keys held as they were
+    # The recorded action is the key plus noise (the course's files: +-0.5 with noise,
+    # clipped only when applied). Steering noise has two parts. A resting hand jitters a
+    # little, almost independently from step to step; motor noise grows with the activity
+    # of the hand (signal-dependent noise) and is slower, a hand drifting as it works the
+    # keys: its std is steering_noise_active x the recent share of time a steering key was
+    # down. Each is an AR(1) process with the given step-to-step correlation.
+    steering_noise_rest: float = 0.007
+    steering_rest_correlation: float = 0.2
+    steering_noise_active: float = 0.1
+    steering_active_correlation: float = 0.95
+    steering_activity_time: float = 1.5  # s over which "recent" is taken
+    throttle_noise: float = 0.22  # throttle: white normal noise of this std around each key level
+
+
+class Hesitation(IntEnum):
+    """Where a hesitant drive is in its stop before the crossing."""
+
+    AHEAD = 0  # not near the crossing yet
+    STOPPING = 1  # slowing to a stop
+    WAITING = 2  # stopped, waiting
+    DONE = 3  # gone on (after waiting, or rolling on past a missed stop)
 
 
 def _fold(values: np.ndarray, limits: np.ndarray) -> np.ndarray:
@@ -255,9 +293,9 @@ class IntersectionKeyboardHuman:
     """A person driving the intersection with the arrow keys, as the course's demonstrators
     did: steering 0 or +-0.5, throttle 0 or +-1.5, each recorded with noise.
 
-    Per drive the person has traits drawn once (reaction time, where they look, how large
-    an error they tolerate, the speeds they like, the arc they mean to drive through a
-    turn). Per step, on what they saw `reaction` seconds ago:
+    Per drive the person has traits drawn once from the ranges of `traits` (reaction
+    time, where they look, how large an error they tolerate, the speeds they like, the arc
+    they mean to drive through a turn). Per step, on what they saw `reaction` seconds ago:
     - steering: they look at a point `look_ahead` metres ahead on the path they mean to
       drive (up the lane, an arc, out along the exit lane) and hold the arrow towards it
       while the heading is off by more than `press_error`, releasing it once the error is
@@ -277,55 +315,61 @@ class IntersectionKeyboardHuman:
     clipped to the keyboard's limits: the environment clips them.
     """
 
-    def __init__(self, goals, rng):
+    def __init__(self, goals, rng, traits: IntersectionHumanTraits = IntersectionHumanTraits()):
         self.goals = np.asarray(goals, dtype=np.int64)
         self.rng = rng
+        self.traits = t = traits
         n = len(self.goals)
-        names = ("left", "straight", "right")
-        per_goal = lambda table: np.stack([_uniform(rng, table[name], n) if name in table  # noqa: E731
-                                           else np.zeros(n) for name in names])[self.goals, np.arange(n)]
-        self.reaction = np.round(_uniform(rng, HUMAN_REACTION, n) / DT).astype(np.int64)
-        self.start_wait = np.round(_uniform(rng, HUMAN_START_WAIT, n) / DT).astype(np.int64)
-        self.look_ahead = _uniform(rng, HUMAN_LOOK_AHEAD, n)
-        self.look_ahead_time = _uniform(rng, HUMAN_LOOK_AHEAD_TIME, n)
-        self.press_error = _uniform(rng, HUMAN_PRESS_ERROR, n)
-        self.release_error = _uniform(rng, HUMAN_RELEASE_ERROR, n)
+
+        def per_goal(ranges: PerGoal) -> np.ndarray:
+            """Each drive's draw from its goal's range (0 where its goal has none); a goal
+            with a range draws for every drive, one without draws nothing."""
+            draws = [np.zeros(n) if bounds is None else _uniform(rng, bounds, n)
+                     for bounds in (ranges.left, ranges.straight, ranges.right)]
+            return np.stack(draws)[self.goals, np.arange(n)]
+
+        self.reaction = np.round(_uniform(rng, t.reaction, n) / DT).astype(np.int64)
+        self.start_wait = np.round(_uniform(rng, t.start_wait, n) / DT).astype(np.int64)
+        self.look_ahead = _uniform(rng, t.look_ahead, n)
+        self.look_ahead_time = _uniform(rng, t.look_ahead_time, n)
+        self.press_error = _uniform(rng, t.press_error, n)
+        self.release_error = _uniform(rng, t.release_error, n)
         self.turn = np.array([1.0, 0.0, -1.0])[self.goals]  # +1 left, -1 right, 0 straight
-        self.radius = per_goal(HUMAN_TURN_RADIUS)
-        self.turn_look = _uniform(rng, HUMAN_TURN_LOOK, n)
-        self.lane_tolerance = _uniform(rng, HUMAN_LANE_TOLERANCE, n)
-        self.lane_x = RIGHT_LANE_X + HUMAN_LANE_AIM * rng.standard_normal(n)
-        early_left = (self.turn > 0) & (rng.random(n) < HUMAN_EARLY_LEFT)
-        right_swing = (self.turn < 0) & (rng.random(n) < HUMAN_RIGHT_SWING)
-        self.swing = np.where(right_swing, _uniform(rng, HUMAN_RIGHT_TURN_SWING, n),
-                              early_left * _uniform(rng, HUMAN_EARLY_LEFT_SHIFT, n))
-        self.swing_from = np.where(early_left, _uniform(rng, HUMAN_EARLY_LEFT_FROM, n),
-                                   _uniform(rng, HUMAN_SWING_FROM, n))
+        self.radius = per_goal(t.turn_radius)
+        self.turn_look = _uniform(rng, t.turn_look, n)
+        self.lane_tolerance = _uniform(rng, t.lane_tolerance, n)
+        self.lane_x = RIGHT_LANE_X + t.lane_aim * rng.standard_normal(n)
+        early_left = (self.turn > 0) & (rng.random(n) < t.early_left)
+        right_swing = (self.turn < 0) & (rng.random(n) < t.right_swing)
+        self.swing = np.where(right_swing, _uniform(rng, t.right_swing_shift, n),
+                              early_left * _uniform(rng, t.early_left_shift, n))
+        self.swing_from = np.where(early_left, _uniform(rng, t.early_left_from, n),
+                                   _uniform(rng, t.swing_from, n))
         # The slack about the line one moves over to (no move: the lane's own slack).
         self.swing_tolerance = np.where(early_left | right_swing,
-                                        np.minimum(self.lane_tolerance, HUMAN_MOVE_OVER_TOLERANCE),
+                                        np.minimum(self.lane_tolerance, t.move_over_tolerance),
                                         self.lane_tolerance)
-        exit_offset = per_goal(HUMAN_EXIT_OFFSET)
+        exit_offset = per_goal(t.exit_offset)
         self.exit_lane = np.where(self.turn > 0, LANE_OFFSET, -LANE_OFFSET)
         self.exit_y = self.exit_lane + exit_offset  # where the arc they mean to drive ends
-        self.cruise_speed = per_goal(HUMAN_CRUISE_SPEED)
-        self.crossing_speed = per_goal(HUMAN_CROSSING_SPEED)
-        self.exit_speed = _uniform(rng, HUMAN_EXIT_SPEED, n)
-        self.speed_slack = _uniform(rng, HUMAN_SPEED_SLACK, n)
-        self.brake_slack = _uniform(rng, HUMAN_BRAKE_SLACK, n)
-        self.brake_from = _uniform(rng, HUMAN_BRAKE_FROM, n)
-        self.hesitates = rng.random(n) < HUMAN_HESITATION
-        self.hesitation_wait = np.round(_uniform(rng, HUMAN_HESITATION_WAIT, n) / DT).astype(np.int64)
+        self.cruise_speed = per_goal(t.cruise_speed)
+        self.crossing_speed = per_goal(t.crossing_speed)
+        self.exit_speed = _uniform(rng, t.exit_speed, n)
+        self.speed_slack = _uniform(rng, t.speed_slack, n)
+        self.brake_slack = _uniform(rng, t.brake_slack, n)
+        self.brake_from = _uniform(rng, t.brake_from, n)
+        self.hesitates = rng.random(n) < t.hesitation
+        self.hesitation_wait = np.round(_uniform(rng, t.hesitation_wait, n) / DT).astype(np.int64)
         # What changes from step to step.
         self.step_count = 0
-        self._seen = deque(maxlen=int(np.round(HUMAN_REACTION[1] / DT)) + 1)
-        self._keys_held = deque([np.zeros(n)], maxlen=int(np.round(HUMAN_REACTION[1] / DT)))
+        self._seen = deque(maxlen=int(np.round(t.reaction[1] / DT)) + 1)
+        self._keys_held = deque([np.zeros(n)], maxlen=int(np.round(t.reaction[1] / DT)))
         self.steering_key = np.zeros(n)  # -1, 0, +1
         self.throttle_key = np.zeros(n)
         self.recorded_keys = np.zeros((n, 2))  # the key part of the last recorded action
         self.brake_left = np.zeros(n, dtype=np.int64)  # steps left in the current brake tap
         self.brake_pause = np.zeros(n, dtype=np.int64)  # steps until the speed is judged again
-        self.hesitation = np.zeros(n, dtype=np.int64)  # 0 not yet, 1 stopping, 2 waiting, 3 done
+        self.hesitation = np.full(n, Hesitation.AHEAD, dtype=np.int64)  # a Hesitation per drive
         self.waited = np.zeros(n, dtype=np.int64)
         self.lapse_left = np.zeros(n, dtype=np.int64)
         self.wrong_left = np.zeros(n, dtype=np.int64)  # steps a wrong press is still held
@@ -397,15 +441,15 @@ class IntersectionKeyboardHuman:
         x, y, speed, heading, intersection_y = IntersectionScenario.entries(
             seen, "x", "y", "speed", "heading", "intersection_y")
         y_rel = y - intersection_y
-        rng = self.rng
+        rng, t = self.rng, self.traits
         # Draws for every row each step, in a fixed order: a seeded run repeats exactly.
-        lapse_start = rng.random(n) < DT / HUMAN_LAPSE_INTERVAL
-        lapse_steps = np.round(_uniform(rng, HUMAN_LAPSE_DURATION, n) / DT).astype(np.int64)
-        wrong_key = rng.random(n) < HUMAN_WRONG_KEY
-        wrong_steps = rng.integers(HUMAN_WRONG_KEY_STEPS[0], HUMAN_WRONG_KEY_STEPS[1] + 1, size=n)
-        brake_share = _uniform(rng, HUMAN_BRAKE_TAP, n)
+        lapse_start = rng.random(n) < DT / t.lapse_interval
+        lapse_steps = np.round(_uniform(rng, t.lapse_duration, n) / DT).astype(np.int64)
+        wrong_key = rng.random(n) < t.wrong_key
+        wrong_steps = rng.integers(t.wrong_key_steps[0], t.wrong_key_steps[1] + 1, size=n)
+        brake_share = _uniform(rng, t.brake_tap, n)
         press_part = rng.random((n, 2))
-        press_part[:, 0] = np.where(rng.random(n) < HUMAN_PARTIAL_STEERING, press_part[:, 0], 1.0)
+        press_part[:, 0] = np.where(rng.random(n) < t.partial_steering, press_part[:, 0], 1.0)
         steering_shock = UNIFORM_HALF_WIDTH * (2 * rng.random((n, 2)) - 1)
         throttle_shock = rng.standard_normal(n)
 
@@ -417,7 +461,7 @@ class IntersectionKeyboardHuman:
         near_turn = (self.turn != 0) & (y_rel > self.exit_y - self.radius - look)
         turned = self.past_arc_middle(x)
         turn_look = self.turn_look * self.radius
-        turn_look = np.where(turned, HUMAN_EXIT_LOOK * turn_look, turn_look)
+        turn_look = np.where(turned, t.exit_look * turn_look, turn_look)
         look = np.where(near_turn, np.minimum(look, turn_look), look)
         aim_x, aim_y, in_turn = self.aim_point(x, y_rel, look, turned)
 
@@ -435,7 +479,7 @@ class IntersectionKeyboardHuman:
         error = wrap_angle(np.arctan2(aim_y - y_rel, aim_x - x) - expected_heading)
         key = self.steering_key
         # A press starts only while the car moves: at a standstill steering shows nothing.
-        new_key = np.where((np.abs(error) > self.press_error) & (speed > HUMAN_STEER_FROM_SPEED),
+        new_key = np.where((np.abs(error) > self.press_error) & (speed > t.steer_from_speed),
                            np.sign(error), key)
         new_key = np.where((key != 0) & (key * error < self.release_error), 0.0, new_key)
         # A press on the wrong arrow is felt and corrected within a step or two.
@@ -456,16 +500,18 @@ class IntersectionKeyboardHuman:
         # still rolling when it reaches the crossing has missed its stop and drives on: nobody
         # stops in the middle of a crossing, or coasts on aiming to.
         near = self.hesitates & (y_rel >= self.brake_from) & before_crossing & ~in_turn
-        self.hesitation = np.where(near & (self.hesitation == 0), 1, self.hesitation)
-        self.hesitation = np.where((self.hesitation == 1) & (speed < HUMAN_STOPPED_SPEED), 2,
-                                   self.hesitation)
-        missed_stop = (self.hesitation == 1) & (y_rel >= CROSSING_EDGE)
-        self.hesitation = np.where(missed_stop, 3, self.hesitation)
-        self.waited += (self.hesitation == 2) & attending
-        self.hesitation = np.where((self.hesitation == 2) & (self.waited >= self.hesitation_wait),
-                                   3, self.hesitation)
-        aim_speed = np.where(self.hesitation == 1, 0.0, aim_speed)
-        stopped = self.hesitation == 2
+        hesitation = self.hesitation
+        hesitation = np.where(near & (hesitation == Hesitation.AHEAD), Hesitation.STOPPING, hesitation)
+        hesitation = np.where((hesitation == Hesitation.STOPPING) & (speed < t.stopped_speed),
+                              Hesitation.WAITING, hesitation)
+        missed_stop = (hesitation == Hesitation.STOPPING) & (y_rel >= CROSSING_EDGE)
+        hesitation = np.where(missed_stop, Hesitation.DONE, hesitation)
+        self.waited += (hesitation == Hesitation.WAITING) & attending
+        hesitation = np.where((hesitation == Hesitation.WAITING) & (self.waited >= self.hesitation_wait),
+                              Hesitation.DONE, hesitation)
+        self.hesitation = hesitation
+        aim_speed = np.where(hesitation == Hesitation.STOPPING, 0.0, aim_speed)
+        stopped = hesitation == Hesitation.WAITING
 
         # Down in taps when too fast before the crossing, Up while too slow, else coast.
         tapping = self.brake_left > 0
@@ -491,34 +537,41 @@ class IntersectionKeyboardHuman:
                             keys)
         self.recorded_keys = keys
         pressed = np.abs(self.steering_key)
-        self.steering_activity += (pressed - self.steering_activity) * DT / STEERING_ACTIVITY_TIME
-        rho = np.array([STEERING_REST_CORRELATION, STEERING_ACTIVE_CORRELATION])
+        self.steering_activity += (pressed - self.steering_activity) * DT / t.steering_activity_time
+        rho = np.array([t.steering_rest_correlation, t.steering_active_correlation])
         self.steering_noise = rho * self.steering_noise + np.sqrt(1 - rho ** 2) * steering_shock
-        recorded[:, 0] += (STEERING_NOISE_REST * self.steering_noise[:, 0]
-                           + STEERING_NOISE_ACTIVE * self.steering_activity * self.steering_noise[:, 1])
-        recorded[:, 1] += THROTTLE_NOISE_KEYS * throttle_shock
+        recorded[:, 0] += (t.steering_noise_rest * self.steering_noise[:, 0]
+                           + t.steering_noise_active * self.steering_activity * self.steering_noise[:, 1])
+        recorded[:, 1] += t.throttle_noise * throttle_shock
         recorded = _fold(recorded, RECORDED_LIMITS)
         self.lapse_left = np.maximum(self.lapse_left - 1, 0)
         self.step_count += 1
         return recorded
 
 
-def KeyboardHuman(scenario: str, goals, rng, **options):
+def keyboard_human(scenario: str, goals, rng, traits=None):
     """The simulated keyboard human of a scenario: `IntersectionKeyboardHuman` in the
-    intersection (it steers and throttles), `NoisyHumanDriver` elsewhere (it steers; the
-    scripted driver gives the throttle, as the course gives a human who only steers)."""
+    intersection (it steers and throttles), `SteeringKeyboardHuman` elsewhere (it steers;
+    the scripted driver gives the throttle, as the course gives a human who only steers).
+    `traits`: that driver's traits (`IntersectionHumanTraits` or `SteeringHumanTraits`;
+    default: the project's person)."""
+    kind = IntersectionHumanTraits if scenario == "intersection" else SteeringHumanTraits
+    if traits is None:
+        traits = kind()
+    elif not isinstance(traits, kind):
+        raise TypeError(f"the keyboard human of {scenario!r} takes {kind.__name__}, "
+                        f"not {type(traits).__name__}")
     if scenario == "intersection":
-        return IntersectionKeyboardHuman(goals, rng, **options)
-    return NoisyHumanDriver(scenario, goals, rng, **options)
+        return IntersectionKeyboardHuman(goals, rng, traits)
+    return SteeringKeyboardHuman(scenario, goals, rng, traits)
 
 
-# 'noisy' is the name the human had before it drove the intersection too.
-DRIVERS = {"expert": ExpertDriver, "human": KeyboardHuman, "noisy": KeyboardHuman}
+DRIVERS = {"expert": ExpertDriver, "human": keyboard_human}
 
 
 def make_driver(name: str, scenario: str, goals, rng, **options):
-    """A simulated driver by name, 'expert' or 'human' ('noisy' is its old name), for N
-    episodes of `scenario`."""
+    """A simulated driver by name, 'expert' or 'human', for N episodes of `scenario`.
+    `options` go to the driver: `noise=False` for the expert, `traits=` for the human."""
     if name not in DRIVERS:
         raise ValueError(f"unknown driver {name!r}: choose one of {', '.join(DRIVERS)}")
     if scenario not in SCENARIOS:

@@ -1,20 +1,24 @@
 """The simulated keyboard human of the intersection (carlo.drivers.IntersectionKeyboardHuman):
-seeded, batched, pressing keys as the course's demonstrators did, and fallible."""
+seeded, batched, pressing keys as the course's demonstrators did, and fallible; its traits
+a value handed to it."""
+import dataclasses
+
 import numpy as np
 import pytest
 
 import carlo
-from carlo.drivers import IntersectionKeyboardHuman, NoisyHumanDriver, make_driver
+from carlo.drivers import (DRIVERS, Hesitation, IntersectionHumanTraits, IntersectionKeyboardHuman,
+                           SteeringHumanTraits, SteeringKeyboardHuman, make_driver)
 
 GOALS = ("left", "straight", "right")
 
 
-def drive(goal: int, episodes: int, seed: int):
+def drive(goal: int, episodes: int, seed: int, **options):
     """Roll the human through `episodes` seeded episodes; (recorded actions, success)."""
     env = carlo.CarloVectorEnv("intersection", num_envs=episodes, goal=goal)
     obs, _ = env.reset(seed=seed)
     human = make_driver("human", "intersection", np.full(episodes, goal),
-                        np.random.default_rng(seed))
+                        np.random.default_rng(seed), **options)
     running = np.ones(episodes, dtype=bool)
     success = np.zeros(episodes, dtype=bool)
     recorded = []
@@ -28,11 +32,33 @@ def drive(goal: int, episodes: int, seed: int):
     return np.concatenate(recorded), success
 
 
-def test_human_is_the_intersection_driver_and_noisy_its_old_name():
+def test_human_is_the_keyboard_human_of_each_scenario():
     rng = np.random.default_rng(0)
     assert isinstance(make_driver("human", "intersection", [0, 1], rng), IntersectionKeyboardHuman)
-    assert isinstance(make_driver("noisy", "intersection", [0, 1], rng), IntersectionKeyboardHuman)
-    assert isinstance(make_driver("human", "lanechange", [0, 1], rng), NoisyHumanDriver)
+    assert isinstance(make_driver("human", "lanechange", [0, 1], rng), SteeringKeyboardHuman)
+    assert isinstance(make_driver("human", "circularroad", [0, 1], rng), SteeringKeyboardHuman)
+    assert list(DRIVERS) == ["expert", "human"]
+    with pytest.raises(ValueError, match="unknown driver 'noisy': choose one of expert, human"):
+        make_driver("noisy", "intersection", [0, 1], rng)
+
+
+def test_traits_are_a_value_handed_to_the_driver():
+    rng = np.random.default_rng(0)
+    assert make_driver("human", "intersection", [0], rng).traits == IntersectionHumanTraits()
+    slow = dataclasses.replace(SteeringHumanTraits(), reaction_delay=0.5)
+    assert make_driver("human", "lanechange", [0], rng, traits=slow).delay_steps == 5
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        IntersectionHumanTraits().hesitation = 1.0
+    with pytest.raises(TypeError, match="takes IntersectionHumanTraits, not SteeringHumanTraits"):
+        make_driver("human", "intersection", [0], rng, traits=slow)
+
+
+def test_the_default_traits_drive_as_no_traits_do_and_other_traits_differently():
+    first, _ = drive(0, 20, seed=3)
+    default, _ = drive(0, 20, seed=3, traits=IntersectionHumanTraits())
+    late, _ = drive(0, 20, seed=3, traits=IntersectionHumanTraits(turn_look=(0.2, 0.4)))
+    assert np.array_equal(first, default)
+    assert first.shape != late.shape or not np.array_equal(first, late)
 
 
 def test_the_same_seed_drives_the_same():
@@ -79,7 +105,7 @@ def test_a_hesitant_driver_who_misses_the_stop_drives_on():
     while running.any():
         actions = human.act(obs)
         y_rel = obs[:, 1] - obs[:, 4]
-        missed_stop |= running & (human.hesitation == 3) & ~(human.waited > 0) & (y_rel < 0)
+        missed_stop |= running & (human.hesitation == Hesitation.DONE) & ~(human.waited > 0) & (y_rel < 0)
         obs, _, terminated, truncated, info = env.step(actions)
         ended = running & (terminated | truncated)
         success[ended] = info["is_success"][ended]
@@ -89,3 +115,14 @@ def test_a_hesitant_driver_who_misses_the_stop_drives_on():
     assert not creeping.any(), np.flatnonzero(creeping)
     assert success.mean() >= 0.8, success.mean()
     assert missed_stop.sum() >= 10  # stopping in time is not a given
+
+
+@pytest.mark.parametrize("script", ["collect_data", "intent_inference", "shared_autonomy"])
+def test_the_scripts_offer_the_drivers_by_name(script, capsys):
+    """`--driver` takes 'expert' or 'human'; any other name gets argparse's usual error."""
+    module = __import__(script)
+    scenario = "intersection" if script != "shared_autonomy" else "lanechange"
+    with pytest.raises(SystemExit) as stopped:
+        module.parse_args(["--scenario", scenario, "--driver", "noisy"])
+    assert stopped.value.code == 2
+    assert "argument --driver: invalid choice: 'noisy' (choose from" in capsys.readouterr().err

@@ -164,7 +164,7 @@ def test_a_missing_policy_names_the_command_that_trains_it(tmp_path):
 
 
 @pytest.mark.parametrize("scenario", ["intersection", "lanechange", "circularroad"])
-@pytest.mark.parametrize("driver", ["human", "noisy"])
+@pytest.mark.parametrize("driver", ["human"])
 def test_the_simulated_human_is_accepted_in_every_scenario(scenario, driver):
     args = intent_inference.parse_args(["--scenario", scenario, "--driver", driver])
     assert args.driver == driver and args.rule == "posterior"

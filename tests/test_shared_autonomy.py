@@ -6,7 +6,7 @@ import re
 import numpy as np
 import pytest
 
-from carlo.drivers import CommonRandomNumbers, NoisyHumanDriver, make_driver
+from carlo.drivers import CommonRandomNumbers, SteeringHumanTraits, SteeringKeyboardHuman, make_driver
 from carlo.experts import lanechange_expert
 from hri.assistance import POSTERIOR_WINDOW, Assistant
 from conftest import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
@@ -58,12 +58,13 @@ def test_the_robot_averages_the_last_100_posteriors():
 
 
 # ---- the simulated drivers ---------------------------------------------------------------
-def test_noisy_driver_presses_keys_late_and_holds_them_through_lapses():
+def test_steering_human_presses_keys_late_and_holds_them_through_lapses():
     # A car in the right lane heading straight, whose driver wants the left lane: the
     # expert steers left at once; the human presses left 0.3 s (3 steps) later.
     obs = np.array([[42.45, 8.0, np.pi / 2]])
     straight_in_left_lane = np.array([[37.55, 8.0, np.pi / 2]])
-    driver = NoisyHumanDriver("lanechange", [0], np.random.default_rng(0), lapse_interval=1e9)
+    driver = SteeringKeyboardHuman("lanechange", [0], np.random.default_rng(0),
+                                   SteeringHumanTraits(lapse_interval=1e9))
     steering = [driver.act(straight_in_left_lane)[0, 0] for _ in range(5)]
     assert steering == [0.0] * 5  # aligned within 3 degrees: no key
     steering = [driver.act(obs)[0, 0] for _ in range(5)]
@@ -71,8 +72,8 @@ def test_noisy_driver_presses_keys_late_and_holds_them_through_lapses():
 
     # Lapses: keys stay as they were. With a lapse every step on average, the key that
     # was down when the driver looked away stays down although the car is now aligned.
-    driver = NoisyHumanDriver("lanechange", [0] * 200, np.random.default_rng(1), reaction_delay=0,
-                              lapse_interval=0.5)
+    driver = SteeringKeyboardHuman("lanechange", [0] * 200, np.random.default_rng(1),
+                                   SteeringHumanTraits(reaction_delay=0, lapse_interval=0.5))
     driver.act(np.tile(obs, (200, 1)))
     held = driver.keys.copy()
     aligned = driver.act(np.tile(straight_in_left_lane, (200, 1)))[:, 0]
@@ -99,8 +100,8 @@ def test_the_steering_human_only_drives_where_humans_only_steer():
     """The human who only steers (the scripted driver gives the throttle) has no
     intersection; there the keyboard human steers and throttles."""
     with pytest.raises(ValueError, match="lanechange and circularroad"):
-        NoisyHumanDriver("intersection", [0], np.random.default_rng(0))
-    actions = make_driver("noisy", "intersection", [0, 2], np.random.default_rng(0)).act(
+        SteeringKeyboardHuman("intersection", [0], np.random.default_rng(0))
+    actions = make_driver("human", "intersection", [0, 2], np.random.default_rng(0)).act(
         np.array([[42.45, 10.0, 3.0, np.pi / 2, 50.0]] * 2))
     assert actions.shape == (2, 2)
 
@@ -113,12 +114,12 @@ def lanechange_human_models(tmp_path_factory):
     if shipped("lanechange", human):
         return human
     policy_dir = str(tmp_path_factory.mktemp("human_policies"))
-    make_standin_policies(policy_dir, "lanechange", driver="noisy")
+    make_standin_policies(policy_dir, "lanechange", driver="human")
     return policy_dir
 
 
 def test_intersection_is_a_clear_error():
-    result = run_script("shared_autonomy.py", "--scenario", "intersection", "--driver", "noisy", timeout=60)
+    result = run_script("shared_autonomy.py", "--scenario", "intersection", "--driver", "human", timeout=60)
     assert result.returncode == 2
     assert "shared autonomy is defined for lanechange and circularroad" in result.stderr
     assert "Traceback" not in result.stderr
@@ -128,7 +129,7 @@ def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange
     headless = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""}
 
     def run(out_dir, *extra):
-        return run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "noisy",
+        return run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
                           "--episodes", "4", "--seed", "2", "--policy-dir", lanechange_human_models,
                           "--out-dir", str(out_dir), *extra, env=headless)
 
@@ -139,7 +140,7 @@ def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange
     saved, lost = map(int, re.search(r"saved: (\d+); episodes it lost: (\d+)", first.stdout).groups())
     assert 0 <= alone <= 1 and 0 <= assisted <= 1
     assert assisted - alone == pytest.approx((saved - lost) / 4)
-    png = tmp_path / "shared_autonomy_lanechange_noisy.png"
+    png = tmp_path / "shared_autonomy_lanechange_human.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     again = run(tmp_path / "again", "--plot")
@@ -147,13 +148,13 @@ def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange
 
     shown = run(tmp_path, "--episodes", "1", "--visualize")
     assert shown.returncode == 0, shown.stderr
-    gif = tmp_path / "shared_autonomy_lanechange_noisy.gif"
+    gif = tmp_path / "shared_autonomy_lanechange_human.gif"
     assert f"Animation written to {gif}" in shown.stdout
     assert gif.read_bytes()[:6] == b"GIF89a"
 
 
 def test_record_writes_demonstrations_that_train_ildist_reads(tmp_path):
-    result = run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "noisy",
+    result = run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
                         "--episodes", "3", "--record", str(tmp_path), timeout=120)
     assert result.returncode == 0, result.stderr
     assert "train_ildist.py --scenario lanechange --goal right" in result.stdout
