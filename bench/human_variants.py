@@ -1,120 +1,90 @@
 """The default recipe on other people: demonstrations by keyboard humans unlike ours.
 
-    python bench/human_variants.py                       # every variant, training seed 0 (about 4 min each)
-    python bench/human_variants.py --variants hesitant wanderer --seeds 0 1 2
-    python bench/human_variants.py --variants brake-tapper --kinds IL --episodes 300
-    python bench/human_variants.py --no-train            # collect, compare, read with the shipped networks
+    python -m bench.human_variants                       # every variant, training seed 0 (about 4 min each)
+    python -m bench.human_variants --variants hesitant wanderer --seeds 0 1 2
+    python -m bench.human_variants --variants brake-tapper --kinds IL --episodes 300
+    python -m bench.human_variants --no-train            # collect, compare, read with the shipped networks
 
 The course's own human drives are kept aside, and our recipe is checked on them. Where our
-simulated person is not that person (bench/human_statistics.py lists the rows still off),
-the recipe must not depend on the difference. Each variant here is a different person: a
-few of `carlo.drivers`' traits drawn from other ranges, each a way in which people are
-known to differ, chosen in the direction in which the course's drives differ from ours or
-towards the known failure modes of cloning (stopping, drifting). For each variant it
-collects 400 successful drives per goal with `collect_data.py`'s rule (seed `--data-seed`),
-prints the keyboard human's success rate and how many of bench/human_statistics.py's rows
-land, then runs bench/human_recipe.py on those files (the default train commands, their
-success over `--episodes` seeded episodes, and with `--intent` intent inference on the
-variant's recorded drives; the simulated human that `--intent` also reads live is ours,
-unchanged, so that line says how networks trained on another person read ours).
+simulated person is not that person (`python -m bench.human_statistics` lists the rows
+still off), the recipe must not depend on the difference. Each variant here is a different
+person (`hri.human_variants.VARIANTS`: the keyboard human's traits with a few drawn from
+other ranges). For each variant it collects 400 successful drives per goal with
+`collect_data.py`'s rule (seed `--data-seed`), prints the keyboard human's success rate
+and how many of the statistics' rows land, then runs bench.human_recipe on those files
+(the default train commands, their success over `--episodes` seeded episodes, and with
+`--intent` intent inference on the variant's recorded drives; the simulated human that
+`--intent` also reads live is ours, unchanged, so that line says how networks trained on
+another person read ours).
 
 Before training it also reads the variant's recorded drives with the shipped Gaussian
 policies (`--policy-dir`, default policies/), both rules, as `intent_inference.py
 --demonstrations` does: that is how the course's drives are checked (networks trained on
-our person reading another person's drives; the issue's bar is 0.90).
+our person reading another person's drives; the bar is 0.90).
+
+One row per variant goes to the CSV (default reports/human_variants.csv): the person and
+its changed traits, the keyboard human's success per goal, the rows within the course's
+spread, the shipped networks' accuracy by each rule and the drives read right per goal,
+the command that reproduces the row, and, when it trains, bench.human_recipe's columns.
 """
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import subprocess
 import sys
 import tempfile
 
-BENCH = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(BENCH)
-sys.path[:0] = [ROOT, BENCH]
+import pandas as pd
 
-import carlo.drivers as drivers  # noqa: E402
-import human_statistics  # noqa: E402
-from hri import intent  # noqa: E402
-from carlo.collection import collect  # noqa: E402
-from carlo.files import save_array  # noqa: E402
-from hri.goal_policies import GoalPolicies  # noqa: E402
+from carlo.files import write_atomically
+from hri import intent
+from hri.goal_policies import GoalPolicies
+from hri.human_statistics import drive_statistics, load_drives
+from hri.human_variants import GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
 
-SCENARIO, GOALS, DRIVES = "intersection", ("left", "straight", "right"), 400
-# name: (who this person is, the traits drawn from other ranges)
-VARIANTS = {
-    "wanderer": ("lets the car drift further in its lane before correcting (the course's "
-                 "straight drives steer less: 0.09 presses per drive, ours 0.25)",
-                 {"HUMAN_LANE_TOLERANCE": (1.2, 2.0)}),
-    "brake-tapper": ("brakes earlier, in shorter taps (the course's left drives: more brake "
-                     "presses; its right drives brake earlier)",
-                     {"HUMAN_BRAKE_TAP": (0.15, 0.5), "HUMAN_BRAKE_FROM": (-30.0, -12.0)}),
-    "hesitant": ("stops almost dead before the crossing in a quarter of the drives, three "
-                 "times as often (the failure mode: a clone that stops)",
-                 {"HUMAN_HESITATION": 0.25}),
-    "slow": ("reacts in 0.3-0.6 s, not 0.2-0.4 s, and glances away twice as often",
-             {"HUMAN_REACTION": (0.3, 0.6), "HUMAN_LAPSE_INTERVAL": 4.0}),
-    "late-turner": ("looks closer into a turn, 0.2-0.4 of its radius ahead, not 0.3-0.55, so "
-                    "left turns begin later (the course's onset: median 5.2 m before the "
-                    "crossing, ours 6.5; the late start is what intent inference misreads)",
-                    {"HUMAN_TURN_LOOK": (0.2, 0.4)}),
-}
-VARIANTS["slow-late-turner"] = ("the slow driver who also turns late: the two people intent "
-                                "inference misreads most, in one",
-                                {**VARIANTS["slow"][1], **VARIANTS["late-turner"][1]})
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CSV = "reports/human_variants.csv"
 
 
-@contextlib.contextmanager
-def person(traits: dict):
-    """`carlo.drivers` with these trait ranges for the keyboard human, restored after."""
-    unknown = [name for name in traits if not hasattr(drivers, name)]
-    if unknown:  # setting a name the human never reads would change nothing, silently
-        raise ValueError(f"carlo.drivers has no trait {', '.join(unknown)}")
-    saved = {name: getattr(drivers, name) for name in traits}
-    try:
-        for name, value in traits.items():
-            setattr(drivers, name, value)
-        yield
-    finally:
-        for name, value in saved.items():
-            setattr(drivers, name, value)
-
-
-def collect_variant(traits: dict, data_dir: str, seed: int) -> dict:
-    """400 successful drives per goal by the changed person into data_dir; the person's
-    success rate per goal."""
-    rates = {}
-    with person(traits):
-        for goal in GOALS:
-            data, info = collect(SCENARIO, goal, DRIVES, seed, verbose=False, driver="human")
-            save_array(os.path.join(data_dir, f"{SCENARIO}_{goal}.npy"), data)
-            rates[goal] = DRIVES / info["seeds_tried"]
-    return rates
-
-
-def statistics_summary(data_dir: str) -> str:
-    """bench/human_statistics.py's verdict on the files: how many rows land, which are off."""
-    rows = human_statistics.drive_statistics(human_statistics.load_drives(data_dir))
+def statistics_summary(rows) -> str:
+    """The statistics' verdict on a variant's drives: how many rows land, which are off."""
     off = [f"    off: {row.statistic}, {row.goal}: {row.ours_text()} (course {row.course})"
            for row in rows if not row.ok]
     return "\n".join([f"   {sum(row.ok for row in rows)} of {len(rows)} rows within the course's spread"] + off)
 
 
-def shipped_reading(data_dir: str, policies, name: str) -> str:
-    """Intent inference on the variant's recorded drives with `policies` (a GoalPolicies,
-    loaded from folder `name`), by each rule: accuracy, and per goal the drives read right."""
+def shipped_reading(data_dir: str, policies) -> dict:
+    """Intent inference on the variant's recorded drives with `policies` (a GoalPolicies),
+    by each rule: {rule: (accuracy, {goal: drives read right}, {goal: drives})}."""
     data, drive, true_goals, files = intent.read_demonstrations(SCENARIO, data_dir)
-    lines = []
+    found = {}
     for rule in intent.RULES:
         result = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals, files, rule)
-        right = ", ".join(f"{goal} {int(((true_goals == g) & (result.predictions == g)).sum())}"
-                          f" of {int((true_goals == g).sum())}" for g, goal in enumerate(GOALS))
-        lines.append(f"   the networks in {name} read its drives ({rule}): "
-                     f"Accuracy = {result.accuracy:.4f} ({right})")
-    return "\n".join(lines)
+        right = {goal: int(((true_goals == g) & (result.predictions == g)).sum()) for g, goal in enumerate(GOALS)}
+        drives = {goal: int((true_goals == g).sum()) for g, goal in enumerate(GOALS)}
+        found[rule] = (result.accuracy, right, drives)
+    return found
+
+
+def reading_lines(found: dict, name: str) -> str:
+    return "\n".join(
+        f"   the networks in {name} read its drives ({rule}): Accuracy = {accuracy:.4f} ("
+        + ", ".join(f"{goal} {right[goal]} of {drives[goal]}" for goal in GOALS) + ")"
+        for rule, (accuracy, right, drives) in found.items())
+
+
+def row_command(name: str, args) -> str:
+    """The command that reproduces the variant's row."""
+    command = ["python -m bench.human_variants --variants", name, "--data-seed", str(args.data_seed),
+               "--policy-dir", args.policy_dir]
+    if args.no_train:
+        command.append("--no-train")
+    else:
+        command += ["--seeds", *args.seeds, "--episodes", args.episodes]
+        command += ["--kinds", *args.kinds] if args.kinds else []
+        command += ["--intent"] if args.intent else []
+    return " ".join(command)
 
 
 def main(argv=None) -> int:
@@ -124,28 +94,47 @@ def main(argv=None) -> int:
     parser.add_argument("--seeds", nargs="+", default=["0"], help="training seeds (default 0)")
     parser.add_argument("--kinds", nargs="+", help="policy kinds (default: every kind)")
     parser.add_argument("--episodes", default="1000", help="evaluation episodes (default 1000)")
-    parser.add_argument("--intent", action="store_true", help="also read intent (bench/human_recipe.py --intent)")
+    parser.add_argument("--intent", action="store_true", help="also read intent (bench.human_recipe --intent)")
     parser.add_argument("--policy-dir", default="policies",
                         help="the Gaussian policies that read each variant's drives (default: the shipped ones)")
     parser.add_argument("--no-train", action="store_true",
-                        help="collect, compare and read only: skip bench/human_recipe.py")
+                        help="collect, compare and read only: skip bench.human_recipe")
+    parser.add_argument("--csv", default=CSV, help=f"the CSV the rows go to (default {CSV})")
     args = parser.parse_args(argv)
     shipped = GoalPolicies(SCENARIO, os.path.join(ROOT, args.policy_dir))
+    table = []
     for name in args.variants:
         who, traits = VARIANTS[name]
-        print(f"\n== {name}: {who}\n   traits: {traits}", flush=True)
+        changed = changed_traits(traits)
+        print(f"\n== {name}: {who}\n   traits: {changed}", flush=True)
         with tempfile.TemporaryDirectory() as data_dir:
             rates = collect_variant(traits, data_dir, args.data_seed)
             print("   keyboard human success: " + ", ".join(f"{g} {r:.3f}" for g, r in rates.items()))
-            print(statistics_summary(data_dir), flush=True)
-            print(shipped_reading(data_dir, shipped, args.policy_dir), flush=True)
-            if args.no_train:
-                continue
-            command = [sys.executable, os.path.join(ROOT, "bench", "human_recipe.py"), "--data-dir", data_dir,
-                       "--seeds", *args.seeds, "--episodes", args.episodes]
-            command += ["--kinds", *args.kinds] if args.kinds else []
-            command += ["--intent"] if args.intent else []
-            subprocess.run(command, check=True, cwd=ROOT)
+            rows = drive_statistics(load_drives(data_dir))
+            print(statistics_summary(rows), flush=True)
+            found = shipped_reading(data_dir, shipped)
+            print(reading_lines(found, args.policy_dir), flush=True)
+            row = {"person": name, "traits": repr(changed), "data_seed": args.data_seed,
+                   **{f"human {goal}": rates[goal] for goal in GOALS},
+                   "rows within": sum(r.ok for r in rows), "rows": len(rows), "policy_dir": args.policy_dir}
+            for rule, (accuracy, right, _) in found.items():
+                row[f"shipped {rule}"] = accuracy
+                row.update({f"shipped {rule} {goal} right": right[goal] for goal in GOALS})
+            row["command"] = row_command(name, args)
+            if not args.no_train:
+                recipe_csv = os.path.join(data_dir, "recipe.csv")
+                command = [sys.executable, "-m", "bench.human_recipe", "--data-dir", data_dir,
+                           "--seeds", *args.seeds, "--episodes", args.episodes, "--csv", recipe_csv]
+                command += ["--kinds", *args.kinds] if args.kinds else []
+                command += ["--intent"] if args.intent else []
+                subprocess.run(command, check=True, cwd=ROOT)
+                recipe = pd.read_csv(recipe_csv).iloc[0].to_dict()
+                row.update({key: value for key, value in recipe.items()
+                            if key.startswith(("success", "worst", "stopped", "drifted", "collision", "intent"))})
+            table.append(row)
+    frame = pd.DataFrame(table)
+    write_atomically(args.csv, lambda path: frame.to_csv(path, index=False), suffix=".csv")
+    print(f"\nwrote {args.csv}")
     return 0
 
 

@@ -1,5 +1,4 @@
 """Fixtures shared by the test files."""
-import importlib.util
 import os
 import shutil
 import subprocess
@@ -14,17 +13,6 @@ from utils import goals, obs_sizes
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHIPPED_POLICIES = os.path.join(ROOT, "policies")
-
-
-def bench_module(name: str):
-    """bench/<name>.py as the module `name`, imported once (benches are scripts, not a
-    package). It is registered in sys.modules, where dataclasses look their module up."""
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, os.path.join(ROOT, "bench", f"{name}.py"))
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
 
 
 def _window_tools_missing() -> str | None:

@@ -1,5 +1,5 @@
-"""bench/human_statistics.py: its statistics on hand-built drives, its verdicts, and its
-command line (the error for a missing file, the CSV)."""
+"""hri.human_statistics on hand-built drives, its verdicts, and the command line of
+bench.human_statistics (the error for a missing file, the CSV)."""
 import math
 import os
 import subprocess
@@ -9,10 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT, bench_module
-
-SCRIPT = os.path.join(ROOT, "bench", "human_statistics.py")
-hs = bench_module("human_statistics")
+from conftest import ROOT
+from hri import human_statistics as hs
 
 LANE = 42.45
 
@@ -145,8 +143,8 @@ def test_every_figure_is_measured(measured):
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, SCRIPT, *args], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120)
+    return subprocess.run([sys.executable, "-m", "bench.human_statistics", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=120)
 
 
 def test_missing_file(tmp_path):

@@ -1,46 +1,48 @@
-"""bench/human_variants.py: each variant changes traits the keyboard human really has, the
-change shows in its drives, and the simulator's own values come back afterwards."""
+"""hri.human_variants: each variant is a person whose traits differ from ours in real
+traits, the change shows in its drives, and our person stays as it is."""
+import dataclasses
+
 import pytest
 
-import carlo.drivers as drivers
 from carlo.collection import collect
-from conftest import bench_module
+from carlo.drivers import IntersectionHumanTraits
+from hri.human_statistics import measure
+from hri.human_variants import OURS, VARIANTS, changed_traits
 from utils import split_drives
 
-variants = bench_module("human_variants")
-human_statistics = bench_module("human_statistics")
 
-
-@pytest.mark.parametrize("name", list(variants.VARIANTS))
-def test_every_variant_names_real_traits_and_restores_them(name):
-    _, traits = variants.VARIANTS[name]
-    before = {trait: getattr(drivers, trait) for trait in traits}
-    with variants.person(traits):
-        assert all(getattr(drivers, trait) == value for trait, value in traits.items())
-    assert {trait: getattr(drivers, trait) for trait in traits} == before
+@pytest.mark.parametrize("name", list(VARIANTS))
+def test_every_variant_is_a_person_with_changed_traits(name):
+    traits = VARIANTS[name].traits
+    assert isinstance(traits, IntersectionHumanTraits)
+    assert changed_traits(traits)  # it differs from ours somewhere
+    assert OURS == IntersectionHumanTraits()  # making it left our person as it is
 
 
 def test_an_unknown_trait_is_an_error():
-    with pytest.raises(ValueError, match="no trait HUMAN_PATIENCE"):
-        with variants.person({"HUMAN_PATIENCE": 1.0}):
-            pass
+    with pytest.raises(TypeError, match="patience"):
+        dataclasses.replace(OURS, patience=1.0)
 
 
-def measured(traits: dict, goal: str, statistic: str) -> float:
-    """bench/human_statistics.py's `statistic` on 400 drives to `goal` by the changed person."""
-    with variants.person(traits):
-        data, _ = collect("intersection", goal, 400, 0, verbose=False, driver="human")
-    return human_statistics.measure({goal: split_drives("intersection", data)})[statistic, goal]
+def test_the_slow_late_turner_is_both():
+    both = changed_traits(VARIANTS["slow-late-turner"].traits)
+    assert both == {**changed_traits(VARIANTS["slow"].traits), **changed_traits(VARIANTS["late-turner"].traits)}
+
+
+def measured(traits: IntersectionHumanTraits, goal: str, statistic: str) -> float:
+    """The statistic `statistic` on 400 drives to `goal` by the person with `traits`."""
+    data, _ = collect("intersection", goal, 400, 0, verbose=False, driver="human", traits=traits)
+    return measure({goal: split_drives("intersection", data)})[statistic, goal]
 
 
 def test_the_wanderer_lets_the_lane_be():
     """Its larger slack in the lane shows: fewer steering presses going straight."""
     presses = "steering presses per drive"
-    assert (measured(variants.VARIANTS["wanderer"][1], "straight", presses)
-            < 0.5 * measured({}, "straight", presses))
+    assert (measured(VARIANTS["wanderer"].traits, "straight", presses)
+            < 0.5 * measured(OURS, "straight", presses))
 
 
 def test_the_late_turner_begins_its_left_turns_later():
     """Looking closer into the turn shows: the first left press comes nearer the crossing."""
     onset = "turn onset y - iy, median"
-    assert measured(variants.VARIANTS["late-turner"][1], "left", onset) > measured({}, "left", onset) + 0.4
+    assert measured(VARIANTS["late-turner"].traits, "left", onset) > measured(OURS, "left", onset) + 0.4

@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from conftest import bench_module
+from hri.human_variants import VARIANTS, collect_variant
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
@@ -45,7 +45,6 @@ def test_the_keyboard_human_s_demonstrations_are_read():
 
 def test_another_person_s_demonstrations_are_read(tmp_path):
     """The course's drives are read by networks trained on our person: so must the drives of
-    the person bench/human_variants.py finds hardest to read, the slow late turner."""
-    variants = bench_module("human_variants")
-    variants.collect_variant(variants.VARIANTS["slow-late-turner"][1], str(tmp_path), seed=0)
+    the person bench.human_variants finds hardest to read, the slow late turner."""
+    collect_variant(VARIANTS["slow-late-turner"].traits, str(tmp_path), seed=0)
     assert accuracy("--scenario", "intersection", "--demonstrations", str(tmp_path)) >= DEMONSTRATIONS_TARGET
