@@ -2,7 +2,7 @@
 a bare `python -c "import tensorflow"`, and, in one process, what a policy call and a
 batched rollout cost.
 
-    python bench/bench_evaluation.py [--scenario intersection --goal left] [--repeats 3]
+    python -m bench.bench_evaluation [--scenario intersection --goal left] [--repeats 3]
 
 It times the shipped policy policies/<scenario>_<goal>_IL.keras. Without one it says so
 and times a stand-in: a small MLP whose first layer is set by hand to drive straight,
@@ -18,7 +18,6 @@ import time
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, REPO)
 
 import numpy as np  # noqa: E402
 

@@ -1,19 +1,16 @@
 """The figures of issue 3: expert success over 1000 seeded episodes per goal, and the
 size, episode lengths, speeds and regeneration time of the shipped demonstrations.
 
-    python bench/bench_experts.py [--episodes 1000] [--seeds 0 10000] [--data data]
+    python -m bench.bench_experts [--episodes 1000] [--seeds 0 10000] [--data data]
 """
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from carlo import collection  # noqa: E402
-from utils import goals  # noqa: E402
+from carlo import collection
+from utils import goals
 
 
 

@@ -1,7 +1,7 @@
 """How fast the simulator steps, against the course's pure-Python step (issue 2, item 5).
 
 Prints
-  (a) the course's intersection step (bench/course_carlo.py), in microseconds;
+  (a) the course's intersection step (carlo/course_reference.py), in microseconds;
   (b) our scalar step of each scenario, and how many times faster than the course's it is
       (target: 10x for the intersection);
   (c) our batched step of each scenario with N envs (default 1000), in env-steps per
@@ -13,22 +13,18 @@ scalar figures time `step` alone (resets happen between the timed calls); the ba
 figure includes its autoresets, as a rollout would. Actions are one seeded stream:
 steering N(0, 0.15) and throttle U(-1, 1.5), the same for the course and for us.
 
-    python bench/bench_sim.py [--seed 0] [--num-envs 1000] [--repeats 7]
+    python -m bench.bench_sim [--seed 0] [--num-envs 1000] [--repeats 7]
 """
 from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
-import carlo  # noqa: E402
-from course_carlo import CourseIntersection  # noqa: E402
+import carlo
+from carlo.course_reference import CourseIntersection
 
 SCALAR_TARGET, BATCHED_TARGET = 10.0, 1000.0
 
@@ -89,7 +85,7 @@ def main():
         lambda k: time_scalar_steps(course, course_actions[k], args.seed + 1000 * k, lambda r: r[2]),
         args.repeats)
     course_rate = 1.0 / course_step
-    print(f"(a) course intersection step (pure Python, bench/course_carlo.py): "
+    print(f"(a) course intersection step (pure Python, carlo/course_reference.py): "
           f"{course_step[0] * 1e6:.1f} us [{course_step[1] * 1e6:.1f} us], "
           f"{course_rate[0]:,.0f} env-steps/s [{course_rate[1]:,.0f}]")
 

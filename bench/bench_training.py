@@ -2,7 +2,7 @@
 (issue 4, item 6: at most 60 s for IL and 120 s for ILDIST and CoIL, TensorFlow's import
 included, on a 2-core CPU).
 
-    python bench/bench_training.py [--only IL] [--episodes 1000] [--policy-dir DIR]
+    python -m bench.bench_training [--only IL] [--episodes 1000] [--policy-dir DIR]
 
 For each policy the course ships it runs the plain command, e.g. `python train_il.py
 --scenario intersection --goal left` (default --epochs and --lr), as a subprocess from
@@ -21,7 +21,6 @@ import time
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, REPO)
 
 import pandas as pd  # noqa: E402
 

@@ -1,7 +1,7 @@
 """What the goals' Gaussian policies make of a driver who only holds Up (the live check of
 tests/test_intent_live.py, without a window).
 
-    python bench/hold_up.py [--policy-dir policies] [--episodes 3] [--seed 0]
+    python -m bench.hold_up [--policy-dir policies] [--episodes 3] [--seed 0]
 
 Each episode (seeds seed, seed + 1, ...) drives the intersection with the action [0, 1.5]
 held from the first step, as a person holding the Up key does, which goes straight
@@ -18,7 +18,6 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import carlo  # noqa: E402

@@ -10,7 +10,7 @@ and prints the largest weight difference of (2) and (3) from (1).
 Expected: SGD keeps no state, so (2) and (3) equal (1) bit for bit. Adam keeps moment
 estimates and a step counter, so (2) differs while (3) equals (1).
 
-    python bench/restart_equivalence.py [--epochs 20] [--seed 0]
+    python -m bench.restart_equivalence [--epochs 20] [--seed 0]
 """
 from __future__ import annotations
 

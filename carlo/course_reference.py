@@ -1,8 +1,9 @@
 """The course's CARLO intersection step, re-created in pure Python as the original did it.
 
-This file is independent of `carlo/`: it is the yardstick that `bench/bench_sim.py` times
-("the course's step") and a second, separately written implementation of the dynamics
-that the tests compare ours with. It follows the original code's way of working, not only
+It imports nothing of the rest of `carlo/`: it is the yardstick that `python -m
+bench.bench_sim` times ("the course's step") and a second, separately written
+implementation of the dynamics that the tests compare ours with (tests/reference_carlo.py).
+`import carlo` does not load it. It follows the original code's way of working, not only
 its formulas:
 
 - `Point` objects with Python arithmetic; `Entity.tick` with `np.arctan`, `np.clip` and

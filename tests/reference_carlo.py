@@ -1,19 +1,16 @@
-"""Independent references for the simulator tests: nothing here imports `carlo`.
+"""Independent references for the simulator tests, written without carlo's code.
 
 - `reference_tick`: the spec's bicycle model (section 1), written plainly with `math`
   on floats, one line per equation.
 - `CourseIntersection`: the course's intersection env re-created in pure Python
-  (`bench/course_carlo.py`), with Point objects, edge-crossing collisions and float32
-  corners as the original did it.
+  (`carlo.course_reference`, which imports nothing else of carlo), with Point objects,
+  edge-crossing collisions and float32 corners as the original did it.
 """
 from __future__ import annotations
 
 import math
-import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench"))
-from course_carlo import CourseIntersection  # noqa: E402  (the course's step)
+from carlo.course_reference import CourseIntersection  # the course's step
 
 __all__ = ["reference_tick", "CourseIntersection", "CAR_LR", "CAR_FRICTION", "PEDESTRIAN_LR",
            "PEDESTRIAN_FRICTION"]

@@ -1,4 +1,4 @@
-"""bench/hold_up.py: the live check's driver (Up held, no steering) without a window. With
+"""bench.hold_up: the live check's driver (Up held, no steering) without a window. With
 the shipped Gaussian policies at least two of the live test's three drives must read as
 straight by the course's rule, the issue's bar for the live test (docs/answers.md,
 Problem 2: the 600-epoch networks failed it). A driver holding Up reaches 12-13 m/s before
@@ -15,7 +15,7 @@ from conftest import ROOT
 
 
 def test_holding_up_reads_as_straight_with_the_shipped_policies():
-    result = subprocess.run([sys.executable, "bench/hold_up.py", "--episodes", "3"], cwd=ROOT,
+    result = subprocess.run([sys.executable, "-m", "bench.hold_up", "--episodes", "3"], cwd=ROOT,
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     verdicts = re.findall(r"^episode seed \d+: posterior sums .* -> (\w+);", result.stdout, re.M)

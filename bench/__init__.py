@@ -1,0 +1,1 @@
+"""The benches: each runs from the repository root as `python -m bench.<name>`."""
