@@ -1,18 +1,27 @@
 """How the default training recipe does on a folder of intersection demonstrations.
 
-    python bench/human_recipe.py                         # data/, seeds 0 1 2, IL ILDIST CoIL
-    python bench/human_recipe.py --data-dir data/expert --seeds 0 --kinds IL
-    python bench/human_recipe.py --episodes 300 --extra "--labels recorded"
-    python bench/human_recipe.py --kinds ILDIST --goals straight --extra "--without shift"
-    python bench/human_recipe.py --kinds ILDIST --intent --extra "--min-std 0.02"
+    python -m bench.human_recipe                         # data/, seeds 0 1 2, IL ILDIST CoIL
+    python -m bench.human_recipe --data-dir data/expert --seeds 0 --kinds IL
+    python -m bench.human_recipe --episodes 300 --extra "--labels recorded"
+    python -m bench.human_recipe --kinds ILDIST --goals straight --without shift
+    python -m bench.human_recipe --kinds ILDIST --intent --extra "--min-std 0.02"
+    python -m bench.human_recipe --ablation --seeds 0 --kinds IL ILDIST   # reports/human_recipe.csv
 
 For each training seed it runs the real default train commands (`train_il.py`,
-`train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--extra`) into a
-temporary folder, then rolls each policy out over `--episodes` seeded episodes (seeds
-0 ..) and prints its success rate with how the others ended: a collision, a time-out
-standing still (the car moved less than 1 m in its last 2 s: "stopped"), or another
-time-out (it drove past its target: "drifted"). The last lines give, per policy and goal,
-the median and the range over the seeds. Training seconds are the scripts' own.
+`train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--without` and
+`--extra`) into a temporary folder, then rolls each policy out over `--episodes` seeded
+episodes (seeds 0 ..) and prints its success rate with how the others ended: a collision,
+a time-out standing still (the car moved less than 1 m in its last 2 s: "stopped"), or
+another time-out (it drove past its target: "drifted"). The last lines give, per policy
+and goal, the median and the range over the seeds. Training seconds are the scripts' own.
+
+`--without PART ...` leaves parts of the recipe out (the train scripts' `--without`, PARTS
+of `hri.demonstrations`). `--ablation` runs the full recipe and then the recipe without
+each part in turn, and writes one row per variant to `--csv` (default
+reports/human_recipe.csv): the variant, the command that reproduces its row, the data,
+seeds and episodes, and per policy and goal the success rate (median over the seeds,
+`success`, and the worst seed, `worst`) and the shares that stopped, drifted and collided
+(medians). `--csv PATH` writes that row for any run.
 
 `--intent` (with ILDIST on all three goals) also reads intent with each seed's three
 Gaussian policies, as intent_inference.py does: the simulated keyboard human over
@@ -26,24 +35,26 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shlex
 import subprocess
 import sys
 import tempfile
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import carlo  # noqa: E402
-from hri import evaluation  # noqa: E402
-from hri import intent  # noqa: E402
-from hri import training  # noqa: E402
 from carlo.drivers import make_driver  # noqa: E402
+from carlo.files import write_atomically  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
+from hri import evaluation, intent, training  # noqa: E402
+from hri.demonstrations import PARTS  # noqa: E402
 from hri.goal_policies import GoalPolicies, plan_episodes  # noqa: E402
 from utils import goals  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CSV = "reports/human_recipe.csv"
 
 SCENARIO = "intersection"
 STANDING_STEPS, STANDING_DISTANCE = 20, 1.0  # a time-out this still at its end "stopped"
@@ -117,32 +128,21 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
     return found
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data-dir", default="data", help="the demonstrations (default data)")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
-    parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
-                        default=list(training.POLICY_KINDS))
-    parser.add_argument("--goals", nargs="+", choices=goals[SCENARIO], default=list(goals[SCENARIO]),
-                        help="the goals to train and score (CoIL always trains on all)")
-    parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
-    parser.add_argument("--extra", default="", help="more flags for every train command")
-    parser.add_argument("--intent", action="store_true",
-                        help="also read intent with each seed's ILDIST policies (needs ILDIST and all goals)")
-    args = parser.parse_args(argv)
-    if args.intent and ("ILDIST" not in args.kinds or len(args.goals) < len(goals[SCENARIO])):
-        parser.error("argument --intent: needs --kinds ILDIST and every goal")
+def run_recipe(args, without: tuple) -> tuple[dict, dict]:
+    """Train and score every seed's policies with `without` left out; (rates, intents):
+    {(kind, goal): [the outcome of each seed]} and {name: [each seed's value]}."""
     data_dir = os.path.abspath(args.data_dir)
+    extra = args.extra.split() + (["--without", *without] if without else [])
     rates, intents = {}, {}
     for seed in args.seeds:
         with tempfile.TemporaryDirectory() as policy_dir:
             for kind in args.kinds:
                 seconds = []
                 for goal in (["all"] if kind == "CoIL" else args.goals):
-                    seconds.append(train(kind, goal, data_dir, policy_dir, seed, args.extra.split()))
+                    seconds.append(train(kind, goal, data_dir, policy_dir, seed, extra))
                 for goal in args.goals:
                     outcome = score(kind, goal, policy_dir, args.episodes)
-                    rates.setdefault((kind, goal), []).append(outcome["success"])
+                    rates.setdefault((kind, goal), []).append(outcome)
                     print(f"seed {seed} {kind:6s} {goal:8s} success {outcome['success']:.3f}  "
                           f"collision {outcome['collision']:.3f}  stopped {outcome['stopped']:.3f}  "
                           f"drifted {outcome['drifted']:.3f}", flush=True)
@@ -155,12 +155,85 @@ def main(argv=None) -> int:
                 print(f"seed {seed} intent: " + ", ".join(f"{name} {value:.3f}" if name != "hold Up straight"
                                                           else f"{name} {value} of {HOLD_UP_EPISODES}"
                                                           for name, value in found.items()), flush=True)
+    return rates, intents
+
+
+def print_summary(args, rates: dict, intents: dict):
     print(f"\n{args.data_dir}, {args.episodes} episodes, training seeds {args.seeds}:")
-    for (kind, goal), values in rates.items():
+    for (kind, goal), outcomes in rates.items():
+        values = [outcome["success"] for outcome in outcomes]
         print(f"{kind:6s} {goal:8s} median {np.median(values):.3f} (range {min(values):.3f} .. "
               f"{max(values):.3f})")
     for name, values in intents.items():
         print(f"intent {name:18s} median {np.median(values):.3f} (range {min(values):.3f} .. {max(values):.3f})")
+
+
+def row_command(args, without: tuple) -> str:
+    """The command that reproduces one variant's row."""
+    command = ["python", "-m", "bench.human_recipe", "--data-dir", args.data_dir,
+               "--seeds", *map(str, args.seeds), "--kinds", *args.kinds, "--goals", *args.goals,
+               "--episodes", str(args.episodes)]
+    command += ["--without", *without] if without else []
+    command += ["--extra", args.extra] if args.extra else []
+    command += ["--intent"] if args.intent else []
+    return shlex.join(command)
+
+
+def findings_row(args, without: tuple, rates: dict, intents: dict) -> dict:
+    row = {"variant": "without " + " ".join(without) if without else "full recipe",
+           "without": " ".join(without), "command": row_command(args, without),
+           "data_dir": args.data_dir, "seeds": " ".join(map(str, args.seeds)), "episodes": args.episodes}
+    for (kind, goal), outcomes in rates.items():
+        success = [outcome["success"] for outcome in outcomes]
+        row[f"success {kind} {goal}"] = float(np.median(success))
+        row[f"worst {kind} {goal}"] = float(min(success))
+        for ending in ("stopped", "drifted", "collision"):
+            row[f"{ending} {kind} {goal}"] = float(np.median([outcome[ending] for outcome in outcomes]))
+    for name, values in intents.items():
+        row[f"intent {name}"] = float(np.median(values))
+    return row
+
+
+def write_rows(path: str, rows: list[dict]):
+    import pandas as pd
+    frame = pd.DataFrame(rows)
+    write_atomically(path, lambda temporary: frame.to_csv(temporary, index=False), suffix=".csv")
+    print(f"wrote {path}", flush=True)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data-dir", default="data", help="the demonstrations (default data)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
+    parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
+                        default=list(training.POLICY_KINDS))
+    parser.add_argument("--goals", nargs="+", choices=goals[SCENARIO], default=list(goals[SCENARIO]),
+                        help="the goals to train and score (CoIL always trains on all)")
+    parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")
+    parser.add_argument("--without", nargs="+", default=[], choices=PARTS, metavar="PART",
+                        help=f"parts of the recipe to leave out ({', '.join(PARTS)})")
+    parser.add_argument("--ablation", action="store_true",
+                        help="the full recipe, then without each part in turn; rows to --csv")
+    parser.add_argument("--csv", help=f"write the findings rows to this CSV (with --ablation default {CSV})")
+    parser.add_argument("--extra", default="", help="more flags for every train command")
+    parser.add_argument("--intent", action="store_true",
+                        help="also read intent with each seed's ILDIST policies (needs ILDIST and all goals)")
+    args = parser.parse_args(argv)
+    if args.intent and ("ILDIST" not in args.kinds or len(args.goals) < len(goals[SCENARIO])):
+        parser.error("argument --intent: needs --kinds ILDIST and every goal")
+    if args.ablation and args.without:
+        parser.error("argument --without: --ablation leaves out each part in turn")
+    variants = [()] + [(part,) for part in PARTS] if args.ablation else [tuple(args.without)]
+    csv = args.csv or (CSV if args.ablation else None)
+    rows = []
+    for without in variants:
+        if args.ablation:
+            print(f"\n== {'without ' + without[0] if without else 'full recipe'}", flush=True)
+        rates, intents = run_recipe(args, without)
+        print_summary(args, rates, intents)
+        rows.append(findings_row(args, without, rates, intents))
+        if csv:
+            write_rows(csv, rows)
     return 0
 
 
