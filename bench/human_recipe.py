@@ -18,10 +18,12 @@ and goal, the median and the range over the seeds. Training seconds are the scri
 `--without PART ...` leaves parts of the recipe out (the train scripts' `--without`, PARTS
 of `hri.demonstrations`). `--ablation` runs the full recipe and then the recipe without
 each part in turn, and writes one row per variant to `--csv` (default
-reports/human_recipe.csv): the variant, the command that reproduces its row, the data,
-seeds and episodes, and per policy and goal the success rate (median over the seeds,
-`success`, and the worst seed, `worst`) and the shares that stopped, drifted and collided
-(medians). `--csv PATH` writes that row for any run.
+reports/human_recipe.csv): the variant, the part left out, the command that reproduces
+its row, the data, seeds and episodes, and per policy and goal the success rate (median
+over the seeds, `success_<kind>_<goal>`, and the worst seed, `worst_...`) and the shares
+that stopped, drifted and collided (medians, `stopped_...`, `drifted_...`,
+`collision_...`); with `--intent` also `intent_...`. `--csv PATH` writes that row for any
+run.
 
 `--intent` (with ILDIST on all three goals) also reads intent with each seed's three
 Gaussian policies, as intent_inference.py does: the simulated keyboard human over
@@ -185,12 +187,12 @@ def findings_row(args, without: tuple, rates: dict, intents: dict) -> dict:
            "data_dir": args.data_dir, "seeds": " ".join(map(str, args.seeds)), "episodes": args.episodes}
     for (kind, goal), outcomes in rates.items():
         success = [outcome["success"] for outcome in outcomes]
-        row[f"success {kind} {goal}"] = float(np.median(success))
-        row[f"worst {kind} {goal}"] = float(min(success))
+        row[f"success_{kind}_{goal}"] = float(np.median(success))
+        row[f"worst_{kind}_{goal}"] = float(min(success))
         for ending in ("stopped", "drifted", "collision"):
-            row[f"{ending} {kind} {goal}"] = float(np.median([outcome[ending] for outcome in outcomes]))
+            row[f"{ending}_{kind}_{goal}"] = float(np.median([outcome[ending] for outcome in outcomes]))
     for name, values in intents.items():
-        row[f"intent {name}"] = float(np.median(values))
+        row["intent_" + name.replace(" ", "_")] = float(np.median(values))
     return row
 
 

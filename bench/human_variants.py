@@ -23,9 +23,12 @@ policies (`--policy-dir`, default policies/), both rules, as `intent_inference.p
 our person reading another person's drives; the bar is 0.90).
 
 One row per variant goes to the CSV (default reports/human_variants.csv): the person and
-its changed traits, the keyboard human's success per goal, the rows within the course's
-spread, the shipped networks' accuracy by each rule and the drives read right per goal,
-the command that reproduces the row, and, when it trains, bench.human_recipe's columns.
+its changed traits (`person`, `traits`), the collection (`data_seed`, `drives_per_goal`),
+the keyboard human's success per goal (`human_success_<goal>`), the statistics' rows
+within the course's spread (`rows_within` of `rows`), the shipped networks' accuracy by
+each rule and the drives read right per goal (`shipped_<rule>_accuracy`,
+`shipped_<rule>_<goal>_read_right`, networks from `policy_dir`), the command that
+reproduces the row, and, when it trains, bench.human_recipe's columns.
 """
 from __future__ import annotations
 
@@ -41,7 +44,7 @@ from carlo.files import write_atomically
 from hri import intent
 from hri.goal_policies import GoalPolicies
 from hri.human_statistics import drive_statistics, load_drives
-from hri.human_variants import GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
+from hri.human_variants import DRIVES, GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CSV = "reports/human_variants.csv"
@@ -115,11 +118,11 @@ def main(argv=None) -> int:
             found = shipped_reading(data_dir, shipped)
             print(reading_lines(found, args.policy_dir), flush=True)
             row = {"person": name, "traits": repr(changed), "data_seed": args.data_seed,
-                   **{f"human {goal}": rates[goal] for goal in GOALS},
-                   "rows within": sum(r.ok for r in rows), "rows": len(rows), "policy_dir": args.policy_dir}
+                   "drives_per_goal": DRIVES, **{f"human_success_{goal}": rates[goal] for goal in GOALS},
+                   "rows_within": sum(r.ok for r in rows), "rows": len(rows), "policy_dir": args.policy_dir}
             for rule, (accuracy, right, _) in found.items():
-                row[f"shipped {rule}"] = accuracy
-                row.update({f"shipped {rule} {goal} right": right[goal] for goal in GOALS})
+                row[f"shipped_{rule}_accuracy"] = accuracy
+                row.update({f"shipped_{rule}_{goal}_read_right": right[goal] for goal in GOALS})
             row["command"] = row_command(name, args)
             if not args.no_train:
                 recipe_csv = os.path.join(data_dir, "recipe.csv")
@@ -130,7 +133,7 @@ def main(argv=None) -> int:
                 subprocess.run(command, check=True, cwd=ROOT)
                 recipe = pd.read_csv(recipe_csv).iloc[0].to_dict()
                 row.update({key: value for key, value in recipe.items()
-                            if key.startswith(("success", "worst", "stopped", "drifted", "collision", "intent"))})
+                            if key.startswith(("success_", "worst_", "stopped_", "drifted_", "collision_", "intent_"))})
             table.append(row)
     frame = pd.DataFrame(table)
     write_atomically(args.csv, lambda path: frame.to_csv(path, index=False), suffix=".csv")

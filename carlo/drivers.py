@@ -221,11 +221,11 @@ class IntersectionHumanTraits:
     # the exit lane's centre, so people end their right turns high and drift down afterwards.
     exit_offset: PerGoal = PerGoal(left=(-0.9, 0.7), right=(0.6, 1.6))  # m above the exit lane's centre
     # Some swing out first instead, from further back (the course's early right presses):
-    right_swing: float = 0.2  # the share of right drives that do ...
+    right_swing_chance: float = 0.2  # the share of right drives that do ...
     right_swing_shift: tuple[float, float] = (0.7, 1.3)  # m: ... by this much ...
     swing_from: tuple[float, float] = (6.0, 15.0)  # m: ... from this far before the arc
     # Some, going left, move towards the road's centre line long before the turn:
-    early_left: float = 0.15  # the share of left drives that do ...
+    early_left_chance: float = 0.15  # the share of left drives that do ...
     early_left_shift: tuple[float, float] = (1.0, 2.0)  # m: ... by this much ...
     early_left_from: tuple[float, float] = (20.0, 45.0)  # m: ... from this far before the arc
     # Either move is on purpose: people steer to the new line, allowing less slack about it
@@ -233,10 +233,10 @@ class IntersectionHumanTraits:
     move_over_tolerance: float = 0.3  # m
     # A key goes down or up part-way through a step in this share of presses and releases of
     # the steering keys (the step records the part held); the throttle's always show it.
-    partial_steering: float = 0.4
+    partial_steering_chance: float = 0.4
     steer_from_speed: float = 1.0  # m/s: below it no steering press starts
     lane_tolerance: tuple[float, float] = (0.6, 1.4)  # m off the lane's centre that a person lets be
-    wrong_key: float = 0.01  # chance that a steering press starts on the wrong arrow ...
+    wrong_key_chance: float = 0.01  # chance that a steering press starts on the wrong arrow ...
     wrong_key_steps: tuple[int, int] = (1, 2)  # ... noticed and corrected this many steps later
     # Speeds a person aims for, m/s: on the road, at the crossing (and through a turn), and
     # on the way out. Someone who means to turn drives slower from the start; going
@@ -250,7 +250,7 @@ class IntersectionHumanTraits:
     # People brake in taps, then look again; a tap lasts about this share of the time
     # braking would take to shed the whole excess speed (at the key's -1.5 m/s^2).
     brake_tap: tuple[float, float] = (0.3, 0.9)
-    hesitation: float = 0.08  # chance per drive of slowing almost to a stop before the crossing
+    hesitation_chance: float = 0.08  # chance per drive of slowing almost to a stop before the crossing
     hesitation_wait: tuple[float, float] = (0.5, 2.0)  # s waited there, once stopped: ...
     stopped_speed: float = 0.3  # m/s ... slower than this
     lapse_interval: float = 8.0  # s: on average one glance away ...
@@ -339,8 +339,8 @@ class IntersectionKeyboardHuman:
         self.turn_look = _uniform(rng, t.turn_look, n)
         self.lane_tolerance = _uniform(rng, t.lane_tolerance, n)
         self.lane_x = RIGHT_LANE_X + t.lane_aim * rng.standard_normal(n)
-        early_left = (self.turn > 0) & (rng.random(n) < t.early_left)
-        right_swing = (self.turn < 0) & (rng.random(n) < t.right_swing)
+        early_left = (self.turn > 0) & (rng.random(n) < t.early_left_chance)
+        right_swing = (self.turn < 0) & (rng.random(n) < t.right_swing_chance)
         self.swing = np.where(right_swing, _uniform(rng, t.right_swing_shift, n),
                               early_left * _uniform(rng, t.early_left_shift, n))
         self.swing_from = np.where(early_left, _uniform(rng, t.early_left_from, n),
@@ -358,7 +358,7 @@ class IntersectionKeyboardHuman:
         self.speed_slack = _uniform(rng, t.speed_slack, n)
         self.brake_slack = _uniform(rng, t.brake_slack, n)
         self.brake_from = _uniform(rng, t.brake_from, n)
-        self.hesitates = rng.random(n) < t.hesitation
+        self.hesitates = rng.random(n) < t.hesitation_chance
         self.hesitation_wait = np.round(_uniform(rng, t.hesitation_wait, n) / DT).astype(np.int64)
         # What changes from step to step.
         self.step_count = 0
@@ -445,11 +445,11 @@ class IntersectionKeyboardHuman:
         # Draws for every row each step, in a fixed order: a seeded run repeats exactly.
         lapse_start = rng.random(n) < DT / t.lapse_interval
         lapse_steps = np.round(_uniform(rng, t.lapse_duration, n) / DT).astype(np.int64)
-        wrong_key = rng.random(n) < t.wrong_key
+        wrong_key = rng.random(n) < t.wrong_key_chance
         wrong_steps = rng.integers(t.wrong_key_steps[0], t.wrong_key_steps[1] + 1, size=n)
         brake_share = _uniform(rng, t.brake_tap, n)
         press_part = rng.random((n, 2))
-        press_part[:, 0] = np.where(rng.random(n) < t.partial_steering, press_part[:, 0], 1.0)
+        press_part[:, 0] = np.where(rng.random(n) < t.partial_steering_chance, press_part[:, 0], 1.0)
         steering_shock = UNIFORM_HALF_WIDTH * (2 * rng.random((n, 2)) - 1)
         throttle_shock = rng.standard_normal(n)
 

@@ -1,6 +1,7 @@
 """The statistics of the course's human intersection demonstrations, measured on other
-drives, and whether each lands within the course's spread (bench/human_statistics.py
-prints them; the tests of the keyboard human and of its variants read them).
+drives, and whether each lands within the course's spread (`python -m
+bench.human_statistics` prints them; the tests of the keyboard human and of its variants
+read them).
 
 The course's figures, as /work/shared/course-human-data.md prints them, are one table,
 FIGURES. `measure(drives_by_goal)` gives every statistic of it, `drive_statistics` the

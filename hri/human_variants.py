@@ -1,8 +1,8 @@
 """Other people than the project's keyboard human: a few of its traits drawn from other
 ranges, each a way in which people are known to differ, chosen in the direction in which
 the course's drives differ from ours or towards the known failure modes of cloning
-(stopping, drifting). bench/human_variants.py checks the recipe and intent inference on
-their drives; the tests check that each variant's trait shows in its drives.
+(stopping, drifting). `python -m bench.human_variants` checks the recipe and intent
+inference on their drives; the tests check that each variant's trait shows in its drives.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ VARIANTS = {
                             dataclasses.replace(OURS, brake_tap=(0.15, 0.5), brake_from=(-30.0, -12.0))),
     "hesitant": Variant("stops almost dead before the crossing in a quarter of the drives, three "
                         "times as often (the failure mode: a clone that stops)",
-                        dataclasses.replace(OURS, hesitation=0.25)),
+                        dataclasses.replace(OURS, hesitation_chance=0.25)),
     "slow": Variant("reacts in 0.3-0.6 s, not 0.2-0.4 s, and glances away twice as often", _slow),
     "late-turner": Variant("looks closer into a turn, 0.2-0.4 of its radius ahead, not 0.3-0.55, so "
                            "left turns begin later (the course's onset: median 5.2 m before the "

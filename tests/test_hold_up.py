@@ -1,12 +1,8 @@
 """bench.hold_up: the live check's driver (Up held, no steering) without a window. With
 the shipped Gaussian policies at least two of the live test's three drives must read as
-straight by the course's rule, the issue's bar for the live test (docs/answers.md,
-Problem 2: the 600-epoch networks failed it). A driver holding Up reaches 12-13 m/s before
-the crossing, faster than any demonstration, so what the networks say there is
-extrapolation and depends on the training seed and the drives: over seeds 0-2 of today's
-recipe all three drives read as straight for each seed, and the shipped networks (seed 0)
-read 10 of 10; on the drives before the hesitant drivers' missed stops were mended it was
-2, 3 and 3 of three."""
+straight by the course's rule, the live test's bar. A driver holding Up reaches 12-13 m/s
+before the crossing, faster than any demonstration, so what the networks say there is
+extrapolation: it depends on the training seed and the drives."""
 import re
 import subprocess
 import sys

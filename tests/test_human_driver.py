@@ -48,7 +48,7 @@ def test_traits_are_a_value_handed_to_the_driver():
     slow = dataclasses.replace(SteeringHumanTraits(), reaction_delay=0.5)
     assert make_driver("human", "lanechange", [0], rng, traits=slow).delay_steps == 5
     with pytest.raises(dataclasses.FrozenInstanceError):
-        IntersectionHumanTraits().hesitation = 1.0
+        IntersectionHumanTraits().hesitation_chance = 1.0
     with pytest.raises(TypeError, match="takes IntersectionHumanTraits, not SteeringHumanTraits"):
         make_driver("human", "intersection", [0], rng, traits=slow)
 
