@@ -5,7 +5,7 @@
     python -m bench.human_recipe --episodes 300 --extra "--labels recorded"
     python -m bench.human_recipe --kinds ILDIST --goals straight --without shift
     python -m bench.human_recipe --kinds ILDIST --intent --extra "--min-std 0.02"
-    python -m bench.human_recipe --ablation --seeds 0 --kinds IL ILDIST   # reports/human_recipe.csv
+    python -m bench.human_recipe --ablation --seeds 0 --kinds IL ILDIST --episodes 500   # reports/human_recipe.csv
 
 For each training seed it runs the real default train commands (`train_il.py`,
 `train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--without` and
