@@ -32,7 +32,8 @@ import numpy as np  # noqa: E402
 from carlo.drivers import SteeringHumanTraits  # noqa: E402
 from carlo.experts import get_expert  # noqa: E402
 from hri.assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
-from hri.goal_policies import load_policies_or_exit, plan_episodes  # noqa: E402
+from hri.goal_policies import load_goal_policies, plan_episodes  # noqa: E402
+from shared_autonomy import goal_posterior, robot_action  # noqa: E402
 
 DEFAULT = SteeringHumanTraits()
 VARIANTS = [  # (label, the person's traits)
@@ -49,7 +50,8 @@ VARIANTS = [  # (label, the person's traits)
 def run(scenario, driver, policies, episodes, seed, **options):
     plan = plan_episodes(scenario, episodes, seed)  # the script's rule
     return run_shared_autonomy(scenario, driver, policies, plan.goals, plan.seeds,
-                               plan.driver_rng, **options)
+                               plan.driver_rng, goal_posterior=goal_posterior,
+                               robot_action=robot_action, **options)
 
 
 def outcome_line(label, result) -> str:
@@ -102,8 +104,8 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-variants", action="store_true", help="leave out part 3")
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    models = {"expert's demonstrations": load_policies_or_exit(args.scenario, args.expert_models),
-              "keyboard human's demonstrations": load_policies_or_exit(args.scenario, args.human_models)}
+    models = {"expert's demonstrations": load_goal_policies(args.scenario, args.expert_models),
+              "keyboard human's demonstrations": load_goal_policies(args.scenario, args.human_models)}
     print(f"Shared autonomy in {args.scenario}, {args.episodes} episodes (seeds {args.seed}.."
           f"{args.seed + args.episodes - 1}), each alone and assisted with common random numbers")
     for name, policies in models.items():

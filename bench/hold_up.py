@@ -23,7 +23,8 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import carlo  # noqa: E402
 from hri import intent  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
-from hri.goal_policies import load_policies_or_exit  # noqa: E402
+from hri.goal_policies import load_goal_policies  # noqa: E402
+from intent_inference import goal_posterior  # noqa: E402
 
 SCENARIO = "intersection"
 HELD = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # no steering key, Up held
@@ -36,7 +37,7 @@ def main(argv=None) -> int:
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    policies = load_policies_or_exit(SCENARIO, args.policy_dir)
+    policies = load_goal_policies(SCENARIO, args.policy_dir)
     names = policies.goal_names
     for seed in range(args.seed, args.seed + args.episodes):
         env = carlo.CarloVectorEnv(SCENARIO, 1, goal=["straight"])
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
         counted = intent.scored_steps(SCENARIO, seen)
         means, covariances = policies.gaussians(seen[counted].astype(np.float32))
         log_likelihood = intent.log_likelihoods(actions[counted], means, covariances)
-        posterior = intent.step_scores(log_likelihood)
+        posterior = goal_posterior(actions[counted], means, covariances)
         print(f"episode seed {seed}: posterior sums "
               + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, posterior.sum(axis=0)))
               + f" -> {names[int(np.argmax(posterior.sum(axis=0)))]}; log-likelihood sums "

@@ -53,6 +53,7 @@ from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
 from hri import evaluation, intent, training  # noqa: E402
 from hri.demonstrations import PARTS  # noqa: E402
 from hri.goal_policies import GoalPolicies, plan_episodes  # noqa: E402
+from intent_inference import goal_posterior  # noqa: E402
 from utils import goals  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -98,15 +99,15 @@ def held_up_straight(policies: GoalPolicies, episodes: int = HOLD_UP_EPISODES) -
     env = carlo.CarloVectorEnv(SCENARIO, episodes, goal=["straight"] * episodes)
     obs, _ = env.reset(seed=list(range(episodes)))
     held = np.tile(HELD_UP, (episodes, 1))
-    running, log_likelihood, counted = np.ones(episodes, dtype=bool), [], []
+    running, posterior, counted = np.ones(episodes, dtype=bool), [], []
     while running.any():
         means, covariances = policies.gaussians(obs)
-        log_likelihood.append(intent.log_likelihoods(held, means, covariances))
+        posterior.append(goal_posterior(held, means, covariances))
         counted.append(running & intent.scored_steps(SCENARIO, obs))
         obs, _, terminated, truncated, _ = env.step(held)
         running &= ~(terminated | truncated)
     steps = len(counted)
-    _, predictions = intent.drive_scores(np.concatenate(log_likelihood), np.tile(np.arange(episodes), steps),
+    _, predictions = intent.drive_scores(np.concatenate(posterior), np.tile(np.arange(episodes), steps),
                                          np.concatenate(counted), episodes)
     return int(np.sum(predictions == goals[SCENARIO].index("straight")))
 
@@ -118,14 +119,16 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
     for driver in ("human", "expert"):
         plan = plan_episodes(SCENARIO, episodes, 0)
         result = intent.run_intent_inference(SCENARIO, make_driver(driver, SCENARIO, plan.goals, plan.driver_rng),
-                                             policies, plan.goals, plan.seeds)
+                                             policies, plan.goals, plan.seeds,
+                                             goal_posterior=goal_posterior)
         found[driver] = result.accuracy
         if driver == "human":  # the other rule on the same steps
             found["human loglik"] = float(np.mean(result.predictions_by("loglik") == result.goals))
     data, drive, true_goals, files = intent.read_demonstrations(SCENARIO, data_dir)
     for rule in intent.RULES:
         found[f"recorded {rule}"] = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals,
-                                                                files, rule).accuracy
+                                                                files, rule,
+                                                                goal_posterior=goal_posterior).accuracy
     found["hold Up straight"] = held_up_straight(policies)
     return found
 
