@@ -33,6 +33,7 @@ episodes everywhere, for a smoke test.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 import os
@@ -393,6 +394,12 @@ def expert_table(results: dict) -> pd.DataFrame:
                      "collisions": int(result.collision.sum()),
                      "mean steps": f"{result.steps.mean():.1f}"})
     return pd.DataFrame(rows)
+
+
+def human_rates(results: dict) -> pd.DataFrame:
+    """The intersection's keyboard-human rates that `human_sentence` states, one row a goal."""
+    return pd.DataFrame([{"goal": key[1], "success rate": f"{results[key].success_rate:.3f}"}
+                         for key in results if key[0] == "intersection"])
 
 
 def human_sentence(results: dict) -> str:
@@ -1177,6 +1184,39 @@ def learning_curve_tables(out: str):
     return wide, rounds
 
 
+def table_rows(frame: pd.DataFrame, **keys) -> list[dict]:
+    """The rows of a table as {column: cell}, each cell the text the markdown table shows
+    (before escaping), after the given identifying `keys`."""
+    return [{**keys, **{str(column): str(value) for column, value in zip(frame.columns, row)}}
+            for row in frame.itertuples(index=False)]
+
+
+def results_json(args, command: str, sections: dict) -> str:
+    """results.json: {section: [row, ...]} of every table of results.md, the cells as
+    displayed, and the figures its prose states ('run': the command and its settings;
+    'human_rates': the intersection rates of the keyboard-human sentence). Keys sorted;
+    nothing in it depends on the clock."""
+    s = sections
+    tables = {name: table_rows(s[name]) for name in
+              ("policies", "held_out", "targets_reached", "training", "experts", "humans", "summary",
+               "demonstrations", "intent", "rules_simulated", "rules_recorded", "assistance",
+               "human_rates")}
+    tables["intent_confusion"] = [row for run, table in s["intent_confusions"]
+                                  for row in table_rows(table, scenario=run.scenario, driver=run.driver)]
+    tables["rules_confusion"] = [row for entry, table in s["rule_confusions"]
+                                 for row in table_rows(table, drives=entry.drives, scenario=entry.scenario,
+                                                       **{"ILDIST trained on": entry.models,
+                                                          "rule": entry.rule})]
+    if s.get("learning_curves") is not None:
+        curves, rounds = s["learning_curves"]
+        tables["learning_curves"], tables["dagger"] = table_rows(curves), table_rows(rounds)
+    tables["run"] = [{"command": command, "episodes": str(args.episodes), "seed": str(args.seed),
+                      "policy dir": args.policy_dir, "data dir": args.data_dir,
+                      "held-out seeds from": str(HELD_OUT_SEED_OFFSET + args.seed),
+                      "quick": "yes" if args.quick else "no"}]
+    return json.dumps(tables, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
+
+
 def figure_lines(figures) -> list[str]:
     lines = []
     for name, caption in figures:
@@ -1305,10 +1345,8 @@ def build_markdown(args, command: str, sections: dict) -> str:
               "largest summed posterior (in the intersection over the steps approaching it). "
               "The human driver is the simulated keyboard human (`noisy` is its old name).", "",
               markdown_table(s["intent"]), ""]
-    for run in s["intent_runs"]:
-        if run.result is not None:
-            lines += [f"Confusion, {run.scenario}, {run.driver} driver:", "",
-                      markdown_table(confusion_table(run)), ""]
+    for run, table in s["intent_confusions"]:
+        lines += [f"Confusion, {run.scenario}, {run.driver} driver:", "", markdown_table(table), ""]
     rules = "; ".join(f"`{rule}` {intent.RULE_DESCRIPTIONS[rule]}" for rule in intent.RULES)
     lines += ["### The two intent rules side by side", "",
               f"How the counted steps add up (`--rule`): {rules} (the course's rule is the first, "
@@ -1325,9 +1363,9 @@ def build_markdown(args, command: str, sections: dict) -> str:
         lines += [markdown_table(s["rules_recorded"]), ""]
     else:
         lines += ["No intersection demonstrations found.", ""]
-    for entry in s["rule_confusions"]:
+    for entry, table in s["rule_confusions"]:
         lines += [f"Confusion, {entry.drives}, ILDIST of the {entry.models}, {entry.rule} rule:", "",
-                  markdown_table(confusion_table(entry)), ""]
+                  markdown_table(table), ""]
     lines += ["Over the simulated drivers above (the same drives, both rules):", "",
               markdown_table(s["rules_simulated"]), ""]
     lines += figure_lines(s["intent_figures"])
@@ -1418,6 +1456,7 @@ def main(argv=None) -> int:
     sections["humans"] = expert_table(humans)
     sections["summary"] = summary_table(runs, experts, humans)
     sections["human_sentence"] = human_sentence(humans)
+    sections["human_rates"] = human_rates(humans)
     sections["human_figures"] = plot_driver_rollouts(humans, args.out, "human")
     demos = load_demonstrations(args, progress)
     sections["demonstrations"] = demonstration_table(demos)
@@ -1431,7 +1470,9 @@ def main(argv=None) -> int:
     recorded = evaluate_intent_demonstrations(args, progress)
     sections["rules_simulated"] = rule_table(simulated)
     sections["rules_recorded"] = rule_table(recorded)
-    sections["rule_confusions"] = [e for e in recorded if e.predictions is not None and e.rule == "posterior"
+    sections["intent_confusions"] = [(run, confusion_table(run)) for run in intents if run.result is not None]
+    sections["rule_confusions"] = [(e, confusion_table(e)) for e in recorded
+                                   if e.predictions is not None and e.rule == "posterior"
                                    and e.models == SHIPPED_TRAINED_ON["intersection"]]
     sections["intent_figures"] = plot_intent_runs(intents, args.out) + plot_knowing(recorded + simulated, args.out)
 
@@ -1441,6 +1482,7 @@ def main(argv=None) -> int:
 
     path = os.path.join(args.out, "results.md")
     write_text(path, build_markdown(args, command_line(args), sections))
+    write_text(os.path.join(args.out, "results.json"), results_json(args, command_line(args), sections))
     print(markdown_table(sections["policies"]))
     print(f"wrote {path} and {sum(len(sections[k]) for k in sections if k.endswith('_figures'))} figures")
     progress("done")
