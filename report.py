@@ -50,6 +50,7 @@ import carlo
 from carlo.files import save_figure, write_atomically
 from hri import evaluation
 from hri import intent
+from hri import targets
 from carlo.agents import CAR_FRICTION, CAR_SIZE
 from carlo.entities import bicycle_step
 from carlo.experts import get_expert
@@ -74,24 +75,9 @@ REFERENCE_INTERSECTION_Y = 60.0
 DEMONSTRATIONS_DRAWN_QUICK = 40  # per goal with --quick (all of them otherwise)
 PATHS_DRAWN = 200  # rollout figures draw the first 200 episodes; their titles count all
 
-# Success targets (issue 4, item 5): (kind, scenario, goal, target). CoIL's goal is the
-# command u; IL's "all" succeeds at any target.
-POLICIES = [
-    ("IL", "intersection", "left", 0.98),
-    ("IL", "intersection", "straight", 0.98),
-    ("IL", "intersection", "right", 0.98),
-    ("IL", "intersection", "all", 0.90),
-    ("ILDIST", "intersection", "left", 0.95),
-    ("ILDIST", "intersection", "straight", 0.95),
-    ("ILDIST", "intersection", "right", 0.95),
-    ("ILDIST", "lanechange", "left", 0.99),
-    ("ILDIST", "lanechange", "right", 0.99),
-    ("ILDIST", "circularroad", "inner", 0.95),
-    ("ILDIST", "circularroad", "outer", 0.95),
-    ("CoIL", "intersection", "left", 0.98),
-    ("CoIL", "intersection", "straight", 0.98),
-    ("CoIL", "intersection", "right", 0.98),
-]
+# The shipped policies' rows: (kind, scenario, goal, success bar) from hri.targets. CoIL's
+# goal is the command u; IL's "all" succeeds at any target.
+POLICIES = [(t.who, t.scenario, t.goal, t.bar) for t in targets.policy_targets()]
 # Issue 9: the intersection's demonstrations come from the simulated keyboard human; the
 # same kinds trained on the path tracker's drives (<data-dir>/expert) are kept in
 # <policy-dir>/expert for comparison. Lanechange and circularroad keep the course's
@@ -100,20 +86,13 @@ COMPARISON_FOLDER = "expert"
 COMPARED_SCENARIOS = ("intersection",)
 SHIPPED_TRAINED_ON = {"intersection": "keyboard human"}  # elsewhere: "scripted driver"
 COMPARISON_TRAINED_ON = "path tracker"
-# Issue 5: intent-inference accuracy of the expert driver, and what assistance may do to
-# the success rate: lift the human by at least 0.15, cost the expert at most 0.02. Issue 9:
-# the simulated keyboard human is read right >= 0.95 of the time in every scenario. The
-# targets are the default rule's ("posterior", the course's).
-# In the intersection the shipped ILDIST networks model the keyboard human (issue 9), so
-# the path tracker is no longer the driver they are meant to read (its models, in
-# policies/expert, read its drives in the rules table below).
-INTENT_TARGETS = {("lanechange", "expert"): 0.95,
-                  ("intersection", "human"): 0.95, ("lanechange", "human"): 0.95,
-                  ("circularroad", "human"): 0.95}
+# Intent inference and shared autonomy are held to hri.targets' bars of the default rule
+# ("posterior", the course's). In the intersection the shipped ILDIST networks model the
+# keyboard human, so the path tracker is not a driver they are meant to read (its models,
+# in policies/expert, read its drives in the rules table).
 INTENT_RUNS = [("intersection", "expert"), ("intersection", "human"),
                ("lanechange", "expert"), ("lanechange", "human"),
                ("circularroad", "expert"), ("circularroad", "human")]
-ASSISTANCE_TARGETS = {"human": ("lift", 0.15), "expert": ("cost", 0.02)}
 ASSISTANCE_SCENARIOS = ("lanechange", "circularroad")
 ASSISTANCE_DRIVERS = ("human", "expert")  # "human": carlo.drivers' keyboard human ("noisy")
 
@@ -345,9 +324,10 @@ def summary_table(runs: list[PolicyRun], experts: dict, humans: dict) -> pd.Data
                      "target": "(people fail sometimes)", "path tracker's data": ""})
     if experts:
         expert_rates = [r.success_rate for r in experts.values()]
+        bar = targets.find(targets.SUCCESS, "expert", targets.EVERY, targets.EVERY)
         rows.append({"policy": "experts", "goal": "every scenario and goal",
                      "success (shipped data)": f"{min(expert_rates):.3f}-{max(expert_rates):.3f}",
-                     "95% interval (lowest)": "", "target": ">= 0.99", "path tracker's data": ""})
+                     "95% interval (lowest)": "", "target": bar.text(), "path tracker's data": ""})
     return pd.DataFrame(rows)
 
 
@@ -837,9 +817,9 @@ def evaluate_intents(args, progress) -> list[IntentRun]:
 def intent_table(runs: list[IntentRun]) -> pd.DataFrame:
     rows = []
     for run in runs:
-        target = INTENT_TARGETS.get((run.scenario, run.driver))
+        target = targets.find(targets.INTENT, run.driver, run.scenario)
         row = {"scenario": run.scenario, "driver": run.driver,
-               "target": f">= {target:.2f}" if target else ""}
+               "target": target.text() if target else ""}
         if run.result is None:
             row.update({"accuracy": run.status, "95% interval": "", "episodes": ""})
             row["meets target"] = ""
@@ -848,7 +828,7 @@ def intent_table(runs: list[IntentRun]) -> pd.DataFrame:
             accuracy, interval = rate_cells(correct, len(run.result.goals))
             row.update({"accuracy": accuracy, "95% interval": interval,
                         "episodes": len(run.result.goals)})
-            row["meets target"] = ("yes" if run.result.accuracy >= target else "**no**") if target else ""
+            row["meets target"] = ("yes" if target.met(run.result.accuracy) else "**no**") if target else ""
         rows.append(row)
     return pd.DataFrame(rows)[["scenario", "driver", "accuracy", "95% interval", "episodes",
                                "target", "meets target"]]
@@ -1098,11 +1078,17 @@ def evaluate_assistance(args, progress) -> list[AssistanceRun]:
     return runs
 
 
+def assistance_target(driver: str, scenario: str) -> targets.Target:
+    """The bar of a shared-autonomy run: the keyboard human's lift, the expert's cost."""
+    measure = targets.LIFT if driver == "human" else targets.COST
+    return targets.find(measure, driver, scenario)
+
+
 def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
     rows = []
     for run in runs:
-        kind, bound = ASSISTANCE_TARGETS[run.driver]
-        target = f"lift >= {bound:.2f}" if kind == "lift" else f"cost <= {bound:.2f}"
+        bar = assistance_target(run.driver, run.scenario)
+        target = bar.text()
         row = {"scenario": run.scenario, "driver": run.driver, "robot's model of the human":
                "ILDIST (expert data)" if run.model == "policies" else "ILDIST (keyboard-human data)"}
         if run.result is None:
@@ -1115,7 +1101,7 @@ def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
             a_rate, a_interval = rate_cells(int(alone.sum()), n)
             b_rate, b_interval = rate_cells(int(assisted.sum()), n)
             change, low, high = paired_difference(alone, assisted)
-            meets = change >= bound if kind == "lift" else change >= -bound
+            meets = bar.met(change)
             row.update({"alone": a_rate, "alone 95%": a_interval, "assisted": b_rate,
                         "assisted 95%": b_interval, "change [95%]": f"{change:+.3f} [{low:+.3f}, {high:+.3f}]",
                         "saved / lost": f"{int(np.sum(~alone & assisted))} / {int(np.sum(alone & ~assisted))}",

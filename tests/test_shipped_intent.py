@@ -8,13 +8,20 @@ import sys
 
 import pytest
 
+from hri import targets
+
 from conftest import bench_module
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
 EPISODES = 300
-TARGET = 0.95  # issue 9: right >= 0.95 of the time in every scenario, 300 episodes
-DEMONSTRATIONS_TARGET = 0.90  # issue 9's bar for a person's recorded drives
+# The bars of hri.targets: the simulated keyboard human read right in every scenario (300
+# episodes), and a person's recorded intersection drives.
+DEMONSTRATIONS_TARGET = targets.find(targets.INTENT, "human", "intersection", targets.RECORDED).bar
+
+
+def target(scenario: str) -> float:
+    return targets.find(targets.INTENT, "human", scenario).bar
 
 
 def accuracy(*args) -> float:
@@ -31,12 +38,12 @@ def accuracy(*args) -> float:
 @pytest.mark.parametrize("scenario", ["intersection", "lanechange", "circularroad"])
 def test_the_simulated_keyboard_human_is_read(scenario):
     assert accuracy("--scenario", scenario, "--driver", "human",
-                    "--episodes", str(EPISODES)) >= TARGET
+                    "--episodes", str(EPISODES)) >= target(scenario)
 
 
 def test_the_other_rule_reads_the_simulated_keyboard_human_in_the_intersection():
     assert accuracy("--scenario", "intersection", "--driver", "human", "--episodes",
-                    str(EPISODES), "--rule", "loglik") >= TARGET
+                    str(EPISODES), "--rule", "loglik") >= target("intersection")
 
 
 def test_the_keyboard_human_s_demonstrations_are_read():

@@ -1,4 +1,4 @@
-"""The shipped policies in policies/ meet the targets of issue 4, on a seeded evaluation.
+"""The shipped policies in policies/ meet their targets (hri.targets), on a seeded evaluation.
 
 Each policy drives EPISODES episodes, seeds 0..EPISODES-1 (what `python test_il.py
 --episodes 300` runs), through the same batched rollout as the test scripts. The README
@@ -10,6 +10,7 @@ import os
 import pytest
 
 from hri import evaluation
+from hri.targets import policy_targets
 from utils import goals
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -17,23 +18,8 @@ POLICY_DIR = os.path.join(REPO, "policies")
 EPISODES = 300
 SEED = 0
 
-# (kind, scenario, goal, target success rate): issue 4, item 5.
-TARGETS = [
-    ("IL", "intersection", "left", 0.98),
-    ("IL", "intersection", "straight", 0.98),
-    ("IL", "intersection", "right", 0.98),
-    ("IL", "intersection", "all", 0.90),  # any target counts
-    ("ILDIST", "intersection", "left", 0.95),
-    ("ILDIST", "intersection", "straight", 0.95),
-    ("ILDIST", "intersection", "right", 0.95),
-    ("ILDIST", "lanechange", "left", 0.99),
-    ("ILDIST", "lanechange", "right", 0.99),
-    ("ILDIST", "circularroad", "inner", 0.95),
-    ("ILDIST", "circularroad", "outer", 0.95),
-    ("CoIL", "intersection", "left", 0.98),  # the command u = the goal
-    ("CoIL", "intersection", "straight", 0.98),
-    ("CoIL", "intersection", "right", 0.98),
-]
+# (kind, scenario, goal, target success rate): the shipped policies' rows of hri.targets.
+TARGETS = [(t.who, t.scenario, t.goal, t.bar) for t in policy_targets()]
 
 
 def shipped_act(kind, scenario, goal):
