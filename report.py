@@ -58,7 +58,7 @@ from carlo.scenarios.base import (ACTION_HIGH, ACTION_LOW, BUILDING_WIDTH, CAR_R
                                   EGO_MAX_SPEED, EGO_MIN_SPEED, MAP_HEIGHT, MAP_WIDTH)
 from carlo.scenarios.circularroad import OUTER_RADIUS, RING_CENTER
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
-from utils import goals, obs_sizes
+from utils import goals, obs_sizes, split_drives, step_rows
 
 DEFAULT_EPISODES = 1000
 # The summary table sits between these lines, in reports/results.md and in the README.
@@ -95,10 +95,6 @@ INTENT_RUNS = [("intersection", "expert"), ("intersection", "human"),
                ("circularroad", "expert"), ("circularroad", "human")]
 ASSISTANCE_SCENARIOS = ("lanechange", "circularroad")
 ASSISTANCE_DRIVERS = ("human", "expert")  # "human": carlo.drivers' keyboard human ("noisy")
-
-# Where speed and heading sit in each scenario's observation (spec sections 4-6); with
-# the action they predict the next row's, which is how episodes are told apart in data/.
-CONTINUITY_TOLERANCE = 1e-6  # within an episode the prediction is exact up to ~1e-15
 
 # What the path figures show of each map (x range, y range), in metres: the road.
 VIEWS = {"lanechange": ((BUILDING_WIDTH - 1.0, MAP_WIDTH - BUILDING_WIDTH + 1.0), (0.0, MAP_HEIGHT)),
@@ -394,37 +390,6 @@ def human_sentence(results: dict) -> str:
 
 
 # ---- demonstrations -----------------------------------------------------------------------
-def split_episodes(data: np.ndarray, scenario: str) -> list[np.ndarray]:
-    """The episodes of a demonstration file (it has no episode column).
-
-    Within an episode, a row's speed and heading follow from the row before and its action
-    by the bicycle model, exactly; a new episode starts from a fresh random draw. So a row
-    whose speed or heading the previous row does not predict starts an episode.
-    """
-    speed_col, heading_col = (carlo.SCENARIOS[scenario].column(name) for name in ("speed", "heading"))
-    speed, heading = data[:, speed_col], data[:, heading_col]
-    _, _, next_heading, vx, vy = _step(data, scenario, 0.0, 0.0)
-    next_speed = np.hypot(vx, vy)
-    heading_gap = np.abs(np.angle(np.exp(1j * (next_heading[:-1] - heading[1:]))))
-    continues = (np.abs(next_speed[:-1] - speed[1:]) < CONTINUITY_TOLERANCE) & \
-                (heading_gap < CONTINUITY_TOLERANCE)
-    starts = np.concatenate([[0], np.flatnonzero(~continues) + 1, [len(data)]])
-    return [data[a:b] for a, b in zip(starts[:-1], starts[1:])]
-
-
-def _step(rows: np.ndarray, scenario: str, x, y):
-    """The bicycle model applied to each row's speed, heading and action from (x, y)."""
-    speed_col, heading_col = (carlo.SCENARIOS[scenario].column(name) for name in ("speed", "heading"))
-    n_obs = obs_sizes[scenario]
-    # The files hold the actions as the driver gave them: a keyboard human's noisy keys may
-    # pass the limits, and the car clips them (carlo.scenarios.base.clip_actions).
-    steering = np.clip(rows[:, n_obs], ACTION_LOW[0], ACTION_HIGH[0])
-    throttle = np.clip(rows[:, n_obs + 1], ACTION_LOW[1], ACTION_HIGH[1])
-    return bicycle_step(x, y, rows[:, heading_col], rows[:, speed_col], steering, throttle,
-                        lr=CAR_REAR_DIST, friction=CAR_FRICTION,
-                        min_speed=EGO_MIN_SPEED, max_speed=EGO_MAX_SPEED, dt=DT)
-
-
 def demonstration_path(episode: np.ndarray, scenario: str) -> np.ndarray:
     """(T, 2) map positions of one demonstration, drawable over the reference map.
 
@@ -438,7 +403,7 @@ def demonstration_path(episode: np.ndarray, scenario: str) -> np.ndarray:
         x, y, intersection_y = carlo.IntersectionScenario.entries(episode, "x", "y", "intersection_y")
         return np.stack([x, y - intersection_y + REFERENCE_INTERSECTION_Y], axis=1)
     if scenario == "lanechange":
-        _, dy, _, _, _ = _step(episode, scenario, 0.0, 0.0)
+        _, dy, _, _, _ = step_rows(scenario, episode)
         y = np.concatenate([[0.0], np.cumsum(dy)[:-1]])
         return np.stack([episode[:, carlo.LanechangeScenario.column("x")], y], axis=1)
     r, angle = carlo.CircularroadScenario.entries(episode, "r", "angle")
@@ -473,7 +438,7 @@ def load_demonstrations(args, progress) -> list[DemonstrationSet]:
                 if not os.path.exists(path):
                     progress(f"demonstrations {path}: missing")
                     continue
-                demos[scenario, goal] = split_episodes(np.load(path), scenario)
+                demos[scenario, goal] = split_drives(scenario, np.load(path), every_scenario=True)
                 progress(f"demonstrations {path}: {len(demos[scenario, goal])} episodes")
         sets.append(DemonstrationSet(folder, comparison, demos))
     return sets

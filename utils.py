@@ -71,31 +71,65 @@ def read_demonstration_file(scenario: str, path: str) -> np.ndarray:
     return data
 
 
-# A demonstration file has no episode column: a new drive starts where the car's position
-# jumps by more than this between two rows (a step moves it at most 30 m/s * 0.1 s = 3 m).
+# A demonstration file has no episode column: a row starts a drive where the previous row's
+# one step cannot have brought the car there. Where the observation holds the car's x and y
+# (the intersection), a step moves it at most 30 m/s * 0.1 s = 3 m, so a jump of more than
+# DRIVE_JUMP starts a drive. Elsewhere the bicycle model carries the previous row's speed
+# and heading, with its action, exactly (to ~1e-15) to the next row's within a drive, and a
+# drive starts from a fresh random draw.
 DRIVE_JUMP = 3.0
+CONTINUITY_TOLERANCE = 1e-6
+# The readers of recorded drives (intent inference, the training's --drives, play.py's
+# counts) split intersection files only: the bicycle-model test needs the action that moved
+# the car in every row, which a relabelled file lacks.
+SPLIT_SCENARIOS = ("intersection",)
 
 
-def positions(scenario: str, obs: np.ndarray) -> np.ndarray:
-    """The car's (x, y) in each observation row. Only the intersection's observation holds
-    both; in the others a drive's end and the next drive's start can lie closer than
-    DRIVE_JUMP (lanechange has no y; the ring's drives start anywhere on it), so stacked
-    drives cannot be told apart there (ValueError)."""
-    if scenario != "intersection":
+def step_rows(scenario: str, rows: np.ndarray, x=0.0, y=0.0):
+    """The bicycle model applied to each row's speed, heading and action, from (x, y):
+    (x, y, heading, vx, vy) after one step, as carlo.entities.bicycle_step returns them.
+    The files hold the actions as the driver gave them: a keyboard human's noisy keys may
+    pass the limits, and the car clips them (carlo.scenarios.base.clip_actions)."""
+    from carlo.agents import CAR_FRICTION
+    from carlo.entities import bicycle_step
+    from carlo.scenarios.base import (ACTION_HIGH, ACTION_LOW, CAR_REAR_DIST, DT, EGO_MAX_SPEED,
+                                      EGO_MIN_SPEED)
+
+    speed_col, heading_col = (SCENARIOS[scenario].column(name) for name in ("speed", "heading"))
+    n_obs = obs_sizes[scenario]
+    steering = np.clip(rows[:, n_obs], ACTION_LOW[0], ACTION_HIGH[0])
+    throttle = np.clip(rows[:, n_obs + 1], ACTION_LOW[1], ACTION_HIGH[1])
+    return bicycle_step(x, y, rows[:, heading_col], rows[:, speed_col], steering, throttle,
+                        lr=CAR_REAR_DIST, friction=CAR_FRICTION,
+                        min_speed=EGO_MIN_SPEED, max_speed=EGO_MAX_SPEED, dt=DT)
+
+
+def drive_starts(scenario: str, rows: np.ndarray) -> np.ndarray:
+    """(N - 1,) bool: whether each row after the first starts a new drive."""
+    rows = np.asarray(rows, dtype=np.float64)
+    names = SCENARIOS[scenario].observation_names
+    if "x" in names and "y" in names:
+        xy = rows[:, [names.index("x"), names.index("y")]]
+        return np.linalg.norm(np.diff(xy, axis=0), axis=1) > DRIVE_JUMP
+    speed, heading = rows[:, names.index("speed")], rows[:, names.index("heading")]
+    _, _, next_heading, vx, vy = step_rows(scenario, rows[:-1])
+    heading_gap = np.abs(np.angle(np.exp(1j * (next_heading - heading[1:]))))
+    return (np.abs(np.hypot(vx, vy) - speed[1:]) >= CONTINUITY_TOLERANCE) | (heading_gap >= CONTINUITY_TOLERANCE)
+
+
+def split_drives(scenario: str, data: np.ndarray, every_scenario: bool = False) -> list[np.ndarray]:
+    """The drives stacked in a demonstration matrix (rows of observation, then action), the
+    one rule of the project (drive_starts). Outside SPLIT_SCENARIOS it is a ValueError,
+    unless `every_scenario`: the caller's files hold, in each row, the action the car
+    applied (clipped), as collect_data.py writes them."""
+    if scenario not in SPLIT_SCENARIOS and not every_scenario:
         raise ValueError(f"{scenario} drives cannot be told apart in a stacked demonstration "
                          "file (its observation does not pin the position down): only "
                          "intersection files can be split into drives")
-    return np.asarray(obs, dtype=np.float64)[:, 0:2]
-
-
-def split_drives(scenario: str, data: np.ndarray) -> list[np.ndarray]:
-    """The drives stacked in a demonstration matrix (rows of observation, then action): a new
-    drive starts where the position jumps by more than DRIVE_JUMP metres."""
     data = np.asarray(data)
     if len(data) == 0:
         return []
-    jumps = np.linalg.norm(np.diff(positions(scenario, data), axis=0), axis=1) > DRIVE_JUMP
-    return np.split(data, np.flatnonzero(jumps) + 1)
+    return np.split(data, np.flatnonzero(drive_starts(scenario, data)) + 1)
 
 
 def load_data(scenario: str, goal: str, data_dir: str = "data") -> dict:

@@ -14,7 +14,7 @@ from hri import evaluation
 import report
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
-from utils import goals
+from utils import goals, obs_sizes, split_drives
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SECTIONS = ["## Imitation policies", "## Training", "## Drivers and demonstrations",
@@ -40,21 +40,25 @@ def recorded_expert_episodes(scenario, goal, episodes, seed):
 
 
 @pytest.mark.parametrize("scenario", list(goals))
-def test_split_episodes_finds_each_episode_of_a_demonstration_file(scenario):
+def test_split_drives_finds_each_episode_of_a_demonstration_file(scenario):
     data, info = collection.collect(scenario, goals[scenario][-1], episodes=6, seed=3, verbose=False)
-    episodes = report.split_episodes(data, scenario)
+    episodes = split_drives(scenario, data, every_scenario=True)
     assert [len(e) for e in episodes] == info["lengths"].tolist()
     np.testing.assert_array_equal(np.concatenate(episodes), data)
 
 
-def test_split_episodes_reads_the_keyboard_humans_files():
+def test_split_drives_reads_the_keyboard_humans_files():
     """The keyboard human's recorded keys may pass the action limits (the car clips them);
     the split must predict the next row from the clipped action."""
     data, info = collection.collect("intersection", "right", episodes=8, seed=2, verbose=False,
                                       driver="human")
-    n_obs = report.obs_sizes["intersection"]
+    n_obs = obs_sizes["intersection"]
     assert np.abs(data[:, n_obs + 1]).max() > THROTTLE_MAX  # the noise passes the limit
-    episodes = report.split_episodes(data, "intersection")
+    episodes = split_drives("intersection", data)
+    assert [len(e) for e in episodes] == info["lengths"].tolist()
+    # outside the intersection the rule is the bicycle model's
+    data, info = collection.collect("lanechange", "left", episodes=8, seed=2, verbose=False, driver="human")
+    episodes = split_drives("lanechange", data, every_scenario=True)
     assert [len(e) for e in episodes] == info["lengths"].tolist()
 
 
