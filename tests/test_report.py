@@ -1,5 +1,7 @@
-"""report.py: the pieces it measures with, and a tiny end-to-end run that writes every file
-it promises (stand-in policies in a temporary folder; the shipped ones may not exist)."""
+"""report.py and hri.report: the pieces it measures with, and a tiny end-to-end run that
+writes every file it promises (stand-in policies in a temporary folder; the shipped ones may
+not exist)."""
+import json
 import os
 import re
 import subprocess
@@ -12,6 +14,7 @@ import pytest
 from carlo import collection
 from hri import evaluation
 import report
+from hri.report import evaluations, figures, markdown, tables
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import goals, obs_sizes, split_drives
@@ -65,7 +68,7 @@ def test_split_drives_reads_the_keyboard_humans_files():
 def test_lanechange_path_is_the_true_path_less_its_unobserved_start():
     episodes, result = recorded_expert_episodes("lanechange", 1, episodes=4, seed=7)
     for rows, poses in zip(episodes, result.trajectories):
-        path = report.demonstration_path(rows, "lanechange")
+        path = figures.demonstration_path(rows, "lanechange")
         np.testing.assert_allclose(path[:, 0], poses[:len(rows), 0], atol=1e-12)
         np.testing.assert_allclose(path[:, 1], poses[:len(rows), 1] - poses[0, 1], atol=1e-9)
 
@@ -73,22 +76,22 @@ def test_lanechange_path_is_the_true_path_less_its_unobserved_start():
 def test_circularroad_path_is_within_a_quarter_metre_of_the_car():
     episodes, result = recorded_expert_episodes("circularroad", 0, episodes=3, seed=1)
     for rows, poses in zip(episodes, result.trajectories):
-        error = np.hypot(*(report.demonstration_path(rows, "circularroad") - poses[:len(rows), :2]).T)
+        error = np.hypot(*(figures.demonstration_path(rows, "circularroad") - poses[:len(rows), :2]).T)
         assert error.max() < 0.25, error.max()
 
 
 def test_intersection_paths_share_the_reference_crossing():
     episodes, _ = recorded_expert_episodes("intersection", 0, episodes=2, seed=0)
     for rows in episodes:
-        path = report.demonstration_path(rows, "intersection")
-        np.testing.assert_allclose(path[:, 1] - rows[:, 1], report.REFERENCE_INTERSECTION_Y - rows[:, 4])
+        path = figures.demonstration_path(rows, "intersection")
+        np.testing.assert_allclose(path[:, 1] - rows[:, 1], figures.REFERENCE_INTERSECTION_Y - rows[:, 4])
 
 
 def test_expert_rates_are_collect_data_evaluate_rates():
     class Args:
         episodes, seed = 12, 5
 
-    results = report.evaluate_experts(Args, progress=lambda message: None)
+    results = evaluations.evaluate_experts(Args, progress=lambda message: None)
     for (scenario, goal), result in results.items():
         expected = collection.evaluate(scenario, goal, 12, seed=5, driver="expert")
         assert result.success_rate == expected, (scenario, goal)
@@ -98,19 +101,19 @@ def test_keyboard_human_rates_are_collect_data_evaluate_rates():
     class Args:
         episodes, seed = 12, 5
 
-    results = report.evaluate_humans(Args, progress=lambda message: None)
+    results = evaluations.evaluate_humans(Args, progress=lambda message: None)
     assert set(results) == {(s, g) for s in goals for g in goals[s]}
     for (scenario, goal), result in results.items():
         expected = collection.evaluate(scenario, goal, 12, seed=5, driver="human")
         assert result.success_rate == expected, (scenario, goal)
-    sentence = report.human_sentence(results)
+    sentence = markdown.human_sentence(results)
     assert sentence.startswith("People fail sometimes") and "(straight)" in sentence
 
 
 def test_policy_rows_pair_each_intersection_policy_with_its_path_tracker_twin():
-    rows = report.policy_runs()
+    rows = evaluations.policy_runs()
     shipped = [r for r in rows if r[3] is not None]
-    assert [r[:4] for r in shipped] == report.POLICIES
+    assert [r[:4] for r in shipped] == evaluations.POLICIES
     for kind, scenario, goal, target, trained_on in shipped:
         twins = [r for r in rows if r[:3] == (kind, scenario, goal) and r[3] is None]
         assert len(twins) == (scenario == "intersection"), (kind, scenario, goal)
@@ -119,34 +122,34 @@ def test_policy_rows_pair_each_intersection_policy_with_its_path_tracker_twin():
 
 
 def test_median_cell():
-    assert report.median_cell(-11.287) == "-11.29 m"
-    assert report.median_cell(float("inf")) == "never (most drives)"
+    assert evaluations.median_cell(-11.287) == "-11.29 m"
+    assert evaluations.median_cell(float("inf")) == "never (most drives)"
 
 
 def test_schedule_and_time_of_a_restored_training_log():
     log = pd.DataFrame({"epoch": [1, 2, 3, 4, 5], "loss": [0.5, 0.3, 0.2, 0.15, 0.14],
                         "lr": [3e-3, 3e-3, 3e-3, 1e-3, 1e-3], "seconds": [10, 20, 30, 5, 11]})
     # a log from before the lr_half_life column: only the starting rates are known
-    assert report.schedule(log) == "0.003 x 3, starting rate, then 0.001 x 2 (--restore), starting rate"
-    assert report.training_seconds(log) == 41
+    assert tables.schedule(log) == "0.003 x 3, starting rate, then 0.001 x 2 (--restore), starting rate"
+    assert tables.training_seconds(log) == 41
     halving = log.assign(lr=3e-3, lr_half_life=75.0)
-    assert report.schedule(halving) == ("0.003 x 3, halving every 75 epochs, then 0.003 x 2 "
+    assert tables.schedule(halving) == ("0.003 x 3, halving every 75 epochs, then 0.003 x 2 "
                                         "(--restore), halving every 75 epochs")
 
 
 def test_paired_difference_and_cells():
     before = np.array([1, 0, 0, 1, 0], bool)
     after = np.array([1, 1, 1, 0, 0], bool)
-    mean, low, high = report.paired_difference(before, after)
+    mean, low, high = tables.paired_difference(before, after)
     d = np.array([0, 1, 1, -1, 0])
     assert mean == pytest.approx(0.2)
     assert high - mean == pytest.approx(1.96 * d.std(ddof=1) / np.sqrt(5))
     assert low < mean < high
-    assert report.rate_cells(0, 10) == ("0.000", "[0.000, 0.278]")
+    assert tables.rate_cells(0, 10) == ("0.000", "[0.000, 0.278]")
 
 
 def test_markdown_table():
-    table = report.markdown_table(pd.DataFrame({"a": [1, 2], "b": ["x", "y"]}))
+    table = tables.markdown_table(pd.DataFrame({"a": [1, 2], "b": ["x", "y"]}))
     assert table == "| a | b |\n|---|---|\n| 1 | x |\n| 2 | y |"
 
 
@@ -304,7 +307,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
         with Image.open(path) as image:
             image.load()
             assert image.format == "PNG" and min(image.size) > 100
-    assert sorted(p.name for p in out.iterdir()) == sorted(set(linked) | {"results.md"})  # no temp files
+    assert sorted(p.name for p in out.iterdir()) == sorted(set(linked) | {"results.md", "results.json"})  # no temp files
 
     # Absent policies are "not trained" (shipped) or "not shipped" (the path tracker's
     # comparison), present ones measured; the stand-in lane keeper drives straight, so its
@@ -319,7 +322,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     direct = evaluation.rollout("intersection", "straight", evaluation.il_act(model, "intersection"), 6, 0)
     for trained_on in ("keyboard human", "path tracker"):  # the same stand-in in both folders
         rate, interval, episodes, target, meets = row_of(markdown, "IL", "intersection", "straight", trained_on)[:5]
-        assert (rate, interval) == report.rate_cells(direct.successes, 6) and episodes == "6"
+        assert (rate, interval) == tables.rate_cells(direct.successes, 6) and episodes == "6"
         assert (target, meets) == ((">= 0.98", "yes" if direct.success_rate >= 0.98 else "**no**")
                                    if trained_on == "keyboard human" else ("", ""))
     reached = row_of(markdown, "IL", "intersection", "keyboard human", "6")  # targets reached by goal 'all'
@@ -333,7 +336,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     for scenario in goals:
         for goal in goals[scenario]:
             rate = collection.evaluate(scenario, goal, 6, seed=0, driver="human")
-            assert row_of(humans, scenario, goal)[:3] == [f"{rate:.3f}", *report.rate_cells(round(rate * 6), 6)[1:], "6"]
+            assert row_of(humans, scenario, goal)[:3] == [f"{rate:.3f}", *tables.rate_cells(round(rate * 6), 6)[1:], "6"]
     assert "People fail sometimes: in the intersection the keyboard human reaches its goal in" in humans
 
     # Both demonstration folders are read and split.
@@ -381,6 +384,50 @@ def test_report_intent_rules_are_intent_inference_py_s(standin_policies, standin
         other = row_of(markdown, name, scenario, trained_on, "loglik")
         assert other[2] == main[2]
         assert (other[3] == "(no crossing)") == (scenario != "intersection")
+
+
+def markdown_tables(markdown: str) -> list[tuple[list[str], list[list[str]]]]:
+    """(columns, rows) of every table in a markdown text, the cells unescaped."""
+    found, lines = [], markdown.splitlines()
+    cells = lambda line: [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]  # noqa: E731
+    for k, line in enumerate(lines):
+        if line.startswith("|") and k + 1 < len(lines) and lines[k + 1].startswith("|---"):
+            rows = []
+            for row in lines[k + 2:]:
+                if not row.startswith("|"):
+                    break
+                rows.append(cells(row))
+            found.append((cells(line), rows))
+    return found
+
+
+def test_results_json_holds_every_table_of_results_md(report_run):
+    out, _ = report_run
+    text = (out / "results.json").read_text()
+    results = json.loads(text)
+    assert text == json.dumps(results, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
+    tables_md = markdown_tables((out / "results.md").read_text())
+    assert len(tables_md) >= 10
+    for columns, rows in tables_md:
+        def holds(section):  # the table's rows, in order, one after another in the section
+            projected = [[row[c] for c in columns] for row in section if all(c in row for c in columns)]
+            return any(projected[k:k + len(rows)] == rows for k in range(len(projected) - len(rows) + 1))
+
+        matches = [name for name, section in results.items() if holds(section)]
+        assert matches, f"no section of results.json holds the table {columns}"
+    for name in ("policies", "held_out", "targets_reached", "training", "experts", "humans", "summary",
+                 "demonstrations", "intent", "intent_confusion", "rules_simulated", "rules_recorded",
+                 "rules_confusion", "assistance", "human_rates", "run"):
+        assert results[name], name
+    assert results["run"] == [{"command": "python report.py --quick --episodes 6 --policy-dir "
+                                          f"{results['run'][0]['policy dir']} --data-dir "
+                                          f"{results['run'][0]['data dir']}",
+                               "data dir": results["run"][0]["data dir"], "episodes": "6",
+                               "held-out seeds from": "1000000",
+                               "policy dir": results["run"][0]["policy dir"], "quick": "yes", "seed": "0"}]
+    sentence = "".join(re.findall(r"People fail sometimes.*", (out / "results.md").read_text()))
+    for row in results["human_rates"]:
+        assert f"{row['success rate']} ({row['goal']})" in sentence
 
 
 def test_report_is_the_same_to_the_byte(standin_policies, standin_data, report_run, tmp_path):
