@@ -1,7 +1,7 @@
 """The results report: every number and figure of the write-up, measured and drawn anew.
 
     python report.py [--episodes 1000] [--seed 0] [--out reports] [--quick]
-                     [--policy-dir policies] [--data-dir data]
+                     [--policy-dir policies] [--data-dir data] [--bench-dir reports]
 
 Headless and seeded, through the other scripts' public functions (no text parsing):
 
@@ -19,9 +19,13 @@ Headless and seeded, through the other scripts' public functions (no text parsin
   over the recorded intersection drives (`intent.py`), each by both rules of `intent.RULES`
   (summed posteriors, the course's; summed log-likelihoods) with how far before the
   crossing each knows the goal;
-- shared autonomy, each episode alone and assisted (`assistance.run_shared_autonomy`).
+- shared autonomy, each episode alone and assisted (`assistance.run_shared_autonomy`);
+- beyond the handout, the learning curves and DAgger, read from the CSVs that `python -m
+  bench.learning_curves` and `python -m bench.dagger_vs_bc` write into `<bench-dir>` (the
+  report does not rerun them; where they are missing it says so, on stderr and in the text).
 
-It writes `<out>/results.md` (tables with 95% Wilson intervals, built with pandas) and the
+It writes `<out>/results.md` (tables with 95% Wilson intervals, built with pandas),
+`<out>/results.json` (every table's cells, {section: [row, ...]}) and the
 PNG figures it links to: the demonstrations' paths, the policies' and drivers' rollouts
 over the map (successes and failures apart), the training-loss curves from
 `<policy-dir>/*.csv`, goal probabilities over time, when each intent rule knows the goal,
@@ -70,6 +74,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--out", default="reports", help="folder for results.md and the PNGs")
     parser.add_argument("--policy-dir", default="policies", help="where the trained policies are")
     parser.add_argument("--data-dir", default="data", help="where the demonstrations are")
+    parser.add_argument("--bench-dir", default="reports",
+                        help="where the learning-curve and DAgger benches wrote their CSVs and "
+                             "figures (default reports, theirs)")
     parser.add_argument("--quick", action="store_true",
                         help=f"a smoke test: {QUICK_EPISODES} episodes and "
                              f"{DEMONSTRATIONS_DRAWN_QUICK} demonstrations drawn per goal")
@@ -100,7 +107,8 @@ def command_line(args) -> str:
     if args.seed != 0:
         parts.append(f"--seed {args.seed}")
     for option, value, default in (("--policy-dir", args.policy_dir, "policies"),
-                                   ("--data-dir", args.data_dir, "data")):
+                                   ("--data-dir", args.data_dir, "data"),
+                                   ("--bench-dir", args.bench_dir, "reports")):
         if value != default:
             parts.append(f"{option} {value}")
     return " ".join(parts)
@@ -123,7 +131,13 @@ def main(argv=None) -> int:
     sections["policy_figures"] = figures.plot_policy_rollouts(runs, args.out)
     progress("drew the policies' rollouts")
 
-    sections["learning_curves"] = tables.learning_curve_tables(args.out)
+    sections["learning_curves"] = tables.learning_curve_tables(args.bench_dir)
+    sections["bench_figures"] = {name: os.path.relpath(os.path.join(args.bench_dir, name), args.out)
+                                 for name in ("learning_curves.png", "dagger.png")}
+    if sections["learning_curves"] is None:
+        sections["bench_missing"] = tables.missing_bench_line(args.bench_dir)
+        print(f"report: warning: {sections['bench_missing']}; the report goes on without them",
+              file=sys.stderr)
 
     logs = evaluations.training_logs(args.policy_dir)
     sections["training"] = tables.training_table(logs)

@@ -148,6 +148,22 @@ def test_paired_difference_and_cells():
     assert tables.rate_cells(0, 10) == ("0.000", "[0.000, 0.278]")
 
 
+def test_bench_tables_are_read_where_the_benches_write_them(tmp_path):
+    """The shipped CSVs in reports/ give the learning-curve and DAgger tables; a folder
+    without them gives None and the line that names the commands."""
+    curves, rounds, setting = tables.learning_curve_tables(os.path.join(REPO, "reports"))
+    assert setting.to_dict("records") == [{"episodes": "300", "seeds": "0, 1 and 2"}]
+    assert len(curves) == 18 and {"10 drives", "400 drives"} <= set(curves.columns)
+    assert len(rounds) == len(pd.read_csv(os.path.join(REPO, "reports", "dagger.csv")))
+    assert tables.learning_curve_tables(str(tmp_path)) is None
+    assert tables.missing_bench_line(str(tmp_path)) == (
+        f"no bench results in {tmp_path}/ (learning_curves.csv, learning_curves.png, dagger.csv, "
+        "dagger.png missing): `python -m bench.learning_curves` and `python -m bench.dagger_vs_bc` "
+        "write them")
+    assert tables.seeds_cell({"median": 0.9367, "min": 0.8633, "max": 0.9733}) == "0.937 (0.86-0.97)"
+    assert tables.seeds_cell({"median": 1.0, "min": 0.996, "max": 1.0}) == "1.000"
+
+
 def test_markdown_table():
     table = tables.markdown_table(pd.DataFrame({"a": [1, 2], "b": ["x", "y"]}))
     assert table == "| a | b |\n|---|---|\n| 1 | x |\n| 2 | y |"
@@ -253,7 +269,7 @@ def run_report(out, policy_dir, data_dir, *extra):
     env.pop("DISPLAY", None)
     return subprocess.run([sys.executable, os.path.join(REPO, "report.py"), "--quick", "--episodes", "6",
                            "--policy-dir", str(policy_dir), "--data-dir", str(data_dir),
-                           "--out", str(out), *extra],
+                           "--out", str(out), "--bench-dir", os.path.join(data_dir, "no_benches"), *extra],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
 
 
@@ -284,8 +300,13 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
 
     out, done = report_run
     assert "report [" in done.stderr  # progress on stderr
+    # no bench CSVs: said in one line on stderr, with the commands that write them, and in the text
+    missing = [line for line in done.stderr.splitlines() if "no bench results" in line]
+    assert len(missing) == 1 and "`python -m bench.learning_curves`" in missing[0] and \
+        "`python -m bench.dagger_vs_bc`" in missing[0] and "learning_curves.csv" in missing[0]
     assert "retracing" not in done.stderr  # TensorFlow's one-trace-per-policy warning is muted
     markdown = (out / "results.md").read_text()
+    assert "Not in this report: no bench results in" in markdown
     for section in SECTIONS:
         assert section in markdown
     assert markdown.index(SECTIONS[0]) < markdown.index(SECTIONS[-1])
@@ -419,12 +440,13 @@ def test_results_json_holds_every_table_of_results_md(report_run):
                  "demonstrations", "intent", "intent_confusion", "rules_simulated", "rules_recorded",
                  "rules_confusion", "assistance", "human_rates", "run"):
         assert results[name], name
-    assert results["run"] == [{"command": "python report.py --quick --episodes 6 --policy-dir "
-                                          f"{results['run'][0]['policy dir']} --data-dir "
-                                          f"{results['run'][0]['data dir']}",
-                               "data dir": results["run"][0]["data dir"], "episodes": "6",
+    run = results["run"][0]
+    assert results["run"] == [{"command": f"python report.py --quick --episodes 6 --policy-dir "
+                                          f"{run['policy dir']} --data-dir {run['data dir']} "
+                                          f"--bench-dir {run['bench dir']}",
+                               "bench dir": run["bench dir"], "data dir": run["data dir"], "episodes": "6",
                                "held-out seeds from": "1000000",
-                               "policy dir": results["run"][0]["policy dir"], "quick": "yes", "seed": "0"}]
+                               "policy dir": run["policy dir"], "quick": "yes", "seed": "0"}]
     sentence = "".join(re.findall(r"People fail sometimes.*", (out / "results.md").read_text()))
     for row in results["human_rates"]:
         assert f"{row['success rate']} ({row['goal']})" in sentence

@@ -89,25 +89,28 @@ def build_markdown(args, command: str, sections: dict) -> str:
                   f"{HELD_OUT_SEED_OFFSET + args.seed} onwards):", "",
                   markdown_table(s["held_out"]), ""]
     lines += figure_lines(s["policy_figures"])
-    if s.get("learning_curves") is not None:
-        curves, rounds = s["learning_curves"]
+    links = s["bench_figures"]
+    if s.get("learning_curves") is None:
         lines += ["## Beyond the handout: how much demonstration is enough, and DAgger", "",
-                  "Read from the CSVs of `python bench/learning_curves.py` and `python "
-                  "bench/dagger_vs_bc.py` (they train 252 and 99 policies, about 22 and 7 "
-                  "minutes on two cores; this report does not rerun them). Success over 300 seeded episodes, the "
-                  "median over training seeds 0, 1 and 2 (their range in brackets where it is "
-                  "wider than 0.005); each point is the train script's default recipe on the first "
-                  "N drives per goal (`--drives N`), as the benches last ran it, and so is the "
-                  "DAgger comparison below (`learning_curves.md` says on which drives and recipe). "
-                  "The findings are in "
-                  "`learning_curves.md` and `docs/answers.md`, Problem 2.", "",
+                  f"Not in this report: {s['bench_missing']}.", ""]
+    else:
+        curves, rounds, setting = s["learning_curves"]
+        lines += ["## Beyond the handout: how much demonstration is enough, and DAgger", "",
+                  "Read from the CSVs that `python -m bench.learning_curves` and `python -m "
+                  "bench.dagger_vs_bc` write (this report does not rerun them). Success over "
+                  f"{setting['episodes'][0]} seeded episodes, the median over training seeds "
+                  f"{setting['seeds'][0]} (their range in brackets where it is wider than 0.005); "
+                  "each point is the train script's default recipe on the first N drives per goal "
+                  "(`--drives N`), and so is the DAgger comparison below. The findings are in "
+                  "`learning_curves.md` and `dagger.md`, which the benches write beside their CSVs, "
+                  "and in `docs/answers.md`, Problem 2.", "",
                   markdown_table(curves), "",
-                  "![learning_curves.png](learning_curves.png)", "",
+                  f"![learning_curves.png]({links['learning_curves.png']})", "",
                   "DAgger (`train_dagger.py`) on the straight goal, per round, and behaviour "
                   "cloning (IL) on the first drives with as many labelled steps (drives: the "
                   "human drives plus those whose states the expert labelled):", "",
                   markdown_table(rounds), "",
-                  "![dagger.png](dagger.png)", ""]
+                  f"![dagger.png]({links['dagger.png']})", ""]
     lines += ["## Training", "",
               "From each policy's CSV log (one row per epoch). The schedule lists the Adam "
               "learning rate each stretch of epochs starts from, and how it halves (every "

@@ -309,30 +309,73 @@ def assistance_table(runs: list[AssistanceRun]) -> pd.DataFrame:
 
 # ---- beyond the handout: the benches' learning curves and DAgger --------------------------
 LEARNING_CURVES = ("learning_curves.csv", "learning_curves.png", "dagger.csv", "dagger.png")
+BENCH_COMMANDS = ("python -m bench.learning_curves", "python -m bench.dagger_vs_bc")
 
 
-def learning_curve_tables(out: str):
-    """(curves table, DAgger table) from the CSVs that `bench/learning_curves.py` and
-    `bench/dagger_vs_bc.py` write into `out`, or None where they are absent (the report
-    reads them; it does not rerun the benches, which take a quarter of an hour)."""
-    paths = [os.path.join(out, name) for name in LEARNING_CURVES]
-    if not all(os.path.exists(path) for path in paths):
-        return None
-    cell = lambda row: (f"{row['median']:.3f}" if row["max"] - row["min"] <= 0.005 else  # noqa: E731
-                        f"{row['median']:.3f} ({row['min']:.2f}-{row['max']:.2f})")
-    curves = pd.read_csv(paths[0])
-    curves["cell"] = curves.apply(cell, axis=1)
-    curves["data"] = curves["source"].map({"human": "keyboard human", "expert": "path tracker"})
+def missing_bench_files(bench_dir: str) -> list[str]:
+    """The files of LEARNING_CURVES that `bench_dir` lacks."""
+    return [name for name in LEARNING_CURVES if not os.path.exists(os.path.join(bench_dir, name))]
+
+
+def missing_bench_line(bench_dir: str) -> str:
+    """One line: which bench results are missing from `bench_dir`, and the commands that
+    write them."""
+    return (f"no bench results in {bench_dir}/ ({', '.join(missing_bench_files(bench_dir))} "
+            f"missing): `{BENCH_COMMANDS[0]}` and `{BENCH_COMMANDS[1]}` write them")
+
+
+def seeds_cell(row) -> str:
+    """'0.937 (0.86-0.97)': the median over the training seeds, with their range where it
+    is wider than 0.005; `row` has median, min and max."""
+    if row["max"] - row["min"] <= 0.005:
+        return f"{row['median']:.3f}"
+    return f"{row['median']:.3f} ({row['min']:.2f}-{row['max']:.2f})"
+
+
+DATA_LABELS = {"human": "keyboard human", "expert": "path tracker"}  # the benches' sources
+
+
+def curves_table(curves: pd.DataFrame) -> pd.DataFrame:
+    """learning_curves.csv as a row per policy, goal and data, a column per drive count."""
+    curves = curves.assign(cell=curves.apply(seeds_cell, axis=1), data=curves["source"].map(DATA_LABELS))
     wide = curves.pivot_table(index=["kind", "goal", "data"], columns="drives", values="cell",
                               aggfunc="first", sort=False).reset_index()
     wide.columns = [f"{c} drives" if isinstance(c, (int, np.integer)) else c for c in wide.columns]
-    dagger = pd.read_csv(paths[2])
-    rounds = pd.DataFrame({
+    return wide
+
+
+def dagger_table(dagger: pd.DataFrame) -> pd.DataFrame:
+    """dagger.csv as a row per curve and round (behaviour cloning: per drive count)."""
+    return pd.DataFrame({
         "curve": dagger["curve"],
         "round": [f"{int(r)}" if np.isfinite(r) else "" for r in dagger["round"]],
         "drives": dagger["drives"], "labelled steps": dagger["steps"],
-        "success": dagger.apply(cell, axis=1)})
-    return wide, rounds
+        "success": dagger.apply(seeds_cell, axis=1)})
+
+
+def listed(items) -> str:
+    """'0, 1 and 2'."""
+    items = [str(item) for item in items]
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def training_seeds(table: pd.DataFrame) -> list[int]:
+    """The training seeds of a bench CSV's 'seeds' column (space-separated per line)."""
+    return sorted({int(seed) for text in table["seeds"] for seed in str(text).split()})
+
+
+def learning_curve_tables(bench_dir: str):
+    """(curves table, DAgger table, the curves' episodes and training seeds) from the CSVs
+    that `python -m bench.learning_curves` and `python -m bench.dagger_vs_bc` write into
+    `bench_dir`, or None where any file of LEARNING_CURVES is absent (the report reads
+    them; it does not rerun the benches)."""
+    if missing_bench_files(bench_dir):
+        return None
+    curves = pd.read_csv(os.path.join(bench_dir, "learning_curves.csv"))
+    dagger = pd.read_csv(os.path.join(bench_dir, "dagger.csv"))
+    setting = pd.DataFrame([{"episodes": ", ".join(str(e) for e in pd.unique(curves["episodes"])),
+                             "seeds": listed(training_seeds(curves))}])
+    return curves_table(curves), dagger_table(dagger), setting
 
 
 def table_rows(frame: pd.DataFrame, **keys) -> list[dict]:
@@ -359,10 +402,12 @@ def results_json(args, command: str, sections: dict) -> str:
                                                        **{"ILDIST trained on": entry.models,
                                                           "rule": entry.rule})]
     if s.get("learning_curves") is not None:
-        curves, rounds = s["learning_curves"]
+        curves, rounds, setting = s["learning_curves"]
         tables["learning_curves"], tables["dagger"] = table_rows(curves), table_rows(rounds)
+        tables["learning_curves_setting"] = table_rows(setting)
     tables["run"] = [{"command": command, "episodes": str(args.episodes), "seed": str(args.seed),
                       "policy dir": args.policy_dir, "data dir": args.data_dir,
+                      "bench dir": args.bench_dir,
                       "held-out seeds from": str(HELD_OUT_SEED_OFFSET + args.seed),
                       "quick": "yes" if args.quick else "no"}]
     return json.dumps(tables, indent=1, sort_keys=True, ensure_ascii=False) + "\n"
