@@ -1,21 +1,25 @@
 """DAgger against behaviour cloning on the same number of labelled steps (Problem 2, beyond
 the handout).
 
-    python bench/dagger_vs_bc.py                        # straight, from 10 and 25 human drives
-    python bench/dagger_vs_bc.py --goal left --start 25 --seeds 0 1 2
+    python -m bench.dagger_vs_bc                        # straight, from 10 and 25 human drives
+    python -m bench.dagger_vs_bc --goal left --start 25 --seeds 0 1 2
+    python -m bench.dagger_vs_bc --replot               # the figure and findings from the CSV
+    python -m bench.dagger_vs_bc --findings-only        # the findings alone from the CSV
 
 For each start (human drives to begin from) and training seed it runs `train_dagger.py`
 with its defaults otherwise, and reads each round's success from its log. Then, for every
-round, it trains behaviour cloning (`train_il.py`, through `bench/learning_curves.py
---kinds IL`) on the first M drives of the keyboard human (data/) and of the path tracker
+round, it trains behaviour cloning (`train_il.py`, through `python -m bench.learning_curves
+--kinds IL`, run as a command) on the first M drives of the keyboard human (data/) and of the path tracker
 (data/expert/), M the fewest drives whose steps are at least the round's labelled steps
 (human drives plus expert-labelled states, the median over the seeds), with the same
 seeds, and scores every policy over the same 300 seeded episodes (seeds 0..299).
 
-Writes <out>/dagger.csv (a line per curve and round: steps, drives, each seed's success,
-median, min, max) and <out>/dagger.png, and prints, per curve, the fewest drives whose
-median success reaches 0.95. DAgger's drives are the human drives plus the drives whose
-states the expert labelled.
+Writes <out>/dagger.csv (a line per curve and round: the goal, episodes, steps, drives,
+each seed's success, median, min, max), <out>/dagger.png and <out>/dagger.md, the findings
+rendered from the CSV alone (hri.report.findings), and prints, per curve, the fewest drives
+whose median success reaches the bar (hri.targets). DAgger's drives are the human drives
+plus the drives whose states the expert labelled. `--replot` writes the figure and the
+findings again from the CSV, without training; `--findings-only` the findings alone.
 """
 from __future__ import annotations
 
@@ -28,15 +32,14 @@ import time
 
 import numpy as np
 
+import utils
+from carlo.files import write_atomically
+from hri import training
+from hri.report import findings, write_text
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-
-from hri import training  # noqa: E402
-import utils  # noqa: E402
-from carlo.files import write_atomically  # noqa: E402
-
 SCENARIO = "intersection"
-THRESHOLD = 0.95
+THRESHOLD = findings.bar()
 SOURCES = {"human": "data", "expert": os.path.join("data", "expert")}
 CURVE_LABELS = {"human": "behaviour cloning, keyboard human's drives",
                 "expert": "behaviour cloning, path tracker's drives"}
@@ -101,13 +104,23 @@ def main(argv=None) -> int:
     parser.add_argument("--extra", default="", help="more flags for train_dagger.py")
     parser.add_argument("--out", default=os.path.join(ROOT, "reports"))
     parser.add_argument("--replot", action="store_true",
-                        help="only print the findings and draw the figure again from --out's CSV")
+                        help="only print the findings and write the figure and the findings (.md) "
+                             "again from --out's CSV")
+    parser.add_argument("--findings-only", action="store_true",
+                        help="only write the findings (.md) again from --out's CSV")
     args = parser.parse_args(argv)
     import pandas as pd
 
+    csv_path, png_path = os.path.join(args.out, "dagger.csv"), os.path.join(args.out, "dagger.png")
+    md_path = os.path.join(args.out, "dagger.md")
+    if args.findings_only:
+        write_text(md_path, findings.dagger_markdown(pd.read_csv(csv_path)))
+        print(f"wrote {md_path}")
+        return 0
     if args.replot:
-        table = pd.read_csv(os.path.join(args.out, "dagger.csv"))
-        draw(table, os.path.join(args.out, "dagger.png"), args.episodes, args.goal)
+        table = pd.read_csv(csv_path)
+        draw(table, png_path, args.episodes, args.goal)
+        write_text(md_path, findings.dagger_markdown(table))
         report(table, args.seeds, args.goal)
         return 0
     started = time.perf_counter()
@@ -129,20 +142,22 @@ def main(argv=None) -> int:
             out = os.path.join(work, f"bc_{source}")
             print(f"behaviour cloning on the {source}'s first {' '.join(map(str, matched[source]))} "
                   "drives", flush=True)
-            run([os.path.join("bench", "learning_curves.py"), "--kinds", "IL", "--goals", args.goal,
+            run(["-m", "bench.learning_curves", "--kinds", "IL", "--goals", args.goal,
                  "--sources", source, "--drives", *matched[source], "--seeds", *args.seeds,
                  "--episodes", args.episodes, "--out", out, *epochs_flag(args)])
             curve = pd.read_csv(os.path.join(out, "learning_curves.csv"))
             for _, point in curve.iterrows():
                 rates = [float(x) for x in str(point["success"]).split()]
                 lines.append(curve_line(CURVE_LABELS[source], point["rows"], point["drives"], rates))
-    csv_path, png_path = os.path.join(args.out, "dagger.csv"), os.path.join(args.out, "dagger.png")
     table = pd.DataFrame(lines)
     table["round"] = table["round"].astype("Int64")
+    table.insert(0, "goal", args.goal)
+    table.insert(1, "episodes", args.episodes)
     write_atomically(csv_path, lambda path: table.to_csv(path, index=False, float_format="%.4f"), ".csv")
     draw(table, png_path, args.episodes, args.goal)
+    write_text(md_path, findings.dagger_markdown(pd.read_csv(csv_path)))
     report(table, args.seeds, args.goal)
-    print(f"wrote {csv_path} and {png_path} in {time.perf_counter() - started:.0f} s")
+    print(f"wrote {csv_path}, {png_path} and {md_path} in {time.perf_counter() - started:.0f} s")
     return 0
 
 
@@ -185,12 +200,11 @@ def report(table, seeds, goal: str):
     print(f"\nfewest drives (steps) whose median success over seeds {' '.join(map(str, seeds))} "
           f"reaches {THRESHOLD} on {goal}; from how many on every seed stays at or above it:")
     for curve, points in table.groupby("curve", sort=False):
-        reached = points[points["median"] >= THRESHOLD]
-        where = (f"{int(reached['drives'].iloc[0])} drives ({int(reached['steps'].iloc[0])} steps)"
-                 if len(reached) else f"not within {int(points['drives'].max())} drives")
-        below = np.flatnonzero(points["min"].to_numpy() < THRESHOLD)
-        first = below[-1] + 1 if len(below) else 0  # the point after the last one below
-        stays = (f"{int(points['drives'].iloc[first])} drives" if first < len(points)
+        reached = findings.first_reaching(points["median"], THRESHOLD)
+        where = (f"{int(points['drives'].iloc[reached])} drives ({int(points['steps'].iloc[reached])} steps)"
+                 if reached is not None else f"not within {int(points['drives'].max())} drives")
+        first = findings.stays_from(points["min"], THRESHOLD)
+        stays = (f"{int(points['drives'].iloc[first])} drives" if first is not None
                  else "none of the drives measured")
         print(f"  {curve}: {where}; every seed from {stays}")
         print(f"    median {' '.join(f'{x:.3f}' for x in points['median'])}, worst seed "

@@ -1,7 +1,9 @@
 """How much demonstration is enough: success against the number of drives per goal.
 
-    python bench/learning_curves.py                 # everything, into reports/
-    python bench/learning_curves.py --quick --out /tmp/curves     # a smoke version
+    python -m bench.learning_curves                 # everything, into reports/
+    python -m bench.learning_curves --quick --out /tmp/curves     # a smoke version
+    python -m bench.learning_curves --replot        # the figure and findings from the CSV
+    python -m bench.learning_curves --findings-only # the findings alone from the CSV
 
 For each data source (the keyboard human's drives, data/; the path tracker's, data/expert/),
 each number of drives per goal (10, 25, 50, 100, 200, 400: the first N drives of each goal's
@@ -21,9 +23,11 @@ second.
 Writes <out>/learning_curves.csv, one line per data source, policy, goal and number of
 drives: the demonstration rows (steps) of that goal's first N drives, each seed's success
 rate, their median, minimum and maximum, and the median training seconds; and
-<out>/learning_curves.png, the medians with the seeds' range shaded. Ctrl-C or SIGTERM
-stops the workers and writes the points done so far (exit 130 or 143); `--replot`
-draws the figure again from the CSV.
+<out>/learning_curves.png, the medians with the seeds' range shaded; and
+<out>/learning_curves.md, the findings, rendered from the CSV alone (hri.report.findings).
+Ctrl-C or SIGTERM stops the workers and writes the points done so far (exit 130 or 143);
+`--replot` writes the figure and the findings again from the CSV, without training;
+`--findings-only` the findings alone.
 """
 from __future__ import annotations
 
@@ -38,13 +42,14 @@ import time
 
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
-from hri import training  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
+from hri import errors, training  # noqa: E402
+from hri.report import findings, write_text  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 SCENARIO = "intersection"
 GOALS = utils.goals[SCENARIO]
@@ -117,13 +122,13 @@ def demonstration_rows(data_dir: str, drives) -> dict:
         try:
             data = utils.load_data(SCENARIO, goal, data_dir)
         except (FileNotFoundError, ValueError) as err:
-            training.fail(str(err))
+            raise errors.UserError(str(err)) from None
         lengths = [len(d) for d in utils.split_drives(SCENARIO, np.concatenate(
             [data["x_train"], data["y_train"]], axis=1))]
         for n in drives:
             if n > len(lengths):
-                training.fail(f"--drives {n}: {utils.data_path(SCENARIO, goal, data_dir)} holds "
-                              f"only {len(lengths)} drives")
+                raise errors.UserError(f"--drives {n}: {utils.data_path(SCENARIO, goal, data_dir)} "
+                                       f"holds only {len(lengths)} drives")
             rows[goal, n] = int(sum(lengths[:n]))
     return rows
 
@@ -179,6 +184,13 @@ def write_csv(lines: list[dict], path: str):
                                                                           float_format="%.4f"), ".csv")
 
 
+def write_findings(csv_path: str, path: str):
+    """learning_curves.md from the CSV as written (its numbers, and only its)."""
+    import pandas as pd
+
+    write_text(path, findings.learning_curves_markdown(pd.read_csv(csv_path)))
+
+
 def draw(lines: list[dict], path: str, episodes: int):
     """A panel per policy and goal: success against drives (log axis), a line per source
     (the median over the seeds) and the seeds' range shaded."""
@@ -203,7 +215,7 @@ def draw(lines: list[dict], path: str, episodes: int):
                 x = [p["drives"] for p in points]
                 ax.plot(x, [p["median"] for p in points], "o-", label=SOURCE_LABELS[source])
                 ax.fill_between(x, [p["min"] for p in points], [p["max"] for p in points], alpha=0.25)
-            ax.axhline(0.95, color="grey", linestyle=":", linewidth=1)
+            ax.axhline(findings.bar(), color="grey", linestyle=":", linewidth=1)
             ax.set_xscale("log")
             ax.set_xticks(drives, [str(n) for n in drives])
             ax.minorticks_off()
@@ -217,7 +229,7 @@ def draw(lines: list[dict], path: str, episodes: int):
     seeds = sorted({s for line in lines for s in str(line["seeds"]).split()})
     figure.suptitle(f"Success against the number of drives: median over training seeds "
                     f"{', '.join(seeds)} (range shaded), {episodes} seeded episodes each; "
-                    "dotted: 0.95", fontsize=10)
+                    f"dotted: {findings.bar():.2f}", fontsize=10)
     figure.tight_layout()
     write_atomically(path, lambda temporary: figure.savefig(temporary, format="png", dpi=100), ".png")
     plt.close(figure)
@@ -246,9 +258,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="worker processes, one TensorFlow thread each (default: the cores)")
     parser.add_argument("--out", default=os.path.join(ROOT, "reports"),
-                        help="folder of learning_curves.csv and .png (default reports)")
+                        help="folder of learning_curves.csv, .png and .md (default reports)")
     parser.add_argument("--replot", action="store_true",
-                        help="only draw the figure again from the CSV in --out")
+                        help="only write the figure and the findings (.md) again from the CSV in --out")
+    parser.add_argument("--findings-only", action="store_true",
+                        help="only write the findings (.md) again from the CSV in --out")
     args = parser.parse_args(argv)
     for name in ("drives", "seeds", "episodes", "epochs"):
         if getattr(args, name) is None and (args.quick or name != "epochs"):
@@ -263,12 +277,18 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     csv_path = os.path.join(args.out, "learning_curves.csv")
     png_path = os.path.join(args.out, "learning_curves.png")
+    md_path = os.path.join(args.out, "learning_curves.md")
+    if args.findings_only:
+        write_findings(csv_path, md_path)
+        print(f"wrote {md_path}")
+        return 0
     if args.replot:
         import pandas as pd
 
         table = pd.read_csv(csv_path)
         draw(table.to_dict("records"), png_path, int(table["episodes"].iloc[0]))
-        print(f"wrote {png_path}")
+        write_findings(csv_path, md_path)
+        print(f"wrote {png_path} and {md_path}")
         return 0
     started = time.perf_counter()
     stop = {}
@@ -334,6 +354,7 @@ def main(argv=None) -> int:
     if lines:
         write_csv(lines, csv_path)
         draw(lines, png_path, args.episodes)
+        write_findings(csv_path, md_path)
     elapsed = time.perf_counter() - started
     if failure or stop:
         reason = failure or ("Ctrl-C" if stop["signum"] == signal.SIGINT else "SIGTERM")
@@ -346,9 +367,10 @@ def main(argv=None) -> int:
         points = [line for line in lines if (line["source"], line["kind"], line["goal"]) == key]
         print(f"{key[0]:6s} {key[1]:6s} {key[2]:8s} " + "  ".join(
             f"{p['median']:.3f} ({p['min']:.2f}-{p['max']:.2f})" for p in points))
-    print(f"wrote {csv_path} and {png_path}: {len(jobs)} runs in {elapsed:.0f} s")
+    print(f"wrote {csv_path}, {png_path} and {md_path}: {len(jobs)} runs in {elapsed:.0f} s")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    with errors.reported():
+        sys.exit(main())

@@ -1,5 +1,6 @@
-"""bench/learning_curves.py --quick end to end in a temporary folder, and the --drives option
-of the train scripts (training.first_drives) that it trains with."""
+"""bench/learning_curves.py --quick end to end in a temporary folder, the findings files of
+the learning-curve and DAgger benches, and the --drives option of the train scripts
+(training.first_drives) that they train with."""
 import os
 import subprocess
 import sys
@@ -10,16 +11,18 @@ import pandas as pd
 import pytest
 
 from hri import training
+from hri.report import findings
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(REPO, "data")
+REPORTS = os.path.join(REPO, "reports")
 
 
 def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    result = subprocess.run([sys.executable, os.path.join(REPO, "bench", "learning_curves.py"), "--quick",
-                             "--out", str(tmp_path)], cwd=tmp_path, env=env, capture_output=True,
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
+    result = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--quick",
+                             "--out", str(tmp_path)], cwd=REPO, env=env, capture_output=True,
                             text=True, timeout=240)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     table = pd.read_csv(tmp_path / "learning_curves.csv")
@@ -34,6 +37,30 @@ def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
     assert (tmp_path / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # IL and ILDIST once per goal, CoIL once, on each source's first 10 drives.
     assert "14 training runs" in result.stdout and "wrote" in result.stdout
+    # the findings, from the CSV alone; --findings-only writes them again, the same
+    written = (tmp_path / "learning_curves.md").read_text()
+    assert written == findings.learning_curves_markdown(table)
+    (tmp_path / "learning_curves.md").unlink()
+    again = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--findings-only", "--out",
+                            str(tmp_path)], cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert (tmp_path / "learning_curves.md").read_text() == written
+
+
+@pytest.mark.parametrize("name, render", [("learning_curves", findings.learning_curves_markdown),
+                                          ("dagger", findings.dagger_markdown)])
+def test_the_shipped_findings_are_their_csvs(name, render):
+    """reports/<name>.md is what its bench renders from reports/<name>.csv
+    (`python -m bench.<bench> --findings-only` writes it again)."""
+    with open(os.path.join(REPORTS, f"{name}.md"), encoding="utf-8") as file:
+        assert file.read() == render(pd.read_csv(os.path.join(REPORTS, f"{name}.csv")))
+
+
+def test_findings_helpers():
+    assert findings.first_reaching([0.9, 0.96, 0.94, 0.97], 0.95) == 1
+    assert findings.stays_from([0.9, 0.96, 0.94, 0.97], 0.95) == 3
+    assert findings.stays_from([0.96, 0.94], 0.95) is None
+    assert findings.first_reaching([0.1], 0.95) is None
 
 
 def test_first_drives_keeps_whole_drives_in_order():
