@@ -4,6 +4,7 @@ from __future__ import annotations
 from hri import intent
 from hri.report.evaluations import HELD_OUT_SEED_OFFSET, comparison_dir
 from hri.report.tables import markdown_table
+from utils import DRIVE_JUMP
 
 # The summary table sits between these lines, in reports/results.md and in the README.
 SUMMARY_START = "<!-- summary table: written by report.py -->"
@@ -114,9 +115,9 @@ def build_markdown(args, command: str, sections: dict) -> str:
     lines += ["## Training", "",
               "From each policy's CSV log (one row per epoch). The schedule lists the Adam "
               "learning rate each stretch of epochs starts from, and how it halves (every "
-              "`--lr-half-life` epochs, counted from the policy's first epoch); logs that "
-              "predate the log's `lr_half_life` column record only the starting rate (the "
-              "shipped policies were trained with the train scripts' default half-lives). "
+              "`--lr-half-life` epochs, counted from the policy's first epoch); a log without "
+              "an `lr_half_life` column records only the starting rate (the shipped policies "
+              "are trained with the train scripts' default half-lives). "
               "'(--restore)' marks a stretch that continued a saved run with its optimizer "
               "state.", ""]
     lines += [markdown_table(s["training"]), ""] if len(s["training"]) else ["No training logs found.", ""]
@@ -128,8 +129,8 @@ def build_markdown(args, command: str, sections: dict) -> str:
               f"`python collect_data.py --driver expert --evaluate --episodes {args.episodes} "
               f"--seed {args.seed}` scores them:", "",
               markdown_table(s["experts"]), "",
-              "The simulated keyboard human (`carlo.drivers`, `--driver human`; `noisy` is its old "
-              "name), whose drives are the intersection's demonstrations, scored as `python "
+              "The simulated keyboard human (`carlo.drivers`, `--driver human`), whose drives are "
+              "the intersection's demonstrations, scored as `python "
               f"collect_data.py --driver human --evaluate --episodes {args.episodes} --seed "
               f"{args.seed}` scores it. In the intersection it steers and throttles with the keys; "
               "in lanechange and circularroad it steers and the scripted driver gives the throttle "
@@ -139,8 +140,9 @@ def build_markdown(args, command: str, sections: dict) -> str:
         lines += [s["human_sentence"], ""]
     if len(s["demonstrations"]):
         lines += ["The demonstration files, split into episodes (the files have no episode "
-                  "column: a row whose speed and heading the previous row's bicycle-model step "
-                  "does not predict starts an episode); 'braking rows' is the share of rows "
+                  "column: `utils.split_drives` starts one where the position jumps by more than "
+                  f"{DRIVE_JUMP:g} m in the intersection, and elsewhere at a row whose speed and heading the "
+                  "previous row's bicycle-model step does not give); 'braking rows' is the share of rows "
                   "with a negative throttle:", "",
                   markdown_table(s["demonstrations"]), ""]
     lines += (figure_lines(s["demonstration_figures"]) + figure_lines(s["expert_figures"])
@@ -150,7 +152,7 @@ def build_markdown(args, command: str, sections: dict) -> str:
               "drawn per episode; each step's P(g | o, a) comes from the goals' shipped ILDIST "
               "networks with a uniform prior, and the overall prediction is the goal with the "
               "largest summed posterior (in the intersection over the steps approaching it). "
-              "The human driver is the simulated keyboard human (`noisy` is its old name).", "",
+              "The human driver is the simulated keyboard human.", "",
               markdown_table(s["intent"]), ""]
     for run, table in s["intent_confusions"]:
         lines += [f"Confusion, {run.scenario}, {run.driver} driver:", "", markdown_table(table), ""]
