@@ -71,12 +71,12 @@ def parse_args(argv=None) -> argparse.Namespace:
                              f"{QUICK_EPISODES} with --quick)")
     parser.add_argument("--seed", type=int, default=0,
                         help="episode i is seeded seed + i; the drivers' goals and noise derive from it")
-    parser.add_argument("--out", default="reports", help="folder for results.md and the PNGs")
+    parser.add_argument("--out", default="reports", help="folder for results.md, results.json and the PNGs")
     parser.add_argument("--policy-dir", default="policies", help="where the trained policies are")
     parser.add_argument("--data-dir", default="data", help="where the demonstrations are")
     parser.add_argument("--bench-dir", default="reports",
-                        help="where the learning-curve and DAgger benches wrote their CSVs and "
-                             "figures (default reports, theirs)")
+                        help="where the learning-curve and DAgger benches keep their CSVs and "
+                             "figures (default reports, where they write them)")
     parser.add_argument("--quick", action="store_true",
                         help=f"a smoke test: {QUICK_EPISODES} episodes and "
                              f"{DEMONSTRATIONS_DRAWN_QUICK} demonstrations drawn per goal")
