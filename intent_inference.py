@@ -110,7 +110,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     source.add_argument("--driver", choices=DRIVER_CHOICES, default=None,
                         help="a simulated driver instead of you at the keyboard, in every "
                              "scenario: 'expert' (the scripted expert) or 'human' (a simulated "
-                             "keyboard human; 'noisy' is the same driver); runs headless")
+                             "keyboard human); runs headless")
     source.add_argument("--demonstrations", metavar="DIR", default=None,
                         help="infer the goal of every recorded drive in DIR/<scenario>_<goal>.npy "
                              "(each file's goal is its drives' true goal; the drives are told "

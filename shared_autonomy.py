@@ -126,7 +126,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="lanechange or circularroad")
     parser.add_argument("--driver", choices=DRIVER_CHOICES, default=None,
                         help="a simulated human instead of you: 'human' (an imperfect keyboard "
-                             "driver; 'noisy' is its old name) or 'expert' (the scripted driver); "
+                             "driver) or 'expert' (the scripted driver); "
                              "runs headless")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes (default {KEYBOARD_EPISODES} at the keyboard, "

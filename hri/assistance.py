@@ -197,7 +197,7 @@ def summary_lines(result: AssistanceResult) -> list[str]:
         error = result.lane_error[:, k]
         line = (f"  {label}: collisions {int(result.collision[k].sum())}, lane error mean "
                 f"{np.nanmean(error):.2f} m, at the end {np.nanmean(final_values(error)):.2f} m")
-        if result.driver in ("human", "noisy"):
+        if result.driver == "human":
             line += f", key presses per episode {np.mean(key_presses(result.human_steering[:, k])):.1f}"
         lines.append(line)
     robot = np.abs(result.robot_steering[:, 1])

@@ -16,8 +16,7 @@ from hri.errors import UserError
 from hri.training import TrainingError, load_policy, policy_path
 from utils import goals, obs_sizes
 
-# The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human,
-# 'noisy' its older name).
+# The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human).
 DRIVER_CHOICES = list(DRIVERS)
 
 
