@@ -25,7 +25,7 @@ Who drives:
   steer and accelerate; in the other scenarios you steer and the scripted driver gives the
   throttle, as in the course.
 - `--driver expert` (the scripted expert) or `--driver human` (a simulated keyboard human,
-  carlo.drivers; `noisy` is the same driver under its older name), in every scenario: the
+  carlo.drivers), in every scenario: the
   driver goes for a goal drawn per episode, or for `--goal`; no display is needed, all
   episodes run at once.
 - `--demonstrations DIR`: the recorded drives of DIR/intersection_<goal>.npy, each file's
