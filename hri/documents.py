@@ -1,0 +1,340 @@
+"""The documents, rendered from their templates and the results files the commands write.
+
+    python -m hri.documents            # write README.md, docs/answers.md, docs/human_driving.md
+    python -m hri.documents --check    # print where they differ from a fresh rendering; exit 1
+
+A template (`docs/templates/<name>.md`) is the document's text with placeholders where a
+measured figure goes, each read from a file a command wrote under `reports/`. So a figure
+changes only when its command reruns, and a test fails where a document was not rendered
+again. A placeholder is a list of fields, separated by `|`, in double braces:
+
+    {{ results.json#summary | policy=IL | goal=intersection all (any target) | target }}
+    {{ learning_curves.csv | source=human | kind=IL | goal=left | drives=10 | median:.3f }}
+    {{ table results.json#assistance | scenario=lanechange | driver | alone | assisted }}
+    {{ count human_statistics.csv | within=yes }}
+
+- The first field is the file, relative to `reports/`: a CSV file, or a JSON file of
+  sections `{"section": [row, ...]}` with the section after `#` (`report.py` writes
+  `results.json` so, one section per table of `results.md`).
+- A field `column=value` keeps the rows whose column holds exactly `value` (runs of spaces
+  count as one; the first `=` splits). Several such fields must all hold.
+- A cell: one more field, the column to show; the fields must keep exactly one row.
+- A table (the first field starts with `table`): the kept rows as a markdown table of the
+  columns named (every column when none is), on lines of its own.
+- A count (the first field starts with `count`): how many rows are kept.
+- A column may be followed by a format, `column:.3f` (a number, as Python's format() shows
+  it) or `column:code` (the value in backticks), and in a table by a header,
+  `column as header`. A field that names a column as a whole is that column.
+
+A file, section, row or column that is missing is an error that names it, never a blank.
+The template's first lines, an HTML comment for its editors, become a one-line note in
+the document that it is rendered.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import difflib
+import json
+import os
+import re
+import sys
+from dataclasses import dataclass, field
+
+from carlo.files import write_atomically
+from hri.errors import UserError, reported
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TEMPLATES = os.path.join("docs", "templates")
+REPORTS = "reports"
+# Each document and the template it is rendered from.
+DOCUMENTS = {
+    "README.md": os.path.join(TEMPLATES, "README.md"),
+    os.path.join("docs", "answers.md"): os.path.join(TEMPLATES, "answers.md"),
+    os.path.join("docs", "human_driving.md"): os.path.join(TEMPLATES, "human_driving.md"),
+}
+PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
+LEADING_COMMENT = re.compile(r"\A\s*<!--.*?-->[ \t]*\n", re.S)
+FORMAT = re.compile(r"code|[<>=^]?[+\- ]?\d*(,)?(\.\d+)?[dfFeEgG%]?")
+NOTE = "<!-- Rendered from {template} by `python -m hri.documents`: edit the template, not this file. -->\n"
+
+
+class DocumentError(UserError):
+    """A template that cannot be rendered: a bad placeholder, or a value it names is missing."""
+
+
+@dataclass
+class Column:
+    name: str
+    spec: str = ""  # a format() spec, "code", or "" (the value as written)
+    header: str = ""
+
+    def show(self, value: str, where: str) -> str:
+        if self.spec == "code":
+            return f"`{value}`"
+        if not self.spec:
+            return value
+        try:
+            number = float(value)
+            if self.spec.endswith("d"):
+                if number != int(number):
+                    raise ValueError
+                number = int(number)
+            return format(number, self.spec)
+        except ValueError:
+            raise DocumentError(f"{where}: column {self.name!r} holds {value!r}, which format "
+                                f"{self.spec!r} cannot show") from None
+
+
+@dataclass
+class Placeholder:
+    source: str  # the file under reports/, and "#section" for a JSON file
+    filters: list = field(default_factory=list)  # [(column, value)]
+    columns: list = field(default_factory=list)  # [Column]
+    kind: str = "cell"  # "cell", "table" or "count"
+    text: str = ""  # as written, for the errors
+
+
+def parse(text: str, where: str = "template") -> Placeholder:
+    """A placeholder's text (inside the braces) as a Placeholder; the columns are resolved
+    against the file later (`column:spec as header` is split only where the whole field
+    names no column)."""
+    fields = [" ".join(part.split()) for part in text.split("|")]
+    shown = "{{ " + " | ".join(fields) + " }}"
+    error = lambda message: DocumentError(f"{where}: {shown}: {message}")  # noqa: E731
+    source, rest = fields[0], fields[1:]
+    kind = source.split(" ", 1)[0] if source.split(" ", 1)[0] in ("table", "count") else "cell"
+    if kind != "cell":
+        source = source[len(kind):].strip()
+    if not source:
+        raise error(f"names no file (the first field: a file under {REPORTS}/)")
+    placeholder = Placeholder(source, kind=kind, text=shown)
+    for part in rest:
+        if not part:
+            raise error("has an empty field")
+        if "=" in part:
+            column, value = (side.strip() for side in part.split("=", 1))
+            placeholder.filters.append((column, value))
+        else:
+            placeholder.columns.append(Column(part))
+    if kind == "cell" and len(placeholder.columns) != 1:
+        raise error(f"a cell names one column after its column=value fields, not "
+                    f"{len(placeholder.columns)} (a table starts with 'table')")
+    if kind == "count" and placeholder.columns:
+        raise error("a count takes column=value fields only")
+    return placeholder
+
+
+def resolve(column: Column, names: list, where: str) -> Column:
+    """The column as the file names it: the whole field if it is a column's name, else
+    `name[:spec][ as header]`."""
+    if column.name in names:
+        return column
+    text, header = column.name, ""
+    if " as " in text:
+        text, header = (part.strip() for part in text.rsplit(" as ", 1))
+    name, spec = text, ""
+    if text not in names and ":" in text:
+        name, spec = (part.strip() for part in text.rsplit(":", 1))
+        if not FORMAT.fullmatch(spec):
+            raise DocumentError(f"{where}: {spec!r} is no format (a format() spec such as .3f, "
+                                "or code)")
+    if name not in names:
+        raise DocumentError(f"{where}: no column {name!r} (its columns: {', '.join(names)})")
+    return Column(name, spec, header)
+
+
+class Results:
+    """The results files under `reports`, each read once."""
+
+    def __init__(self, reports: str):
+        self.reports = reports
+        self._files = {}
+
+    def shown(self, name: str) -> str:
+        """A file's path for a message: relative to the repository where it lies in it."""
+        path = os.path.abspath(os.path.join(self.reports, name))
+        inside = os.path.commonpath([path, ROOT]) == ROOT
+        return os.path.relpath(path, ROOT) if inside else path
+
+    def _load(self, name: str):
+        if name not in self._files:
+            path = os.path.join(self.reports, name)
+            if not name.endswith((".csv", ".json")):
+                raise DocumentError(f"{self.shown(name)}: a placeholder reads a .csv or a .json file")
+            if not os.path.isfile(path):
+                raise DocumentError(f"{self.shown(name)} is missing (a placeholder reads it)")
+            with open(path, encoding="utf-8", newline="") as file:
+                self._files[name] = json.load(file) if name.endswith(".json") else list(csv.DictReader(file))
+        return self._files[name]
+
+    def rows(self, source: str, where: str) -> tuple[list, list]:
+        """(rows, column names) of `source`: 'file.csv' or 'file.json#section'."""
+        name, _, section = source.partition("#")
+        path = self.shown(name.strip())
+        try:
+            content = self._load(name.strip())
+        except DocumentError as err:
+            raise DocumentError(f"{where}: {err}") from None
+        if isinstance(content, dict):
+            if not section:
+                raise DocumentError(f"{where}: {path} holds sections; name one after '#' "
+                                    f"({', '.join(content)})")
+            if section.strip() not in content:
+                raise DocumentError(f"{where}: {path} has no section {section.strip()!r} "
+                                    f"(its sections: {', '.join(content)})")
+            rows = content[section.strip()]
+        elif section:
+            raise DocumentError(f"{where}: {path} has no sections (drop '#{section}')")
+        else:
+            rows = content
+        if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows):
+            raise DocumentError(f"{where}: {path}{'#' + section if section else ''} is not a list of rows")
+        rows = [{str(key): "" if value is None else str(value) for key, value in row.items()}
+                for row in rows]
+        names = list(rows[0]) if rows else []
+        for row in rows[1:]:
+            names += [key for key in row if key not in names]
+        return rows, names
+
+
+def markdown_table(headers: list, rows: list) -> str:
+    """GitHub markdown, as report.py writes its tables ('|' escaped)."""
+    escape = lambda value: str(value).replace("|", "\\|").replace("\n", " ")  # noqa: E731
+    cells = lambda values: "| " + " | ".join(escape(v) for v in values) + " |"  # noqa: E731
+    return "\n".join([cells(headers), "|" + "|".join("---" for _ in headers) + "|"]
+                     + [cells(row) for row in rows])
+
+
+def fill(placeholder: Placeholder, results: Results, where: str) -> str:
+    """The text a placeholder stands for."""
+    where = f"{where}: {placeholder.text}"
+    rows, names = results.rows(placeholder.source, where)
+    for column, value in placeholder.filters:
+        if column not in names:
+            raise DocumentError(f"{where}: no column {column!r} (its columns: {', '.join(names)})")
+        kept = [row for row in rows if " ".join(row.get(column, "").split()) == value]
+        if not kept:
+            values = sorted({" ".join(row.get(column, "").split()) for row in rows})
+            raise DocumentError(f"{where}: no row with {column}={value!r} among those kept so far "
+                                f"({column} holds: {', '.join(map(repr, values))})")
+        rows = kept
+    if placeholder.kind == "count":
+        return str(len(rows))
+    columns = [resolve(column, names, where) for column in placeholder.columns]
+    if placeholder.kind == "table":
+        columns = columns or [Column(name) for name in names]
+        body = [[column.show(row.get(column.name, ""), where) for column in columns] for row in rows]
+        return markdown_table([column.header or column.name for column in columns], body)
+    if len(rows) != 1:
+        raise DocumentError(f"{where}: picks {len(rows)} rows, not one: add a column=value field")
+    return columns[0].show(rows[0].get(columns[0].name, ""), where)
+
+
+def render(template: str, results: Results, name: str = "template") -> str:
+    """The document a template's text renders to. `name` (the template's path) heads the
+    note that replaces its leading comment, and every error."""
+    comment = LEADING_COMMENT.match(template)
+    skipped = comment.end() if comment else 0
+    text, note = template[skipped:], NOTE.format(template=name) if comment else ""
+    first_line = template.count("\n", 0, skipped) + 1
+    pieces, position = [], 0
+
+    def literal(end: int):
+        piece = text[position:end]
+        for brace in ("{{", "}}"):
+            if brace in piece:
+                line = first_line + text.count("\n", 0, position + piece.index(brace))
+                raise DocumentError(f"{name} line {line}: an unmatched {brace!r}")
+        pieces.append(piece)
+
+    for match in PLACEHOLDER.finditer(text):
+        where = f"{name} line {first_line + text.count(chr(10), 0, match.start())}"
+        placeholder = parse(match.group(1), where)
+        if placeholder.kind == "table":
+            starts_line = match.start() == 0 or text[match.start() - 1] == "\n"
+            ends_line = match.end() == len(text) or text[match.end()] == "\n"
+            if not (starts_line and ends_line):
+                raise DocumentError(f"{where}: {placeholder.text}: a table stands on lines of its own")
+        literal(match.start())
+        pieces.append(fill(placeholder, results, where))
+        position = match.end()
+    literal(len(text))
+    return note + "".join(pieces)
+
+
+def rendered_documents(root: str = ROOT, reports: str | None = None) -> dict:
+    """{document path (relative to root): its text as rendered from its template}."""
+    results = Results(reports or os.path.join(root, REPORTS))
+    documents = {}
+    for document, template in DOCUMENTS.items():
+        path = os.path.join(root, template)
+        if not os.path.isfile(path):
+            raise DocumentError(f"{path} is missing (the template of {document})")
+        with open(path, encoding="utf-8") as file:
+            documents[document] = render(file.read(), results, template)
+    return documents
+
+
+def first_difference(expected: str, actual: str) -> str | None:
+    """'line N: expected ... / found ...' where two texts first differ, or None."""
+    if expected == actual:
+        return None
+    wanted, found = expected.splitlines(), actual.splitlines()
+    for number, (a, b) in enumerate(zip(wanted, found), 1):
+        if a != b:
+            return f"line {number}: the template renders {a!r}, the file has {b!r}"
+    number = min(len(wanted), len(found)) + 1
+    if len(wanted) != len(found):
+        return (f"line {number}: the template renders {len(wanted)} lines, the file has "
+                f"{len(found)}")
+    return "the line endings differ"
+
+
+def write_text(path: str, text: str):
+    def write(temporary):
+        with open(temporary, "w", encoding="utf-8", newline="\n") as file:
+            file.write(text)
+    write_atomically(path, write)
+
+
+def update(root: str = ROOT, check: bool = False, reports: str | None = None) -> int:
+    """Render every document; write those that changed (atomically), or with `check`
+    write nothing and print where each differs. Returns the number that differ(ed)."""
+    differing = 0
+    for document, text in rendered_documents(root, reports).items():
+        path = os.path.join(root, document)
+        current = None
+        if os.path.exists(path):
+            with open(path, encoding="utf-8", newline="") as file:
+                current = file.read()
+        if current == text:
+            print(f"{document} is up to date")
+            continue
+        differing += 1
+        if check:
+            print(f"{document} differs from the rendering of {DOCUMENTS[document]}:")
+            sys.stdout.writelines(difflib.unified_diff(
+                (current or "").splitlines(True), text.splitlines(True),
+                f"{document} (as it is)", f"{document} (rendered)", n=1))
+        else:
+            write_text(path, text)
+            print(f"wrote {document}")
+    if check and differing:
+        print(f"{differing} document(s) differ: `python -m hri.documents` renders them")
+    return differing
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hri.documents",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true",
+                        help="write nothing: print where each document differs from its "
+                             "rendering, and exit 1 if one does")
+    args = parser.parse_args(argv)
+    with reported():
+        return 1 if update(check=args.check) and args.check else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""The documents are their templates rendered from the shipped results (hri.documents), and
+the placeholder syntax does what its docstring says, failing loudly where a value is
+missing."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from hri import documents
+from hri.documents import DocumentError, Results, render
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+@pytest.mark.parametrize("document", sorted(documents.DOCUMENTS))
+def test_the_committed_document_is_its_template_rendered_from_the_shipped_results(document):
+    """Rerun `python -m hri.documents` after a results file or a template changes."""
+    rendered = documents.rendered_documents()[document]
+    with open(os.path.join(ROOT, document), encoding="utf-8", newline="") as file:
+        committed = file.read()
+    difference = documents.first_difference(rendered, committed)
+    assert difference is None, (f"{document} is not what {documents.DOCUMENTS[document]} renders "
+                                f"(python -m hri.documents): {difference}")
+
+
+# ---- the syntax, on small files ----------------------------------------------------------
+@pytest.fixture
+def reports(tmp_path):
+    folder = tmp_path / "reports"
+    folder.mkdir()
+    (folder / "results.json").write_text(json.dumps({
+        "summary": [{"policy": "IL", "goal": "left", "success": "1.000", "95%": "[0.996, 1.000]"},
+                    {"policy": "IL", "goal": "all  (any)", "success": "0.980", "95%": "[0.969, 0.987]"},
+                    {"policy": "CoIL", "goal": "left", "success": "1.000", "95%": "[0.996, 1.000]"}],
+        "run": [{"episodes": 1000}]}))
+    (folder / "curves.csv").write_text("kind,drives,median,command\n"
+                                       "IL,10,0.93667,python a.py\n"
+                                       "IL,25,0.85,python b.py --x 1\n"
+                                       "CoIL,10,0.9,python c.py | d\n")
+    return Results(str(folder))
+
+
+def test_a_cell_of_a_json_section_and_of_a_csv(reports):
+    text = ("IL all: {{ results.json#summary | policy=IL | goal=all (any) | success }};"
+            " {{ curves.csv | kind=IL | drives=10 | median:.3f }} of "
+            "{{results.json#run|episodes}} episodes")
+    assert render(text, reports) == "IL all: 0.980; 0.937 of 1000 episodes"
+
+
+def test_a_placeholder_may_span_lines_and_keeps_the_text_around_it(reports):
+    text = "a {{ curves.csv\n   | kind=CoIL\n   | median }} b\n"
+    assert render(text, reports) == "a 0.9 b\n"
+
+
+def test_a_table_of_chosen_columns_formats_and_headers(reports):
+    text = "before\n{{ table curves.csv | kind=IL | drives as N | median:.2f as success | command:code }}\nafter\n"
+    assert render(text, reports) == ("before\n| N | success | command |\n|---|---|---|\n"
+                                     "| 10 | 0.94 | `python a.py` |\n| 25 | 0.85 | `python b.py --x 1` |\nafter\n")
+
+
+def test_a_table_of_every_column_escapes_the_bar(reports):
+    rendered = render("{{ table curves.csv | kind=CoIL }}", reports)
+    assert rendered == "| kind | drives | median | command |\n|---|---|---|---|\n| CoIL | 10 | 0.9 | python c.py \\| d |"
+
+
+def test_a_count_of_the_kept_rows(reports):
+    assert render("{{ count curves.csv | kind=IL }} of {{ count curves.csv }}", reports) == "2 of 3"
+
+
+def test_a_field_that_names_a_column_whole_is_that_column(reports):
+    assert render("{{ results.json#summary | policy=CoIL | 95% }}", reports) == "[0.996, 1.000]"
+
+
+def test_the_leading_comment_becomes_the_note_that_the_file_is_rendered(reports):
+    template = "<!-- For editors: {{ not a placeholder }}\n-->\n# Title\n{{ count curves.csv }}\n"
+    rendered = render(template, reports, "docs/templates/x.md")
+    assert rendered == documents.NOTE.format(template="docs/templates/x.md") + "# Title\n3\n"
+    assert render("# Title\n", reports) == "# Title\n"  # no comment, no note
+
+
+@pytest.mark.parametrize("template, message", [
+    ("{{ missing.csv | a }}", "missing.csv is missing"),
+    ("{{ results.json | policy }}", "holds sections; name one after '#' (summary, run)"),
+    ("{{ results.json#nope | policy }}", "has no section 'nope' (its sections: summary, run)"),
+    ("{{ curves.csv#part | kind }}", "has no sections"),
+    ("{{ curves.csv | kind=IL | drives=10 | speed }}", "no column 'speed' (its columns: kind, drives, median, command)"),
+    ("{{ curves.csv | speed=1 | kind }}", "no column 'speed'"),
+    ("{{ curves.csv | kind=DAgger | median }}", "no row with kind='DAgger' among those kept so far (kind holds: 'CoIL', 'IL')"),
+    ("{{ curves.csv | kind=IL | median }}", "picks 2 rows, not one"),
+    ("{{ curves.csv | kind=IL | drives=10 }}", "a cell names one column"),
+    ("{{ curves.csv | kind=IL | drives=10 | kind:.3f }}", "column 'kind' holds 'IL', which format '.3f' cannot show"),
+    ("{{ curves.csv | kind=IL | drives=10 | median:.3q }}", "'.3q' is no format"),
+    ("{{ curves.csv | kind=IL | drives=10 | median:d }}", "which format 'd' cannot show"),
+    ("{{ count curves.csv | median }}", "a count takes column=value fields only"),
+    ("{{ | median }}", "names no file"),
+    ("{{ curves.csv || median }}", "has an empty field"),
+    ("{{ other.txt | median }}", "a placeholder reads a .csv or a .json file"),
+    ("text {{ table curves.csv | kind }}", "a table stands on lines of its own"),
+    ("a {{ b", "an unmatched '{{'"),
+    ("a }} b", "an unmatched '}}'"),
+])
+def test_an_error_names_what_is_missing_and_where(reports, template, message):
+    with pytest.raises(DocumentError) as raised:
+        render("line one\n" + template, reports, "docs/templates/t.md")
+    assert message in str(raised.value)
+    assert str(raised.value).startswith("docs/templates/t.md line 2")
+
+
+def test_the_line_of_an_error_counts_the_leading_comment(reports):
+    with pytest.raises(DocumentError, match=r"^t\.md line 4: "):
+        render("<!-- two\nlines -->\n\n{{ curves.csv | nope }}", reports, "t.md")
+
+
+# ---- writing and checking ------------------------------------------------------------------
+@pytest.fixture
+def tree(tmp_path, reports, monkeypatch):
+    """A tree with one template and its reports."""
+    (tmp_path / "docs" / "templates").mkdir(parents=True)
+    (tmp_path / "docs" / "templates" / "doc.md").write_text("<!-- edit me -->\nIL left: "
+                                                            "{{ results.json#summary | policy=IL | goal=left | success }}\n")
+    monkeypatch.setattr(documents, "DOCUMENTS", {"doc.md": os.path.join("docs", "templates", "doc.md")})
+    return tmp_path
+
+
+def test_update_writes_then_check_finds_nothing(tree, capsys):
+    assert documents.update(str(tree)) == 1
+    assert (tree / "doc.md").read_text().endswith("IL left: 1.000\n")
+    assert documents.update(str(tree), check=True) == 0
+    assert "doc.md is up to date" in capsys.readouterr().out
+
+
+def test_check_prints_the_difference_and_writes_nothing(tree, capsys):
+    (tree / "doc.md").write_text("stale\n")
+    assert documents.update(str(tree), check=True) == 1
+    out = capsys.readouterr().out
+    assert "doc.md differs from the rendering of docs/templates/doc.md" in out
+    assert "-stale" in out and "+IL left: 1.000" in out
+    assert (tree / "doc.md").read_text() == "stale\n"
+
+
+def test_first_difference_names_the_line():
+    assert documents.first_difference("a\nb\nc\n", "a\nb\nc\n") is None
+    assert documents.first_difference("a\nb\n", "a\nx\n") == "line 2: the template renders 'b', the file has 'x'"
+    assert documents.first_difference("a\nb\n", "a\n").startswith("line 2: the template renders 2 lines")
+
+
+def test_the_command_line_check_exits_0_on_the_shipped_tree():
+    """`python -m hri.documents --check`, as a user runs it; the renderer loads no TensorFlow."""
+    done = subprocess.run([sys.executable, "-c", "import sys; from hri import documents; "
+                           "assert 'tensorflow' not in sys.modules; sys.exit(documents.main(['--check']))"],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
