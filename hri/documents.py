@@ -17,7 +17,7 @@ again. A placeholder is a list of fields, separated by `|`, in double braces:
   sections `{"section": [row, ...]}` with the section after `#` (`report.py` writes
   `results.json` so, one section per table of `results.md`).
 - A field `column=value` keeps the rows whose column holds exactly `value` (runs of spaces
-  count as one; the first `=` splits). Several such fields must all hold.
+  count as one; the first `=` after a column's name splits). Several must all hold.
 - A cell: one more field, the column to show; the fields must keep exactly one row.
 - A table (the first field starts with `table`): the kept rows as a markdown table of the
   columns named (every column when none is), on lines of its own.
@@ -89,16 +89,14 @@ class Column:
 @dataclass
 class Placeholder:
     source: str  # the file under reports/, and "#section" for a JSON file
-    filters: list = field(default_factory=list)  # [(column, value)]
-    columns: list = field(default_factory=list)  # [Column]
+    fields: list = field(default_factory=list)  # the rest, as written (spaces collapsed)
     kind: str = "cell"  # "cell", "table" or "count"
     text: str = ""  # as written, for the errors
 
 
 def parse(text: str, where: str = "template") -> Placeholder:
-    """A placeholder's text (inside the braces) as a Placeholder; the columns are resolved
-    against the file later (`column:spec as header` is split only where the whole field
-    names no column)."""
+    """A placeholder's text (inside the braces) as a Placeholder. Which fields choose rows
+    and which name columns is settled against the file (`split_fields`)."""
     fields = [" ".join(part.split()) for part in text.split("|")]
     shown = "{{ " + " | ".join(fields) + " }}"
     error = lambda message: DocumentError(f"{where}: {shown}: {message}")  # noqa: E731
@@ -108,21 +106,34 @@ def parse(text: str, where: str = "template") -> Placeholder:
         source = source[len(kind):].strip()
     if not source:
         raise error(f"names no file (the first field: a file under {REPORTS}/)")
-    placeholder = Placeholder(source, kind=kind, text=shown)
-    for part in rest:
-        if not part:
-            raise error("has an empty field")
-        if "=" in part:
-            column, value = (side.strip() for side in part.split("=", 1))
-            placeholder.filters.append((column, value))
+    if "" in rest:
+        raise error("has an empty field")
+    return Placeholder(source, rest, kind, shown)
+
+
+def split_fields(placeholder: Placeholder, names: list, where: str) -> tuple[list, list]:
+    """([(column, value)], [Column]): the fields that choose rows and those that name
+    columns. A field that names a column whole is a column; else one whose text before an
+    `=` names a column chooses rows; else it is a column with a format or a header."""
+    filters, columns = [], []
+    for part in placeholder.fields:
+        if part in names:
+            columns.append(Column(part))
+            continue
+        cuts = [i for i, char in enumerate(part) if char == "=" and part[:i].strip() in names]
+        if cuts:
+            filters.append((part[:cuts[0]].strip(), part[cuts[0] + 1:].strip()))
+        elif "=" in part:
+            column = part.split("=", 1)[0].strip()
+            raise DocumentError(f"{where}: no column {column!r} (its columns: {', '.join(names)})")
         else:
-            placeholder.columns.append(Column(part))
-    if kind == "cell" and len(placeholder.columns) != 1:
-        raise error(f"a cell names one column after its column=value fields, not "
-                    f"{len(placeholder.columns)} (a table starts with 'table')")
-    if kind == "count" and placeholder.columns:
-        raise error("a count takes column=value fields only")
-    return placeholder
+            columns.append(resolve(Column(part), names, where))
+    if placeholder.kind == "cell" and len(columns) != 1:
+        raise DocumentError(f"{where}: a cell names one column after its column=value fields, "
+                            f"not {len(columns)} (a table starts with 'table')")
+    if placeholder.kind == "count" and columns:
+        raise DocumentError(f"{where}: a count takes column=value fields only")
+    return filters, columns
 
 
 def resolve(column: Column, names: list, where: str) -> Column:
@@ -210,9 +221,8 @@ def fill(placeholder: Placeholder, results: Results, where: str) -> str:
     """The text a placeholder stands for."""
     where = f"{where}: {placeholder.text}"
     rows, names = results.rows(placeholder.source, where)
-    for column, value in placeholder.filters:
-        if column not in names:
-            raise DocumentError(f"{where}: no column {column!r} (its columns: {', '.join(names)})")
+    filters, columns = split_fields(placeholder, names, where)
+    for column, value in filters:
         kept = [row for row in rows if " ".join(row.get(column, "").split()) == value]
         if not kept:
             values = sorted({" ".join(row.get(column, "").split()) for row in rows})
@@ -221,7 +231,6 @@ def fill(placeholder: Placeholder, results: Results, where: str) -> str:
         rows = kept
     if placeholder.kind == "count":
         return str(len(rows))
-    columns = [resolve(column, names, where) for column in placeholder.columns]
     if placeholder.kind == "table":
         columns = columns or [Column(name) for name in names]
         body = [[column.show(row.get(column.name, ""), where) for column in columns] for row in rows]

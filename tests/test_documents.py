@@ -31,7 +31,8 @@ def reports(tmp_path):
     folder = tmp_path / "reports"
     folder.mkdir()
     (folder / "results.json").write_text(json.dumps({
-        "summary": [{"policy": "IL", "goal": "left", "success": "1.000", "95%": "[0.996, 1.000]"},
+        "summary": [{"policy": "IL", "goal": "left", "success": "1.000", "95%": "[0.996, 1.000]",
+                 "at >= 5 m": "0.634"},
                     {"policy": "IL", "goal": "all  (any)", "success": "0.980", "95%": "[0.969, 0.987]"},
                     {"policy": "CoIL", "goal": "left", "success": "1.000", "95%": "[0.996, 1.000]"}],
         "run": [{"episodes": 1000}]}))
@@ -71,6 +72,8 @@ def test_a_count_of_the_kept_rows(reports):
 
 def test_a_field_that_names_a_column_whole_is_that_column(reports):
     assert render("{{ results.json#summary | policy=CoIL | 95% }}", reports) == "[0.996, 1.000]"
+    assert render("{{ results.json#summary | goal=left | policy=IL | at >= 5 m }}", reports) == "0.634"
+    assert render("{{ results.json#summary | at >= 5 m=0.634 | policy }}", reports) == "IL"
 
 
 def test_the_leading_comment_becomes_the_note_that_the_file_is_rendered(reports):
