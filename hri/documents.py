@@ -17,7 +17,8 @@ again. A placeholder is a list of fields, separated by `|`, in double braces:
   sections `{"section": [row, ...]}` with the section after `#` (`report.py` writes
   `results.json` so, one section per table of `results.md`).
 - A field `column=value` keeps the rows whose column holds exactly `value` (runs of spaces
-  count as one; the first `=` after a column's name splits). Several must all hold.
+  count as one; the first `=` after a column's name splits), `column!=value` those whose
+  column does not. Several such fields must all hold.
 - A cell: one more field, the column to show; the fields must keep exactly one row.
 - A table (the first field starts with `table`): the kept rows as a markdown table of the
   columns named (every column when none is), on lines of its own.
@@ -112,7 +113,7 @@ def parse(text: str, where: str = "template") -> Placeholder:
 
 
 def split_fields(placeholder: Placeholder, names: list, where: str) -> tuple[list, list]:
-    """([(column, value)], [Column]): the fields that choose rows and those that name
+    """([(column, value, keep)], [Column]): the fields that choose rows and those that name
     columns. A field that names a column whole is a column; else one whose text before an
     `=` names a column chooses rows; else it is a column with a format or a header."""
     filters, columns = [], []
@@ -120,9 +121,12 @@ def split_fields(placeholder: Placeholder, names: list, where: str) -> tuple[lis
         if part in names:
             columns.append(Column(part))
             continue
-        cuts = [i for i, char in enumerate(part) if char == "=" and part[:i].strip() in names]
+        cuts = [(i, part[:i].strip()) for i, char in enumerate(part) if char == "="
+                and (part[:i].strip() in names or part[:i].endswith("!") and part[:i - 1].strip() in names)]
         if cuts:
-            filters.append((part[:cuts[0]].strip(), part[cuts[0] + 1:].strip()))
+            i, column = cuts[0]
+            keep = column in names  # else `column!=value`: drop those rows
+            filters.append((column if keep else column[:-1].strip(), part[i + 1:].strip(), keep))
         elif "=" in part:
             column = part.split("=", 1)[0].strip()
             raise DocumentError(f"{where}: no column {column!r} (its columns: {', '.join(names)})")
@@ -222,12 +226,12 @@ def fill(placeholder: Placeholder, results: Results, where: str) -> str:
     where = f"{where}: {placeholder.text}"
     rows, names = results.rows(placeholder.source, where)
     filters, columns = split_fields(placeholder, names, where)
-    for column, value in filters:
-        kept = [row for row in rows if " ".join(row.get(column, "").split()) == value]
+    for column, value, keep in filters:
+        kept = [row for row in rows if (" ".join(row.get(column, "").split()) == value) == keep]
         if not kept:
             values = sorted({" ".join(row.get(column, "").split()) for row in rows})
-            raise DocumentError(f"{where}: no row with {column}={value!r} among those kept so far "
-                                f"({column} holds: {', '.join(map(repr, values))})")
+            raise DocumentError(f"{where}: no row with {column}{'=' if keep else '!='}{value!r} among "
+                                f"those kept so far ({column} holds: {', '.join(map(repr, values))})")
         rows = kept
     if placeholder.kind == "count":
         return str(len(rows))

@@ -66,6 +66,11 @@ def test_a_table_of_every_column_escapes_the_bar(reports):
     assert rendered == "| kind | drives | median | command |\n|---|---|---|---|\n| CoIL | 10 | 0.9 | python c.py \\| d |"
 
 
+def test_rows_can_be_left_out_by_value(reports):
+    assert render("{{ table curves.csv | kind=IL | drives!=10 | median }}", reports) == "| median |\n|---|\n| 0.85 |"
+    assert render("{{ count curves.csv | kind!=IL }}", reports) == "1"
+
+
 def test_a_count_of_the_kept_rows(reports):
     assert render("{{ count curves.csv | kind=IL }} of {{ count curves.csv }}", reports) == "2 of 3"
 
@@ -91,6 +96,7 @@ def test_the_leading_comment_becomes_the_note_that_the_file_is_rendered(reports)
     ("{{ curves.csv | kind=IL | drives=10 | speed }}", "no column 'speed' (its columns: kind, drives, median, command)"),
     ("{{ curves.csv | speed=1 | kind }}", "no column 'speed'"),
     ("{{ curves.csv | kind=DAgger | median }}", "no row with kind='DAgger' among those kept so far (kind holds: 'CoIL', 'IL')"),
+    ("{{ count curves.csv | kind=IL | kind!=IL }}", "no row with kind!='IL'"),
     ("{{ curves.csv | kind=IL | median }}", "picks 2 rows, not one"),
     ("{{ curves.csv | kind=IL | drives=10 }}", "a cell names one column"),
     ("{{ curves.csv | kind=IL | drives=10 | kind:.3f }}", "column 'kind' holds 'IL', which format '.3f' cannot show"),
