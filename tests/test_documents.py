@@ -3,6 +3,7 @@ the placeholder syntax does what its docstring says, failing loudly where a valu
 missing."""
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -23,6 +24,42 @@ def test_the_committed_document_is_its_template_rendered_from_the_shipped_result
     difference = documents.first_difference(rendered, committed)
     assert difference is None, (f"{document} is not what {documents.DOCUMENTS[document]} renders "
                                 f"(python -m hri.documents): {difference}")
+
+
+# The issue's limits on the documents' sizes, in bytes (kept here, not read from the code).
+SIZE_LIMITS = {"README.md": 8 * 1024, os.path.join("docs", "answers.md"): 40 * 1024,
+               os.path.join("docs", "human_driving.md"): 12 * 1024}
+# What history looks like in a document (git keeps it): a commit, a session, "today's".
+HISTORY = re.compile(r"commit [0-9a-f]{7}|\bsessions?\b|today's", re.I)
+
+
+def committed(document: str) -> str:
+    with open(os.path.join(ROOT, document), encoding="utf-8") as file:
+        return file.read()
+
+
+@pytest.mark.parametrize("document", sorted(SIZE_LIMITS))
+def test_the_document_is_within_its_size(document):
+    size = len(committed(document).encode("utf-8"))
+    assert size <= SIZE_LIMITS[document], f"{document} is {size} bytes, over {SIZE_LIMITS[document]}"
+
+
+@pytest.mark.parametrize("document", sorted(documents.DOCUMENTS))
+def test_the_document_tells_no_history(document):
+    for template_or_document in (document, documents.DOCUMENTS[document]):
+        found = [(number, line) for number, line in enumerate(committed(template_or_document).splitlines(), 1)
+                 if HISTORY.search(line)]
+        assert not found, f"{template_or_document} tells history (git keeps it): {found[:3]}"
+
+
+@pytest.mark.parametrize("document", sorted(documents.DOCUMENTS))
+def test_the_document_s_links_lead_to_files(document):
+    folder = os.path.dirname(os.path.join(ROOT, document))
+    links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", committed(document))
+    local = [link for link in links if not re.match(r"[a-z]+:", link)]
+    assert local
+    broken = [link for link in local if not os.path.exists(os.path.join(folder, link))]
+    assert not broken, f"{document} links to files that are missing: {broken}"
 
 
 # ---- the syntax, on small files ----------------------------------------------------------
