@@ -5,7 +5,7 @@
 
 A template (`docs/templates/<name>.md`) is the document's text with placeholders where a
 measured figure goes, each read from a file a command wrote under `reports/`. So a figure
-changes only when its command reruns, and a test fails where a document was not rendered
+changes only when its command reruns, and a test fails where a document is not rendered
 again. A placeholder is a list of fields, separated by `|`, in double braces:
 
     {{ results.json#summary | policy=IL | goal=intersection all (any target) | target }}
