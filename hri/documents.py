@@ -21,7 +21,7 @@ again. A placeholder is a list of fields, separated by `|`, in double braces:
   column does not. Several such fields must all hold.
 - A cell: one more field, the column to show; the fields must keep exactly one row.
 - A table (the first field starts with `table`): the kept rows as a markdown table of the
-  columns named (every column when none is), on lines of its own.
+  columns named (none: every column, in the file's order), on lines of its own.
 - A count (the first field starts with `count`): how many rows are kept.
 - A column may be followed by a format, `column:.3f` (a number, as Python's format() shows
   it) or `column:code` (the value in backticks), and in a table by a header,
