@@ -276,17 +276,20 @@ def render(template: str, results: Results, name: str = "template") -> str:
     return note + "".join(pieces)
 
 
+def render_document(document: str, root: str = ROOT, results: Results | None = None) -> str:
+    """A document's text as rendered from its template (DOCUMENTS[document])."""
+    template = DOCUMENTS[document]
+    path = os.path.join(root, template)
+    if not os.path.isfile(path):
+        raise DocumentError(f"{template} is missing (the template of {document})")
+    with open(path, encoding="utf-8") as file:
+        return render(file.read(), results or Results(os.path.join(root, REPORTS)), template)
+
+
 def rendered_documents(root: str = ROOT, reports: str | None = None) -> dict:
     """{document path (relative to root): its text as rendered from its template}."""
     results = Results(reports or os.path.join(root, REPORTS))
-    documents = {}
-    for document, template in DOCUMENTS.items():
-        path = os.path.join(root, template)
-        if not os.path.isfile(path):
-            raise DocumentError(f"{path} is missing (the template of {document})")
-        with open(path, encoding="utf-8") as file:
-            documents[document] = render(file.read(), results, template)
-    return documents
+    return {document: render_document(document, root, results) for document in DOCUMENTS}
 
 
 def first_difference(expected: str, actual: str) -> str | None:

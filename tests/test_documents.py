@@ -18,7 +18,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 @pytest.mark.parametrize("document", sorted(documents.DOCUMENTS))
 def test_the_committed_document_is_its_template_rendered_from_the_shipped_results(document):
     """Rerun `python -m hri.documents` after a results file or a template changes."""
-    rendered = documents.rendered_documents()[document]
+    rendered = documents.render_document(document)
     with open(os.path.join(ROOT, document), encoding="utf-8", newline="") as file:
         committed = file.read()
     difference = documents.first_difference(rendered, committed)
