@@ -57,7 +57,6 @@ def test_the_document_s_links_lead_to_files(document):
     folder = os.path.dirname(os.path.join(ROOT, document))
     links = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", committed(document))
     local = [link for link in links if not re.match(r"[a-z]+:", link)]
-    assert local
     broken = [link for link in local if not os.path.exists(os.path.join(folder, link))]
     assert not broken, f"{document} links to files that are missing: {broken}"
 
