@@ -144,23 +144,23 @@ class Recorder:
         self.scenario, self.folder = scenario, folder
         self.paths = {goal: data_path(scenario, goal, folder)
                       for goal in carlo.SCENARIOS[scenario].goals}
-        # Rows each file held before this session (drives of other scenarios than the
-        # intersection cannot be counted in a stacked file, so the session counts its own).
+        # Rows each file held before this run (drives of other scenarios than the
+        # intersection cannot be counted in a stacked file, so the run counts its own).
         self.rows_before = {}
         for goal, path in self.paths.items():
             data = load_recording(scenario, path)
             self.rows_before[goal] = 0 if data is None else len(data)
-        self.session_drives = dict.fromkeys(self.paths, 0)
+        self.drives_this_run = dict.fromkeys(self.paths, 0)
 
     def record(self, drive: int, goal: str, rows) -> str:
         path = self.paths[goal]
         _, drives = append_drive(self.scenario, path, rows)
-        self.session_drives[goal] += 1
+        self.drives_this_run[goal] += 1
         if drives is None:
-            drives = self.session_drives[goal]
+            drives = self.drives_this_run[goal]
             count = f"{drives} drive{'s' if drives != 1 else ''}"
             if self.rows_before[goal]:
-                count += (f" this session, after {self.rows_before[goal]} earlier rows whose "
+                count += (f" this run, after {self.rows_before[goal]} earlier rows whose "
                           f"drives a {self.scenario} file cannot tell apart")
         else:
             count = f"{drives} drive{'s' if drives != 1 else ''}"

@@ -58,7 +58,7 @@ def test_recorder_lines_and_counts_where_drives_cannot_be_split(tmp_path):
     assert lanes.record(2, "left", lane_rows).endswith("lanechange_left.npy (2 drives)")
     later = play.Recorder("lanechange", folder)  # a new session on the same file
     line = later.record(1, "left", lane_rows)
-    assert "(1 drive this session, after 10 earlier rows" in line
+    assert "(1 drive this run, after 10 earlier rows" in line
     assert np.load(os.path.join(folder, "lanechange_left.npy")).shape == (15, 5)
 
 
