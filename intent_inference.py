@@ -55,7 +55,7 @@ from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exi
 from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
                     counted_text, episode_texts, infer_demonstrations, overlay_text,
                     plot_intents, run_intent_inference, scored_steps)
-from hri.training import fail
+from hri.errors import fail
 from utils import check_goal_argument, goals, scenario_names
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times

@@ -195,15 +195,15 @@ class PolicyRun:
 def policy_act(kind: str, scenario: str, goal: str, policy_dir: str, missing: str = "not trained"):
     """(act, status): the saved policy as an act function, as the test scripts build it,
     or None and the reason (`missing` for a missing file)."""
-    from hri import training
+    from hri import policy_files
 
-    path = training.policy_path(policy_dir, scenario, goal, kind)
+    path = policy_files.policy_path(policy_dir, scenario, goal, kind)
     if not os.path.exists(path):
         return None, missing
     try:
-        model = training.load_policy(path)
+        model = policy_files.load_policy(path)
         evaluation.check_model(model, scenario, kind, path)
-    except (ValueError, training.TrainingError) as err:
+    except (ValueError, policy_files.TrainingError) as err:
         return None, f"unusable: {err}"
     if kind == "IL":
         return evaluation.il_act(model, scenario), "ok"
@@ -701,13 +701,13 @@ def plot_demonstrations(sets: list[DemonstrationSet], out: str, quick: bool) -> 
 def training_logs(policy_dir: str) -> dict:
     """{(kind, scenario, goal, trained on): log DataFrame} for the shipped policies' CSV logs
     and those of their path-tracker twins in <policy-dir>/expert."""
-    from hri import training
+    from hri import policy_files
 
     logs = {}
     for kind, scenario, goal, target, trained_on in policy_runs():
         folder = policy_dir if target is not None else comparison_dir(policy_dir)
         key = (kind, scenario, "all" if kind == "CoIL" else goal, trained_on)
-        path = training.log_path(training.policy_path(folder, scenario, goal, kind))
+        path = policy_files.log_path(policy_files.policy_path(folder, scenario, goal, kind))
         if key in logs or not os.path.exists(path):
             continue
         try:

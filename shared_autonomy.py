@@ -50,7 +50,7 @@ from carlo.experts import get_expert
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
 from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_policies_or_exit, plan_episodes
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
-from hri.training import fail
+from hri.errors import fail
 from utils import check_goal_argument, goals, scenario_names
 
 KEYBOARD_EPISODES = 10  # the course

@@ -9,10 +9,12 @@ the head. Saves policies/<scenario>_all_CoIL.keras with its training log beside 
 model takes [obs (N, obs_size) float32, u (N,) int32] and returns (N, 2). `--restore`
 continues the saved policy with its optimizer state.
 
-The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
-training loop) is `training.fit`.
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
+GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
 """
-from hri import training
+from hri import features, fitting, train_args, training_data
+from hri.errors import reported
+from hri.policy_files import policy_name
 import utils
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
@@ -27,7 +29,7 @@ def build_model(x_train, scenario: str, name: str):
     goal_names = utils.goals[scenario]
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     u = keras.Input(shape=(), dtype="int32", name="u")
-    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
+    h = features.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):  # the trunk, shared by all goals
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
@@ -49,22 +51,39 @@ def build_model(x_train, scenario: str, name: str):
 def loss_fn(y_true, y_pred):
     import tensorflow as tf
 
-    weighted = (y_pred - y_true) * training.action_scale()  # each error / its action's range
+    weighted = (y_pred - y_true) * features.action_scale()  # each error / its action's range
     return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
 
 
-if __name__ == "__main__":
+# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+def train_step(model, optimizer, loss_fn, inputs, targets):
+    import tensorflow as tf
+
+    with tf.GradientTape() as tape:
+        loss = loss_fn(targets, model(inputs, training=True))
+    gradients = tape.gradient(loss, model.trainable_variables)
+    optimizer.apply_gradients(zip(gradients, model.trainable_variables))
+    return loss
+
+
+def main(argv=None):
+    """Train and save the policy the command line asks for."""
     # ---- arguments and data: every goal's rows, u_train = each row's goal index ----
-    args = training.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25)
+    args = train_args.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25, argv=argv)
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
     # docs/answers.md says why).
-    data = training.load_demonstrations(args)
+    data = training_data.load_demonstrations(args)
     x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves ----
-    training.seed_everything(args.seed)
-    model = build_model(x_train, args.scenario, training.policy_name(args.scenario, "all", "CoIL"))
-    training.fit(model, loss_fn, [x_train, u_train], y_train, args, batch_size=4096)
+    fitting.seed_everything(args.seed)
+    model = build_model(x_train, args.scenario, policy_name(args.scenario, "all", "CoIL"))
+    fitting.fit(model, loss_fn, train_step, [x_train, u_train], y_train, args, batch_size=4096)
+
+
+if __name__ == "__main__":
+    with reported():
+        main()

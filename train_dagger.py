@@ -33,12 +33,15 @@ import numpy as np
 
 from hri import dagger
 from hri import evaluation
-from hri import training
+from hri.errors import UserError, reported
+from hri.fitting import StopOnCtrlC
+from hri.policy_files import TRAIN_SCRIPTS, load_policy, log_path, policy_path
+from hri.training_data import first_drives
 import utils
 from carlo.files import save_array, write_atomically
 
 SCRIPT_DIR = os.path.dirname(os.path.abspath(__file__))
-TRAIN_IL = os.path.join(SCRIPT_DIR, training.TRAIN_SCRIPTS["IL"])
+TRAIN_IL = os.path.join(SCRIPT_DIR, TRAIN_SCRIPTS["IL"])
 KIND = "DAgger"
 
 
@@ -86,13 +89,13 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def human_drives(args) -> np.ndarray:
-    """The first --drives drives of the goal's file, as its rows; a clear exit if missing."""
+    """The first --drives drives of the goal's file, as its rows; a UserError if missing."""
     try:
         part = utils.load_data(args.scenario, args.goal, args.data_dir)
-        part = training.first_drives(args.scenario, part, args.drives,
-                                     utils.data_path(args.scenario, args.goal, args.data_dir))
+        part = first_drives(args.scenario, part, args.drives,
+                            utils.data_path(args.scenario, args.goal, args.data_dir))
     except (FileNotFoundError, ValueError) as err:
-        training.fail(str(err))
+        raise UserError(str(err)) from err
     return np.concatenate([part["x_train"], part["y_train"]], axis=1).astype(np.float64)
 
 
@@ -106,19 +109,19 @@ def train_round(args, rows: np.ndarray, work: str, round_index: int) -> tuple[st
     if args.epochs is not None:
         argv += ["--epochs", args.epochs]
     dagger.run_train_script(TRAIN_IL, argv)
-    policy = training.policy_path(policy_dir, args.scenario, args.goal, "IL")
+    policy = policy_path(policy_dir, args.scenario, args.goal, "IL")
     import pandas as pd
 
-    return policy, float(pd.read_csv(training.log_path(policy))["seconds"].iloc[-1])
+    return policy, float(pd.read_csv(log_path(policy))["seconds"].iloc[-1])
 
 
 def save_round(args, policy: str, log_rows: list, rows: np.ndarray):
     """The round's policy, the log and the aggregated data into --policy-dir, atomically."""
     import pandas as pd
 
-    target = training.policy_path(args.policy_dir, args.scenario, args.goal, KIND)
+    target = policy_path(args.policy_dir, args.scenario, args.goal, KIND)
     write_atomically(target, lambda path: shutil.copyfile(policy, path), ".keras")
-    write_atomically(training.log_path(target),
+    write_atomically(log_path(target),
                      lambda path: pd.DataFrame(log_rows).to_csv(path, index=False), ".csv")
     data = utils.data_path(args.scenario, args.goal, os.path.join(args.policy_dir, "DAgger_data"))
     save_array(data, rows)
@@ -131,7 +134,7 @@ def main(argv=None) -> int:
     betas = [0.0] + dagger.beta_schedule(args.beta, args.rounds)
     log_rows, labelled_drives, labelled_states, target = [], 0, 0, None
     interrupted = None
-    with tempfile.TemporaryDirectory() as work, training.StopOnCtrlC() as stop:
+    with tempfile.TemporaryDirectory() as work, StopOnCtrlC() as stop:
         act = None
         for round_index, beta in enumerate(betas):
             if stop.requested:
@@ -156,7 +159,7 @@ def main(argv=None) -> int:
                     break
                 sys.stderr.write(err.output)
                 return err.code
-            model = training.load_policy(policy)
+            model = load_policy(policy)
             act = evaluation.il_act(model, args.scenario)
             result = evaluation.rollout(args.scenario, args.goal, act, args.episodes, 0)
             low, high = evaluation.wilson_interval(result.successes, result.episodes)
@@ -178,9 +181,10 @@ def main(argv=None) -> int:
                   file=sys.stderr)
         return 128 + interrupted
     print(f"saved {target} (round {log_rows[-1]['round']}) and its log "
-          f"{training.log_path(target)}")
+          f"{log_path(target)}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    with reported():
+        sys.exit(main())

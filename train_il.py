@@ -7,10 +7,12 @@ range-weighted squared error, and saves policies/<scenario>_<goal>_IL.keras with
 training log beside it. `--goal all` trains one network on every goal's data stacked
 (Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
 
-The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
-training loop) is `training.fit`.
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
+GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
 """
-from hri import training
+from hri import features, fitting, train_args, training_data
+from hri.errors import reported
+from hri.policy_files import policy_name
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
@@ -21,7 +23,7 @@ def build_model(x_train, scenario: str, name: str):
     import keras
 
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
-    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
+    h = features.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
@@ -39,24 +41,41 @@ def build_model(x_train, scenario: str, name: str):
 def loss_fn(y_true, y_pred):
     import tensorflow as tf
 
-    weighted = (y_pred - y_true) * training.action_scale()  # each error / its action's range
+    weighted = (y_pred - y_true) * features.action_scale()  # each error / its action's range
     return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
 
 
-if __name__ == "__main__":
+# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+def train_step(model, optimizer, loss_fn, inputs, targets):
+    import tensorflow as tf
+
+    with tf.GradientTape() as tape:
+        loss = loss_fn(targets, model(inputs, training=True))
+    gradients = tape.gradient(loss, model.trainable_variables)
+    optimizer.apply_gradients(zip(gradients, model.trainable_variables))
+    return loss
+
+
+def main(argv=None):
+    """Train and save the policy the command line asks for."""
     # ---- arguments and data ----
     # 240 epochs: with the recovery copies of a person's drives that is as many Adam steps
     # as 300 were without, and goal `all` stays within its minute.
-    args = training.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60)
+    args = train_args.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60, argv=argv)
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
     # docs/answers.md says why).
-    data = training.load_demonstrations(args)
+    data = training_data.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves ----
-    training.seed_everything(args.seed)
-    model = build_model(x_train, args.scenario, training.policy_name(args.scenario, args.goal, "IL"))
-    training.fit(model, loss_fn, x_train, y_train, args, batch_size=4096)
+    fitting.seed_everything(args.seed)
+    model = build_model(x_train, args.scenario, policy_name(args.scenario, args.goal, "IL"))
+    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=4096)
+
+
+if __name__ == "__main__":
+    with reported():
+        main()

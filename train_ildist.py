@@ -9,10 +9,14 @@ outputs (N, 6): the mean [steering, throttle] first, then the 2x2 covariance fla
 row-major (S11, S12, S21, S22). `--restore` continues the saved policy with its optimizer
 state.
 
-The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn` and its `nn` (the
-training loop) is `training.fit`.
+The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
+GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
 """
-from hri import training
+import math
+
+from hri import features, fitting, train_args, training_data
+from hri.errors import reported
+from hri.policy_files import policy_name
 
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
@@ -40,7 +44,7 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     from keras import ops
 
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
-    h = training.observation_features(obs, scenario, x_train)  # normalized inside the model
+    h = features.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
         h = keras.layers.Dense(width, activation="relu",
                                kernel_initializer=keras.initializers.GlorotUniform())(h)
@@ -65,37 +69,72 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
 # ---- the loss: mean negative log-likelihood of the expert's actions ----
 #   -1/N sum_i log N(a_i | mu_i, Sigma_i),  where
 #   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
-# in closed form for a 2x2 S (training.gaussian_nll).
+# in closed form for a 2x2 S (gaussian_nll).
 def loss_fn(y_true, y_pred):
     import tensorflow as tf
 
     mean = y_pred[:, :2]
     covariance = tf.reshape(y_pred[:, 2:], (-1, 2, 2))
-    return tf.reduce_mean(training.gaussian_nll(y_true, mean, covariance))
+    return tf.reduce_mean(gaussian_nll(y_true, mean, covariance))
 
 
-if __name__ == "__main__":
+def gaussian_nll(y, mean, cov):
+    """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow
+    (`utils.gaussian_log_density` is the NumPy log-density).
+
+    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Closed form of the 2x2 case:
+        -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi),  d = y - mu,
+        det S = S11 S22 - S12 S21,  d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S.
+    """
+    import tensorflow as tf
+
+    d1, d2 = y[:, 0] - mean[:, 0], y[:, 1] - mean[:, 1]
+    s11, s12, s21, s22 = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 0], cov[:, 1, 1]
+    det = s11 * s22 - s12 * s21
+    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
+    return 0.5 * (quadratic + tf.math.log(det)) + math.log(2.0 * math.pi)
+
+
+# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+def train_step(model, optimizer, loss_fn, inputs, targets):
+    import tensorflow as tf
+
+    with tf.GradientTape() as tape:
+        loss = loss_fn(targets, model(inputs, training=True))
+    gradients = tape.gradient(loss, model.trainable_variables)
+    optimizer.apply_gradients(zip(gradients, model.trainable_variables))
+    return loss
+
+
+def main(argv=None):
+    """Train and save the policy the command line asks for."""
     # ---- arguments and data ----
     # A person's drives take longer: the likelihood's gradient on the mean is scaled by
     # 1 / variance, so where the recorded actions are noisy (lane keeping) the mean settles
     # slowly; at 200 epochs it keeps a dead band in which the car drifts. At 600 the
     # Gaussians grow sure of themselves where no person drove, and a driver who holds Up
     # through the crossing reads as turning (docs/answers.md, Problem 2).
-    args = training.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
-                               min_std=MIN_STD,
-                               intersection={"epochs": 400, "lr_half_life": 100,
-                                             "min_std": KEYBOARD_MIN_STD})
+    args = train_args.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
+                                 min_std=MIN_STD,
+                                 intersection={"epochs": 400, "lr_half_life": 100,
+                                               "min_std": KEYBOARD_MIN_STD},
+                                 argv=argv)
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
     # docs/answers.md says why).
-    data = training.load_demonstrations(args)
+    data = training_data.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves. Batches twice IL's 4096 (spec section 8): the likelihood's
     # gradient is noisier. ----
-    training.seed_everything(args.seed)
+    fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario,
-                        training.policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)
-    training.fit(model, loss_fn, x_train, y_train, args, batch_size=8192)
+                        policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)
+    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=8192)
+
+
+if __name__ == "__main__":
+    with reported():
+        main()

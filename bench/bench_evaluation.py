@@ -85,12 +85,12 @@ def main():
     parser.add_argument("--repeats", type=int, default=3, help="runs per wall-time figure (median)")
     args = parser.parse_args()
 
-    from hri import training
+    from hri import policy_files
 
     temporary = tempfile.TemporaryDirectory()
     scenario, goal = args.scenario, args.goal
     policy_dir = os.path.join(REPO, args.policy_dir)
-    policy_file = training.policy_path(policy_dir, scenario, goal, "IL")
+    policy_file = policy_files.policy_path(policy_dir, scenario, goal, "IL")
     if os.path.exists(policy_file):
         note = f"policy {os.path.relpath(policy_file, REPO)}"
     else:
@@ -116,7 +116,7 @@ def main():
     # In one process: what one policy call on 100 observations costs, four ways.
     from hri import evaluation
 
-    model = training.load_policy(policy_file)
+    model = policy_files.load_policy(policy_file)
     obs = np.random.default_rng(0).normal(size=(100, 5)).astype(np.float32)
     act = evaluation.il_act(model, scenario)
     ways = {"tf.function, fixed input signature (used)": lambda: act(obs),

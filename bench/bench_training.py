@@ -25,7 +25,7 @@ sys.path.insert(0, REPO)
 
 import pandas as pd  # noqa: E402
 
-from hri import training  # noqa: E402
+from hri import policy_files  # noqa: E402
 from utils import goals  # noqa: E402
 
 # The policies issue 4 ships, with their targets (item 5) and time budgets (item 6).
@@ -59,7 +59,7 @@ def success_rates(kind, scenario, goal, policy_dir, episodes):
     """[(goal evaluated, success rate)]: CoIL is scored once per command."""
     from hri import evaluation
 
-    model = training.load_policy(training.policy_path(policy_dir, scenario, goal, kind))
+    model = policy_files.load_policy(policy_files.policy_path(policy_dir, scenario, goal, kind))
     if kind == "CoIL":
         return [(g, evaluation.rollout(scenario, g, evaluation.coil_act(model, scenario, k),
                                        episodes, seed=0).success_rate)
@@ -75,7 +75,7 @@ def success_rates(kind, scenario, goal, policy_dir, episodes):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=training.POLICY_KINDS, help="time one kind of policy only")
+    parser.add_argument("--only", choices=policy_files.POLICY_KINDS, help="time one kind of policy only")
     parser.add_argument("--episodes", type=int, default=0,
                         help="score each new policy over this many seeded episodes (default 0: no scoring)")
     parser.add_argument("--policy-dir", default=None,
@@ -88,10 +88,11 @@ def main():
     for kind, scenario, goal in SHIPPED:
         if args.only and kind != args.only:
             continue
-        command = [sys.executable, training.TRAIN_SCRIPTS[kind], "--scenario", scenario]
+        command = [sys.executable, policy_files.TRAIN_SCRIPTS[kind], "--scenario", scenario]
         command += [] if kind == "CoIL" else ["--goal", goal]
         seconds = timed(command + ["--policy-dir", policy_dir])
-        log = pd.read_csv(training.log_path(training.policy_path(policy_dir, scenario, goal, kind)))
+        log = pd.read_csv(policy_files.log_path(
+            policy_files.policy_path(policy_dir, scenario, goal, kind)))
         shown = " ".join(command[1:])
         line = (f"{shown:<64} {seconds:>7.1f} {BUDGET_SECONDS[kind]:>6} {int(log['epoch'].iloc[-1]):>6} "
                 f"{log['loss'].iloc[-1]:>9.4f}")

@@ -31,7 +31,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from hri import training  # noqa: E402
+from hri import policy_files  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
 
@@ -62,8 +62,8 @@ def dagger_runs(args, work: str):
             run(["train_dagger.py", "--scenario", SCENARIO, "--goal", args.goal, "--drives", start,
                  "--seed", seed, "--episodes", args.episodes, "--policy-dir", policy_dir,
                  *epochs_flag(args), *args.extra.split()])
-            log = pd.read_csv(training.log_path(
-                training.policy_path(policy_dir, SCENARIO, args.goal, "DAgger")))
+            log = pd.read_csv(policy_files.log_path(
+                policy_files.policy_path(policy_dir, SCENARIO, args.goal, "DAgger")))
             log["start"] = start
             logs.append(log)
             print(f"DAgger from {start} drives, seed {seed}: {time.perf_counter() - started:.0f} s, "

@@ -39,7 +39,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import carlo  # noqa: E402
 from hri import evaluation  # noqa: E402
 from hri import intent  # noqa: E402
-from hri import training  # noqa: E402
+from hri import policy_files  # noqa: E402
 from carlo.drivers import make_driver  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
 from hri.goal_policies import GoalPolicies, plan_episodes  # noqa: E402
@@ -54,7 +54,7 @@ HELD_UP = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # no steering key, Up held
 
 def train(kind: str, goal: str, data_dir: str, policy_dir: str, seed: int, extra: list[str]) -> float:
     """Run the default train command; its training seconds."""
-    command = [sys.executable, os.path.join(ROOT, training.TRAIN_SCRIPTS[kind]),
+    command = [sys.executable, os.path.join(ROOT, policy_files.TRAIN_SCRIPTS[kind]),
                "--scenario", SCENARIO, "--data-dir", data_dir, "--policy-dir", policy_dir,
                "--seed", str(seed), *extra]
     if kind != "CoIL":
@@ -67,7 +67,7 @@ def train(kind: str, goal: str, data_dir: str, policy_dir: str, seed: int, extra
 
 
 def score(kind: str, goal: str, policy_dir: str, episodes: int) -> dict:
-    model = training.load_policy(training.policy_path(policy_dir, SCENARIO, goal, kind))
+    model = policy_files.load_policy(policy_files.policy_path(policy_dir, SCENARIO, goal, kind))
     act = {"IL": lambda: evaluation.il_act(model, SCENARIO),
            "ILDIST": lambda: evaluation.ildist_act(model, SCENARIO),
            "CoIL": lambda: evaluation.coil_act(model, SCENARIO, goals[SCENARIO].index(goal))}[kind]()
@@ -121,8 +121,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data-dir", default="data", help="the demonstrations (default data)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
-    parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
-                        default=list(training.POLICY_KINDS))
+    parser.add_argument("--kinds", nargs="+", choices=policy_files.POLICY_KINDS,
+                        default=list(policy_files.POLICY_KINDS))
     parser.add_argument("--goals", nargs="+", choices=goals[SCENARIO], default=list(goals[SCENARIO]),
                         help="the goals to train and score (CoIL always trains on all)")
     parser.add_argument("--episodes", type=int, default=1000, help="evaluation episodes")

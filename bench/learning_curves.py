@@ -42,7 +42,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
-from hri import training  # noqa: E402
+from hri import errors, policy_files  # noqa: E402
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
 
@@ -76,12 +76,12 @@ def run_job(job: dict) -> list[dict]:
         argv += ["--goal", job["goal"]]
     if job["epochs"] is not None:
         argv += ["--epochs", job["epochs"]]
-    dagger.run_train_script(os.path.join(ROOT, training.TRAIN_SCRIPTS[kind]), argv)
-    path = training.policy_path(policy_dir, SCENARIO, job["goal"], kind)
+    dagger.run_train_script(os.path.join(ROOT, policy_files.TRAIN_SCRIPTS[kind]), argv)
+    path = policy_files.policy_path(policy_dir, SCENARIO, job["goal"], kind)
     import pandas as pd
 
-    seconds = float(pd.read_csv(training.log_path(path))["seconds"].iloc[-1])
-    model = training.load_policy(path)
+    seconds = float(pd.read_csv(policy_files.log_path(path))["seconds"].iloc[-1])
+    model = policy_files.load_policy(path)
     results = []
     for goal in job["goals"] if kind == "CoIL" else [job["goal"]]:
         act = {"IL": lambda: evaluation.il_act(model, SCENARIO),
@@ -117,13 +117,13 @@ def demonstration_rows(data_dir: str, drives) -> dict:
         try:
             data = utils.load_data(SCENARIO, goal, data_dir)
         except (FileNotFoundError, ValueError) as err:
-            training.fail(str(err))
+            errors.fail(str(err))
         lengths = [len(d) for d in utils.split_drives(SCENARIO, np.concatenate(
             [data["x_train"], data["y_train"]], axis=1))]
         for n in drives:
             if n > len(lengths):
-                training.fail(f"--drives {n}: {utils.data_path(SCENARIO, goal, data_dir)} holds "
-                              f"only {len(lengths)} drives")
+                errors.fail(f"--drives {n}: {utils.data_path(SCENARIO, goal, data_dir)} holds "
+                            f"only {len(lengths)} drives")
             rows[goal, n] = int(sum(lengths[:n]))
     return rows
 
@@ -158,7 +158,7 @@ def summary(results: list[dict], rows: dict, episodes: int) -> list[dict]:
         groups.setdefault((r["source"], r["kind"], r["goal"], r["drives"]), []).append(r)
     lines = []
     for (source, kind, goal, n), runs in sorted(groups.items(), key=lambda item: (
-            list(SOURCES).index(item[0][0]), training.POLICY_KINDS.index(item[0][1]),
+            list(SOURCES).index(item[0][0]), policy_files.POLICY_KINDS.index(item[0][1]),
             GOALS.index(item[0][2]), item[0][3])):
         runs.sort(key=lambda r: r["seed"])
         rates = np.array([r["success"] for r in runs])
@@ -187,7 +187,7 @@ def draw(lines: list[dict], path: str, episodes: int):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    kinds = [k for k in training.POLICY_KINDS if any(line["kind"] == k for line in lines)]
+    kinds = [k for k in policy_files.POLICY_KINDS if any(line["kind"] == k for line in lines)]
     goals = [g for g in GOALS if any(line["goal"] == g for line in lines)]
     drives = sorted({line["drives"] for line in lines})
     figure, axes = plt.subplots(len(kinds), len(goals), figsize=(4.2 * len(goals), 3.2 * len(kinds)),
@@ -233,8 +233,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help=f"drives per goal (default {' '.join(map(str, DRIVES))})")
     parser.add_argument("--seeds", type=int, nargs="+", default=None,
                         help=f"training seeds (default {' '.join(map(str, SEEDS))})")
-    parser.add_argument("--kinds", nargs="+", choices=training.POLICY_KINDS,
-                        default=list(training.POLICY_KINDS))
+    parser.add_argument("--kinds", nargs="+", choices=policy_files.POLICY_KINDS,
+                        default=list(policy_files.POLICY_KINDS))
     parser.add_argument("--goals", nargs="+", choices=GOALS, default=GOALS,
                         help="the goals to train (IL, ILDIST) and score (all three)")
     parser.add_argument("--sources", nargs="+", choices=list(SOURCES), default=list(SOURCES),

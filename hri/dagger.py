@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from hri import evaluation
+from hri.errors import Stopped, UserError, error_line
 import utils
 from carlo.drivers import make_driver
 
@@ -89,41 +90,39 @@ def label_rollouts(scenario: str, goal: str, act, labels: int, seed, beta: float
 
 
 class ScriptExit(RuntimeError):
-    """A train script run by `run_train_script` ended with a non-zero exit code; `code`,
-    and `output`, what it printed (its error message last)."""
+    """A train script run by `run_train_script` stopped with an error or on request; `code`,
+    its exit code, and `output`, what it printed (its error line last)."""
 
     def __init__(self, code: int, output: str):
         super().__init__(f"exit {code}: {output.strip().splitlines()[-1] if output.strip() else ''}")
         self.code, self.output = code, output
 
 
-def run_train_script(script: str, argv: list[str]) -> str:
-    """Run a train script (train_il.py, ...) in this process as `python script *argv` would,
-    its own code untouched, and return what it printed (stdout and stderr together).
+def run_train_script(script: str, argv: list) -> str:
+    """Run a train script's `main(argv)` (train_il.py, ...) in this process and return what
+    it printed (stdout and stderr together).
 
-    In-process saves TensorFlow's import, seconds for every run. sys.argv is the script's
-    while it runs and restored after; Keras's session is cleared after each run, so runs
-    do not pile up layers. A non-zero exit (an error, or 130 / 143 after Ctrl-C / SIGTERM,
-    the policy then saved after the current epoch) is a ScriptExit.
+    In-process saves TensorFlow's import, seconds for every run; Keras's session is cleared
+    after each run, so runs do not pile up layers. A UserError or Stopped (130 / 143 after
+    Ctrl-C / SIGTERM, the policy then saved after the current epoch) is a ScriptExit whose
+    output ends with the line the script would print, as is an argparse error.
     """
     import contextlib
     import io
+    import os
     import runpy
-    import sys
 
-    saved_argv, output = sys.argv, io.StringIO()
-    sys.argv = [script, *map(str, argv)]
+    main = runpy.run_path(script)["main"]
+    output = io.StringIO()
     try:
         with contextlib.redirect_stdout(output), contextlib.redirect_stderr(output):
-            runpy.run_path(script, run_name="__main__")
-    except SystemExit as exit_:
-        code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 1)
-        if isinstance(exit_.code, str):  # sys.exit("message"): Python would print it
-            output.write(exit_.code + "\n")
-        if code:
-            raise ScriptExit(code, output.getvalue()) from None
+            main([str(arg) for arg in argv])
+    except (UserError, Stopped) as err:
+        output.write(error_line(err, os.path.basename(script)) + "\n")
+        raise ScriptExit(err.code, output.getvalue()) from None
+    except SystemExit as exit_:  # argparse's usage errors print their lines and exit
+        raise ScriptExit(exit_.code, output.getvalue()) from None
     finally:
-        sys.argv = saved_argv
         import keras
 
         keras.backend.clear_session()

@@ -35,13 +35,23 @@ def script_name() -> str:
     return os.path.basename(sys.argv[0]) or "python"
 
 
+def error_line(err: Exception, script: str | None = None) -> str:
+    """What a script prints for `err`: a Stopped's message as it is, anything else as
+    `<script>: error: <message>` (`script`: the running script's name by default)."""
+    if isinstance(err, Stopped):
+        return str(err)
+    return f"{script or script_name()}: error: {err}"
+
+
 def exit_on(err: Exception):
     """Report `err` as the scripts do and end the process."""
-    if isinstance(err, Stopped):
-        print(str(err), file=sys.stderr)
-    else:
-        print(f"{script_name()}: error: {err}", file=sys.stderr)
+    print(error_line(err), file=sys.stderr)
     sys.exit(getattr(err, "code", 2))
+
+
+def fail(message: str, code: int = 2):
+    """A script's shorthand for `exit_on(UserError(message, code))`."""
+    exit_on(UserError(message, code))
 
 
 @contextlib.contextmanager

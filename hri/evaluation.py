@@ -246,14 +246,14 @@ def load_policy_or_exit(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
     scenario. A missing or unfit file ends the script with a one-line error (exit 2) that
     says what to do (for a missing file: the train command), not a traceback."""
-    from hri import training
+    from hri import errors, policy_files
 
-    path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
+    path = policy_files.policy_path(args.policy_dir, args.scenario, args.goal, kind)
     try:
-        model = training.load_policy(path)  # a missing file names its train command
-        check_model(model, args.scenario, training.DERIVED_KINDS.get(kind, kind), path)
-    except (FileNotFoundError, ValueError, training.TrainingError) as err:
-        training.fail(str(err))
+        model = policy_files.load_policy(path)  # a missing file names its train command
+        check_model(model, args.scenario, policy_files.DERIVED_KINDS.get(kind, kind), path)
+    except (FileNotFoundError, ValueError, policy_files.TrainingError) as err:
+        errors.fail(str(err))
     return model
 
 

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from carlo.drivers import DRIVERS, draw_episode_goals
-from hri.training import TrainingError, fail, load_policy, policy_path
+from hri.errors import fail
+from hri.policy_files import TrainingError, load_policy, policy_path
 from utils import goals, obs_sizes
 
 # The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human,

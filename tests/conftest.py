@@ -120,11 +120,11 @@ def shipped(scenario: str, policy_dir: str = SHIPPED_POLICIES) -> bool:
 def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert",
                           episodes: int = 30, epochs: int = 25):
     """Small ILDIST networks fitted briefly to a simulated driver's episodes, saved where
-    training.policy_path puts them: for the tests, where no trained policies ship."""
+    policy_files.policy_path puts them: for the tests, where no trained policies ship."""
     import keras
     from keras import ops
 
-    from hri import training
+    from hri import policy_files
     from carlo.drivers import make_driver
 
     keras.utils.set_random_seed(0)
@@ -160,4 +160,4 @@ def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert"
         model.compile(optimizer=keras.optimizers.Adam(3e-3), loss=nll)
         model.fit(x, y, batch_size=512, epochs=epochs, verbose=0, shuffle=False)
         os.makedirs(policy_dir, exist_ok=True)
-        model.save(training.policy_path(policy_dir, scenario, name, "ILDIST"))
+        model.save(policy_files.policy_path(policy_dir, scenario, name, "ILDIST"))

@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from hri import dagger
-from hri import training
+from hri import policy_files
 import utils
 from carlo.experts import intersection_expert
 
@@ -97,7 +97,7 @@ def test_train_dagger_saves_the_policy_the_log_and_the_data(dagger_run):
     assert len(data) == log["rows"].iloc[-1]
     assert "round 2/2" in result.stdout and "Success Rate = " in result.stdout
     assert not [name for name in os.listdir(folder / "policies") if name.startswith(".")]  # no temp files
-    model = training.load_policy(str(policy))
+    model = policy_files.load_policy(str(policy))
     assert model.outputs[0].shape[-1] == 2
 
 
@@ -145,7 +145,7 @@ def test_ctrl_c_keeps_the_rounds_done(tmp_path):
     assert "interrupted: kept rounds 0.." in err
     rounds = pd.read_csv(log)["round"].tolist()
     assert rounds == list(range(len(rounds))) and len(rounds) < 51
-    training.load_policy(str(tmp_path / "policies" / "intersection_straight_DAgger.keras"))
+    policy_files.load_policy(str(tmp_path / "policies" / "intersection_straight_DAgger.keras"))
 
 
 def test_the_same_seed_gives_the_same_rounds(dagger_run, tmp_path):

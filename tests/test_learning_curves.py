@@ -1,5 +1,5 @@
 """bench/learning_curves.py --quick end to end in a temporary folder, and the --drives option
-of the train scripts (training.first_drives) that it trains with."""
+of the train scripts (training_data.first_drives) that it trains with."""
 import os
 import subprocess
 import sys
@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hri import training
+from hri import train_args, training_data
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -40,16 +40,16 @@ def test_first_drives_keeps_whole_drives_in_order():
     part = utils.load_data("intersection", "straight", DATA)
     rows = np.concatenate([part["x_train"], part["y_train"]], axis=1)
     drives = utils.split_drives("intersection", rows)
-    first = training.first_drives("intersection", part, 3, "the file")
+    first = training_data.first_drives("intersection", part, 3, "the file")
     np.testing.assert_array_equal(np.concatenate([first["x_train"], first["y_train"]], axis=1),
                                   np.concatenate(drives[:3]))
     with pytest.raises(ValueError, match="--drives 401: the file holds only 400 drives"):
-        training.first_drives("intersection", part, 401, "the file")
+        training_data.first_drives("intersection", part, 401, "the file")
 
 
 def test_load_demonstrations_with_drives_uses_that_many_of_each_goal(capsys):
     args = SimpleNamespace(scenario="intersection", goal="all", data_dir=DATA, seed=0, drives=2)
-    data = training.load_demonstrations(args)
+    data = training_data.load_demonstrations(args)
     notes = capsys.readouterr().out
     assert notes.count("of 2 drives") == 3  # demonstrations.learnable_drives's line, per goal
     assert set(np.unique(data["u_train"])) == {0, 1, 2}
@@ -57,10 +57,10 @@ def test_load_demonstrations_with_drives_uses_that_many_of_each_goal(capsys):
 
 def test_drives_must_be_positive_and_in_the_intersection(capsys):
     with pytest.raises(SystemExit):
-        training.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "intersection", "--goal", "left",
-                                                           "--drives", "0"])
+        train_args.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "intersection", "--goal", "left",
+                                                             "--drives", "0"])
     assert "--drives: must be at least 1" in capsys.readouterr().err
     with pytest.raises(SystemExit):
-        training.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "lanechange", "--goal", "left",
-                                                           "--drives", "5"])
+        train_args.parse_args("IL", "x", 1, 1e-3, 1, argv=["--scenario", "lanechange", "--goal", "left",
+                                                             "--drives", "5"])
     assert "only the intersection's files can be split" in capsys.readouterr().err

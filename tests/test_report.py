@@ -309,9 +309,10 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
     assert row_of(markdown, "IL", "intersection", "left", "path tracker")[0] == "not shipped"
     assert row_of(markdown, "ILDIST", "circularroad", "outer", "scripted driver")[0] == "not trained"
     assert row_of(markdown, "circularroad", "expert")[0] == "not trained"  # intent: no ILDIST
-    from hri import training
+    from hri import policy_files
 
-    model = training.load_policy(training.policy_path(str(standin_policies), "intersection", "straight", "IL"))
+    model = policy_files.load_policy(policy_files.policy_path(str(standin_policies), "intersection",
+                                                              "straight", "IL"))
     direct = evaluation.rollout("intersection", "straight", evaluation.il_act(model, "intersection"), 6, 0)
     for trained_on in ("keyboard human", "path tracker"):  # the same stand-in in both folders
         rate, interval, episodes, target, meets = row_of(markdown, "IL", "intersection", "straight", trained_on)[:5]

@@ -37,12 +37,12 @@ TARGETS = [
 
 
 def shipped_act(kind, scenario, goal):
-    training = pytest.importorskip("hri.training")
-    path = training.policy_path(POLICY_DIR, scenario, goal, kind)
+    policy_files = pytest.importorskip("hri.policy_files")
+    path = policy_files.policy_path(POLICY_DIR, scenario, goal, kind)
     if not os.path.exists(path):
         pytest.skip(f"{os.path.relpath(path, REPO)} is not shipped "
-                    f"(`{training.train_command(scenario, goal, kind)}` makes it)")
-    model = training.load_policy(path)
+                    f"(`{policy_files.train_command(scenario, goal, kind)}` makes it)")
+    model = policy_files.load_policy(path)
     evaluation.check_model(model, scenario, kind, path)
     if kind == "IL":
         return evaluation.il_act(model, scenario)
