@@ -1,6 +1,7 @@
-"""DAgger: dagger.py's labelled rollouts on scripted policies, and train_dagger.py end to end
-on a few rounds of tiny training in a temporary folder (subprocesses, as a student runs it),
-then test_il.py --kind DAgger on its policy."""
+"""DAgger: dagger.py's labelled rollouts on scripted policies and its in-process runs of a
+train script, and train_dagger.py end to end on a few rounds of tiny training in a temporary
+folder (a subprocess, as a student runs it, and its `main` in this process), then test_il.py
+--kind DAgger on its policy."""
 import os
 import signal
 import subprocess
@@ -11,8 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import train_dagger
 from hri import dagger
-from hri import policy_files
+from hri import errors, policy_files
 import utils
 from carlo.experts import intersection_expert
 
@@ -113,20 +115,46 @@ def test_test_il_scores_the_dagger_policy(dagger_run):
                        "python train_dagger.py --scenario intersection --goal left")
 
 
-def test_bad_input_is_a_clear_error(tmp_path):
-    bad_goal = script("train_dagger.py", "--scenario", "intersection", "--goal", "north", cwd=tmp_path)
+def in_process_error(capsys, argv):
+    """What train_dagger.py prints and its exit code for `argv`, run in this process."""
+    with pytest.raises(SystemExit) as exit_:
+        with errors.reported():
+            train_dagger.main([str(arg) for arg in argv])
+    return subprocess.CompletedProcess(argv, exit_.value.code, *capsys.readouterr())
+
+
+def test_bad_input_is_a_clear_error(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    bad_goal = in_process_error(capsys, ["--scenario", "intersection", "--goal", "north"])
     assert_clean_error(bad_goal, "invalid choice: 'north'", "left, straight, right")
-    all_goals = script("train_dagger.py", "--scenario", "intersection", "--goal", "all", cwd=tmp_path)
+    all_goals = in_process_error(capsys, ["--scenario", "intersection", "--goal", "all"])
     assert_clean_error(all_goals, "invalid choice: 'all'")
-    lanechange = script("train_dagger.py", "--scenario", "lanechange", "--goal", "left", cwd=tmp_path)
+    lanechange = in_process_error(capsys, ["--scenario", "lanechange", "--goal", "left"])
     assert_clean_error(lanechange, "only the intersection's files can be split into drives")
+    too_many = in_process_error(capsys, ["--scenario", "intersection", "--goal", "left",
+                                         "--data-dir", DATA, "--drives", 100000])
+    assert_clean_error(too_many, "--drives 100000", "holds only 400 drives")
+    # As a student runs it: the error line and the exit code come from the script.
     no_data = script("train_dagger.py", "--scenario", "intersection", "--goal", "left", cwd=tmp_path)
     assert_clean_error(no_data, "no demonstrations at data/intersection_left.npy",
                        "python collect_data.py --scenario intersection --goal left --out data")
-    too_many = script("train_dagger.py", "--scenario", "intersection", "--goal", "left",
-                      "--data-dir", DATA, "--drives", 100000, cwd=tmp_path)
-    assert_clean_error(too_many, "--drives 100000", "holds only 400 drives")
     assert not (tmp_path / "policies").exists()
+
+
+def test_a_failed_round_says_what_the_train_script_would(tmp_path):
+    """run_train_script: an error of the train script in this process is a ScriptExit with
+    its exit code and what it printed, ending with the line the script prints."""
+    argv = ["--scenario", "intersection", "--goal", "left", "--data-dir", tmp_path / "nowhere"]
+    with pytest.raises(dagger.ScriptExit) as failed:
+        dagger.run_train_script(train_dagger.TRAIN_IL, argv)
+    assert failed.value.code == 2
+    assert failed.value.output.endswith(
+        f"train_il.py: error: no demonstrations at {tmp_path / 'nowhere' / 'intersection_left.npy'}: "
+        f"make them with `python collect_data.py --scenario intersection --goal left "
+        f"--out {tmp_path / 'nowhere'}`\n")
+    with pytest.raises(dagger.ScriptExit) as usage:
+        dagger.run_train_script(train_dagger.TRAIN_IL, ["--scenario", "intersection"])
+    assert usage.value.code == 2 and "the following arguments are required: --goal" in usage.value.output
 
 
 def test_ctrl_c_keeps_the_rounds_done(tmp_path):
@@ -148,10 +176,12 @@ def test_ctrl_c_keeps_the_rounds_done(tmp_path):
     policy_files.load_policy(str(tmp_path / "policies" / "intersection_straight_DAgger.keras"))
 
 
-def test_the_same_seed_gives_the_same_rounds(dagger_run, tmp_path):
+def test_the_same_seed_gives_the_same_rounds(dagger_run, tmp_path, monkeypatch, capsys):
+    """The subprocess's rounds again, from train_dagger.main in this process."""
     folder, _ = dagger_run
-    again = script("train_dagger.py", *TINY, "--rounds", 1, "--policy-dir", "policies", cwd=tmp_path)
-    assert again.returncode == 0, again.stderr
+    monkeypatch.chdir(tmp_path)
+    assert train_dagger.main([str(arg) for arg in [*TINY, "--rounds", 1, "--policy-dir", "policies"]]) == 0
+    assert "round 1/1" in capsys.readouterr().out
     columns = ["round", "beta", "labelled_drives", "labelled_states", "rows", "rollout_success", "success"]
     first = pd.read_csv(folder / "policies" / "intersection_straight_DAgger.csv")[columns].iloc[:2]
     second = pd.read_csv(tmp_path / "policies" / "intersection_straight_DAgger.csv")[columns]

@@ -1,9 +1,14 @@
-"""The three training scripts and training.py: run end to end on tiny data in a temporary
-folder, as a student would run them (subprocesses), plus the pieces they share.
+"""The three training scripts and the library they train with (hri.fitting, train_args,
+training_data, features, policy_files): each script runs end to end on tiny data in a
+temporary folder, once as a student runs it (a subprocess), and in this process where a
+property is not about the command line (their `main(argv)`, the library's `fit`).
 
-Each script run costs a TensorFlow import (a few seconds), so runs are shared between
-tests through module-scoped fixtures: about a dozen runs in all.
+A subprocess costs a TensorFlow import (a few seconds), so the runs are shared between
+tests through a module-scoped fixture.
 """
+import argparse
+import contextlib
+import io
 import math
 import os
 import re
@@ -17,12 +22,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import train_coil
+import train_il
 import train_ildist
-from hri import training
+from hri import errors, fitting, policy_files, train_args
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
+MODULES = {"IL": train_il, "ILDIST": train_ildist, "CoIL": train_coil}
 # Rows per goal file: more than one ILDIST batch (8192), so an epoch has several steps.
 ROWS = 9000
 
@@ -47,14 +55,32 @@ def write_intersection_data(folder, rows=ROWS, seed=0, action_scale=1.0):
         np.save(os.path.join(folder, f"intersection_{goal}.npy"), np.concatenate([obs, actions], axis=1))
 
 
-def train(kind, folder, *extra, epochs=2, goal="left"):
+def run_here(kind, *args):
+    """The script's `main(argv)` in this process, as `python <script> *args` would run it
+    (under errors.reported): a CompletedProcess with what it printed."""
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            with errors.reported():
+                MODULES[kind].main([str(arg) for arg in args])
+        except SystemExit as exit_:
+            code = exit_.code
+    import keras
+
+    keras.backend.clear_session()
+    return subprocess.CompletedProcess([SCRIPTS[kind], *args], code, out.getvalue(), err.getvalue())
+
+
+def train_here(kind, folder, *extra, epochs=2, goal="left"):
+    """train() in this process: the folder's data and policies."""
     goal_args = [] if kind == "CoIL" else ["--goal", goal]
-    return run_script(kind, "--scenario", "intersection", *goal_args, "--epochs", epochs,
-                      "--data-dir", "data", "--policy-dir", "policies", *extra, cwd=folder)
+    return run_here(kind, "--scenario", "intersection", *goal_args, "--epochs", epochs,
+                    "--data-dir", os.path.join(folder, "data"),
+                    "--policy-dir", os.path.join(folder, "policies"), *extra)
 
 
 def policy_file(folder, kind, goal="left"):
-    return training.policy_path(os.path.join(folder, "policies"), "intersection", goal, kind)
+    return policy_files.policy_path(os.path.join(folder, "policies"), "intersection", goal, kind)
 
 
 def assert_clean_error(result, *phrases, code=None):
@@ -81,33 +107,12 @@ def call(model, kind, obs, u=None):
 
 
 # ---- shared runs ------------------------------------------------------------------------
-def run_all(jobs, parallel=3):
-    """Run train() jobs {name: (kind, folder, extra, epochs)} a few at a time (each run is
-    mostly TensorFlow's import); {name: CompletedProcess}."""
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    pending, running, done = list(jobs.items()), {}, {}
-    while pending or running:
-        while pending and len(running) < parallel:
-            name, (kind, folder, extra, epochs) = pending.pop(0)
-            goal_args = [] if kind == "CoIL" else ["--goal", "left"]
-            command = [sys.executable, os.path.join(REPO, SCRIPTS[kind]), "--scenario", "intersection",
-                       *goal_args, "--epochs", str(epochs), "--data-dir", "data",
-                       "--policy-dir", "policies", *map(str, extra)]
-            running[name] = subprocess.Popen(command, cwd=folder, env=env, text=True,
-                                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        for name, process in list(running.items()):
-            if process.poll() is not None:
-                out, err = process.communicate()
-                done[name] = subprocess.CompletedProcess(process.args, process.returncode, out, err)
-                del running[name]
-        time.sleep(0.05)
-    return done
-
-
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """For each kind: 2 epochs in one run ("full"), and 1 epoch ("first") then 1 restored
-    ("restored") in another folder; and IL's 2 epochs with another seed ("other_seed")."""
+    """For each kind: 2 epochs in one run of the script as a subprocess ("full"), and in
+    this process 1 epoch ("first") then 1 restored ("restored") in another folder; and
+    IL's 2 epochs with another seed ("other_seed"), in this process too. The subprocesses
+    run while this process trains."""
     root = tmp_path_factory.mktemp("training")
     folders = {}
     for kind in SCRIPTS:
@@ -116,15 +121,25 @@ def runs(tmp_path_factory):
             write_intersection_data(folders[kind, name] / "data")
     folders["IL", "other_seed"] = root / "IL" / "other_seed"
     write_intersection_data(folders["IL", "other_seed"] / "data")
-    first = run_all({**{(kind, "full"): (kind, folders[kind, "full"], [], 2) for kind in SCRIPTS},
-                     **{(kind, "first"): (kind, folders[kind, "split"], [], 1) for kind in SCRIPTS},
-                     ("IL", "other_seed"): ("IL", folders["IL", "other_seed"], ["--seed", 1], 2)})
-    second = run_all({(kind, "restored"): (kind, folders[kind, "split"], ["--restore"], 1)
-                      for kind in SCRIPTS})
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    processes = {}
+    for kind in SCRIPTS:
+        goal_args = [] if kind == "CoIL" else ["--goal", "left"]
+        command = [sys.executable, os.path.join(REPO, SCRIPTS[kind]), "--scenario", "intersection",
+                   *goal_args, "--epochs", "2", "--data-dir", "data", "--policy-dir", "policies"]
+        processes[kind] = subprocess.Popen(command, cwd=folders[kind, "full"], env=env, text=True,
+                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     results = {kind: {} for kind in SCRIPTS}
-    for (kind, name), result in {**first, **second}.items():
-        folder = folders[kind, "split" if name in ("first", "restored") else name]
-        results[kind][name] = (folder, result)
+    for kind in SCRIPTS:
+        results[kind]["first"] = (folders[kind, "split"], train_here(kind, folders[kind, "split"], epochs=1))
+        results[kind]["restored"] = (folders[kind, "split"],
+                                     train_here(kind, folders[kind, "split"], "--restore", epochs=1))
+    results["IL"]["other_seed"] = (folders["IL", "other_seed"],
+                                   train_here("IL", folders["IL", "other_seed"], "--seed", 1))
+    for kind, process in processes.items():
+        out, err = process.communicate(timeout=240)
+        results[kind]["full"] = (folders[kind, "full"],
+                                 subprocess.CompletedProcess(process.args, process.returncode, out, err))
     return results
 
 
@@ -140,7 +155,7 @@ def test_script_trains_saves_and_logs(runs, kind):
     umask = os.umask(0)
     os.umask(umask)
     assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's private 0600
-    log = pd.read_csv(training.log_path(path))
+    log = pd.read_csv(policy_files.log_path(path))
     assert list(log["epoch"]) == [1, 2]
     assert {"epoch", "loss", "lr", "lr_half_life", "seconds"} <= set(log.columns)
     assert np.all(np.isfinite(log["loss"]))
@@ -162,7 +177,7 @@ def test_saved_policies_load_in_a_fresh_process_and_give_the_same_outputs(runs, 
     subprocess.run([sys.executable, "-c", code, str(tmp_path / "obs.npy"), *paths],
                    check=True, env=env, timeout=120)
     for k, (kind, width) in enumerate([("IL", 2), ("ILDIST", 6), ("CoIL", 2)]):
-        here = call(training.load_policy(paths[k]), kind, obs)
+        here = call(policy_files.load_policy(paths[k]), kind, obs)
         assert here.shape == (len(obs), width)
         np.testing.assert_array_equal(np.load(f"{tmp_path / 'obs.npy'}.{k}.npy"), here, err_msg=kind)
 
@@ -185,8 +200,8 @@ def test_restore_continues_exactly(runs, kind):
         np.testing.assert_allclose(b.numpy(), a.numpy(), rtol=0, atol=1e-7, err_msg=a.path)
     for a, b in zip(one_run.optimizer.variables, two_runs.optimizer.variables):
         np.testing.assert_allclose(b.numpy(), a.numpy(), rtol=0, atol=1e-7, err_msg=a.path)
-    log_one = pd.read_csv(training.log_path(policy_file(full_folder, kind)))
-    log_two = pd.read_csv(training.log_path(policy_file(split_folder, kind)))
+    log_one = pd.read_csv(policy_files.log_path(policy_file(full_folder, kind)))
+    log_two = pd.read_csv(policy_files.log_path(policy_file(split_folder, kind)))
     assert list(log_two["epoch"]) == [1, 2]
     np.testing.assert_allclose(log_two["loss"], log_one["loss"], rtol=1e-6)
 
@@ -197,14 +212,14 @@ def test_the_seed_decides_the_policy(runs):
     full_folder, _ = runs["IL"]["full"]
     other_folder, other = runs["IL"]["other_seed"]
     assert other.returncode == 0, other.stderr
-    a = training.load_policy(policy_file(full_folder, "IL")).get_weights()
-    b = training.load_policy(policy_file(other_folder, "IL")).get_weights()
+    a = policy_files.load_policy(policy_file(full_folder, "IL")).get_weights()
+    b = policy_files.load_policy(policy_file(other_folder, "IL")).get_weights()
     assert not np.allclose(a[-2], b[-2])
 
 
 def test_ildist_covariance_is_positive_definite(runs):
     folder, _ = runs["ILDIST"]["full"]
-    model = training.load_policy(policy_file(folder, "ILDIST"))
+    model = policy_files.load_policy(policy_file(folder, "ILDIST"))
     obs = sample_obs(2000)
     obs[:500] *= np.float32(50.0)  # far outside the data, too
     cov = model(obs).numpy()[:, 2:].reshape(-1, 2, 2).astype(np.float64)
@@ -229,7 +244,7 @@ def test_ildist_floor_is_the_smallest_covariance_the_network_can_give():
 
 def test_coil_command_picks_the_head_row_by_row(runs):
     folder, _ = runs["CoIL"]["full"]
-    model = training.load_policy(policy_file(folder, "CoIL"))
+    model = policy_files.load_policy(policy_file(folder, "CoIL"))
     obs = sample_obs(30)
     per_goal = [call(model, "CoIL", obs, np.full(30, g)) for g in range(3)]
     assert not np.allclose(per_goal[0], per_goal[2])  # the heads differ
@@ -243,18 +258,85 @@ def test_a_diverging_loss_stops_training_and_leaves_the_policy_untouched(runs, t
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "policies", tmp_path / "policies")
     path = policy_file(tmp_path, "IL")
-    before = open(path, "rb").read(), open(training.log_path(path), "rb").read()
+    before = open(path, "rb").read(), open(policy_files.log_path(path), "rb").read()
     write_intersection_data(tmp_path / "data", action_scale=1e30)  # finite data, infinite squared error
-    result = train("IL", tmp_path, epochs=3)
+    result = train_here("IL", tmp_path, epochs=3)
     assert_clean_error(result, "diverged", code=1)
-    assert (open(path, "rb").read(), open(training.log_path(path), "rb").read()) == before
+    assert (open(path, "rb").read(), open(policy_files.log_path(path), "rb").read()) == before
     assert sorted(os.listdir(tmp_path / "policies")) == sorted(os.listdir(folder / "policies"))  # no temp files
 
 
+def tiny_fit(tmp_path, loss_fn=None, train_step=None, rows=64, epochs=3, **args):
+    """fitting.fit on a 3-input linear model and random rows, saving to tmp_path/p.keras."""
+    import keras
+
+    inputs = keras.Input(shape=(3,))
+    model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
+    args = argparse.Namespace(**{"lr": 1e-3, "lr_half_life": 75.0, "epochs": epochs, "seed": 0,
+                                 "restore": False, "data_dir": str(tmp_path),
+                                 "policy_file": str(tmp_path / "p.keras"), **args})
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((rows, 3)).astype(np.float32)
+    y = rng.standard_normal((rows, 2)).astype(np.float32)
+    return fitting.fit(model, loss_fn or (lambda t, p: keras.ops.mean((t - p) ** 2)),
+                       train_step or train_il.train_step, x, y, args, batch_size=16)
+
+
+def test_fit_raises_on_a_nan_loss_and_saves_nothing(tmp_path):
+    with pytest.raises(errors.UserError, match="the loss became nan in epoch 1: training diverged") as err:
+        tiny_fit(tmp_path, loss_fn=lambda t, p: np.float32("nan") * p[0, 0])
+    assert err.value.code == 1
+    assert not os.listdir(tmp_path)
+    with pytest.raises(errors.UserError, match="no demonstrations to train on in") as err:
+        tiny_fit(tmp_path, rows=0)
+    assert err.value.code == 2
+
+
+def test_the_train_step_runs_inside_the_compiled_epoch(tmp_path, capsys):
+    """fit calls the script's step while it traces its tf.function, never eagerly, with the
+    batch's rows (16 here) and the optimizer it saves."""
+    import tensorflow as tf
+
+    calls = []
+
+    def step(model, optimizer, loss_fn, inputs, targets):
+        calls.append((tf.executing_eagerly(), inputs.shape[-1], targets.shape[-1]))
+        return train_il.train_step(model, optimizer, loss_fn, inputs, targets)
+
+    log = tiny_fit(tmp_path, train_step=step)
+    assert calls and all(call == (False, 3, 2) for call in calls)
+    assert len(calls) <= 2  # traced (once, maybe twice), not run per batch in Python
+    assert [row["epoch"] for row in log] == [1, 2, 3] and "saved" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
-    """Ctrl-C and SIGTERM (what kill, timeout and schedulers send) both save the epochs
-    done, atomically, and exit with 128 + the signal's number."""
+def test_a_signal_stops_fit_after_the_epoch_saved(tmp_path, monkeypatch, stop):
+    """Ctrl-C and SIGTERM during fit: the epoch under way ends, the policy is saved with its
+    optimizer state, and fit raises Stopped with 128 + the signal's number."""
+    import keras
+
+    real_bar = utils.progress_bar
+
+    def signalling_bar(*args, **kwargs):  # the signal arrives as the first epoch ends
+        bar = real_bar(*args, **kwargs)
+        update = bar.update
+        bar.update = lambda *a: (update(*a), os.kill(os.getpid(), stop))
+        return bar
+
+    monkeypatch.setattr(utils, "progress_bar", signalling_bar)
+    with pytest.raises(errors.Stopped, match=r"interrupted: saved the policy after epoch 1 to "
+                                             r".*p.keras \(continue with --restore\)") as err:
+        tiny_fit(tmp_path, epochs=1000)
+    assert err.value.code == 128 + stop
+    saved = keras.models.load_model(tmp_path / "p.keras")
+    assert int(saved.optimizer.iterations.numpy()) == 64 // 16
+    assert len(pd.read_csv(tmp_path / "p.csv")) == 1
+
+
+def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
+    """Ctrl-C (the script as a student runs it) saves the epochs done, atomically, and
+    exits with 130 (128 + SIGINT); SIGTERM's 143 comes the same way (the test above)."""
+    stop = signal.SIGINT
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "data", tmp_path / "data")
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
@@ -279,7 +361,7 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
     assert process.returncode == 128 + stop, rest
     assert "interrupted: saved" in rest and "Traceback" not in rest, rest
     path = policy_file(tmp_path, "IL")
-    log = pd.read_csv(training.log_path(path))
+    log = pd.read_csv(policy_files.log_path(path))
     import keras
 
     saved = keras.models.load_model(path)
@@ -288,7 +370,7 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
 
 
 # ---- bad input ----------------------------------------------------------------------------
-@pytest.mark.parametrize("kind, args, phrases", [
+BAD_ARGUMENTS = [
     ("IL", ["--scenario", "intersection", "--goal", "up"], ["invalid choice: 'up'", "left, straight, right, all"]),
     ("ILDIST", ["--scenario", "lanechange", "--goal", "straight"], ["invalid choice: 'straight'", "left, right, all"]),
     ("CoIL", ["--scenario", "highway"], ["invalid choice: 'highway'", "intersection"]),
@@ -297,8 +379,24 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path, stop):
     ("IL", ["--scenario", "intersection", "--goal", "left", "--restore", "--policy-dir", "nowhere"],
      ["no saved policy at nowhere", "without --restore"]),
     ("CoIL", ["--scenario", "intersection", "--data-dir", "nowhere"], ["no demonstrations at nowhere", "collect_data.py"]),
-])
-def test_bad_arguments_are_clear_errors(tmp_path, kind, args, phrases):
+]
+
+
+@pytest.mark.parametrize("kind, args, phrases", BAD_ARGUMENTS)
+def test_bad_arguments_are_clear_errors(tmp_path, monkeypatch, kind, args, phrases):
+    """Each error comes before anything that loads TensorFlow (seeding, the network)."""
+    def loads_tensorflow(*args, **kwargs):
+        raise AssertionError("the error should come before TensorFlow loads")
+
+    monkeypatch.setattr(fitting, "seed_everything", loads_tensorflow)
+    monkeypatch.setattr(MODULES[kind], "build_model", loads_tensorflow)
+    monkeypatch.chdir(tmp_path)
+    assert_clean_error(run_here(kind, *args), *phrases, code=2)
+
+
+@pytest.mark.parametrize("kind, args, phrases", [BAD_ARGUMENTS[0], BAD_ARGUMENTS[4], BAD_ARGUMENTS[6]],
+                         ids=list(SCRIPTS))
+def test_the_scripts_report_bad_input_at_once(tmp_path, kind, args, phrases):
     started = time.perf_counter()
     result = run_script(kind, *args, cwd=tmp_path)
     assert_clean_error(result, *phrases, code=2)
@@ -315,25 +413,25 @@ def test_restore_into_a_different_network_is_a_clear_error(runs, tmp_path):
     other = keras.Model(obs, keras.layers.Dense(2)(keras.layers.Dense(7)(obs)))
     other.compile(optimizer="adam")
     other.save(policy_file(tmp_path, "IL"))
-    result = train("IL", tmp_path, "--restore", epochs=1)
+    result = train_here("IL", tmp_path, "--restore", epochs=1)
     assert_clean_error(result, "does not fit", "without --restore", code=2)
 
 
 def test_load_policy_errors_name_the_train_command(tmp_path):
-    missing = training.policy_path(str(tmp_path), "lanechange", "right", "ILDIST")
+    missing = policy_files.policy_path(str(tmp_path), "lanechange", "right", "ILDIST")
     with pytest.raises(FileNotFoundError, match="python train_ildist.py --scenario lanechange --goal right"):
-        training.load_policy(missing)
-    coil = training.policy_path(str(tmp_path), "intersection", "left", "CoIL")
+        policy_files.load_policy(missing)
+    coil = policy_files.policy_path(str(tmp_path), "intersection", "left", "CoIL")
     assert coil.endswith("intersection_all_CoIL.keras")
     with pytest.raises(FileNotFoundError, match=r"python train_coil.py --scenario intersection( |`)"):
-        training.load_policy(coil)
-    broken = training.policy_path(str(tmp_path), "intersection", "left", "IL")
+        policy_files.load_policy(coil)
+    broken = policy_files.policy_path(str(tmp_path), "intersection", "left", "IL")
     with open(broken, "wb") as handle:
         handle.write(b"not a keras file")
     with pytest.raises(ValueError, match="cannot read the policy file"):
-        training.load_policy(broken)
+        policy_files.load_policy(broken)
     with pytest.raises(ValueError, match="IL, ILDIST, CoIL"):
-        training.policy_path("policies", "intersection", "left", "GAIL")
+        policy_files.policy_path("policies", "intersection", "left", "GAIL")
 
 
 # ---- the Gaussian ---------------------------------------------------------------------------
@@ -355,9 +453,9 @@ def test_tensorflow_gaussian_nll_matches_numpy_reference():
     import tensorflow as tf
 
     y, mean, cov = random_gaussians(500)
-    nll = training.gaussian_nll(tf.constant(y), tf.constant(mean), tf.constant(cov)).numpy()
+    nll = train_ildist.gaussian_nll(tf.constant(y), tf.constant(mean), tf.constant(cov)).numpy()
     np.testing.assert_allclose(nll, -reference_log_density(y, mean, cov), rtol=1e-9, atol=1e-9)
-    nll32 = training.gaussian_nll(*(tf.constant(v, tf.float32) for v in (y, mean, cov))).numpy()
+    nll32 = train_ildist.gaussian_nll(*(tf.constant(v, tf.float32) for v in (y, mean, cov))).numpy()
     np.testing.assert_allclose(nll32, nll, rtol=1e-3, atol=1e-3)
 
 
@@ -385,22 +483,12 @@ def test_carlo_does_not_import_tensorflow():
 def test_a_long_run_saves_a_checkpoint_while_it_trains(tmp_path, monkeypatch):
     """Every CHECKPOINT_SECONDS the policy is saved (atomically) as well as at the end, so
     that even kill -9 loses little; with the interval at 0 every epoch is saved."""
-    import argparse
-
-    import keras
-
-    monkeypatch.setattr(training, "CHECKPOINT_SECONDS", 0.0)
+    monkeypatch.setattr(fitting, "CHECKPOINT_SECONDS", 0.0)
     saved_after = []
-    real_save = training._save
-    monkeypatch.setattr(training, "_save", lambda model, path, rows: (
+    real_save = fitting._save
+    monkeypatch.setattr(fitting, "_save", lambda model, path, rows: (
         saved_after.append(len(rows)), real_save(model, path, rows)))
-    inputs = keras.Input(shape=(3,))
-    model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
-    args = argparse.Namespace(lr=1e-3, lr_half_life=75.0, epochs=3, seed=0, restore=False,
-                              data_dir=str(tmp_path), policy_file=str(tmp_path / "p.keras"))
-    rng = np.random.default_rng(0)
-    x, y = rng.standard_normal((64, 3)).astype(np.float32), rng.standard_normal((64, 2)).astype(np.float32)
-    training.fit(model, lambda t, p: keras.ops.mean((t - p) ** 2), x, y, args, batch_size=16)
+    tiny_fit(tmp_path)
     assert saved_after == [1, 2, 3]
     assert (tmp_path / "p.keras").exists() and len(pd.read_csv(tmp_path / "p.csv")) == 3
 
@@ -410,9 +498,9 @@ def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
     the intersection's human drives (docs/answers.md, Problems 2 and 4); elsewhere the
     defaults stay, and a flag given wins everywhere."""
     def parsed(*argv):
-        return training.parse_args("ILDIST", "x", epochs=200, lr=3e-3, lr_half_life=50,
-                                   argv=list(argv), min_std=0.01,
-                                   intersection={"epochs": 400, "lr_half_life": 100, "min_std": 0.03})
+        return train_args.parse_args("ILDIST", "x", epochs=200, lr=3e-3, lr_half_life=50,
+                                     argv=list(argv), min_std=0.01,
+                                     intersection={"epochs": 400, "lr_half_life": 100, "min_std": 0.03})
 
     there = parsed("--scenario", "intersection", "--goal", "left")
     assert (there.epochs, there.lr_half_life, there.min_std) == (400, 100, 0.03)
@@ -423,7 +511,7 @@ def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
     assert (given.epochs, given.lr_half_life, given.min_std) == (3, 7, 0.05)
     # The deterministic kinds have no floor to set.
     with pytest.raises(SystemExit):
-        training.parse_args("IL", "x", epochs=1, lr=1e-3, lr_half_life=1,
-                            argv=["--scenario", "intersection", "--goal", "left", "--min-std", "0.1"])
+        train_args.parse_args("IL", "x", epochs=1, lr=1e-3, lr_half_life=1,
+                              argv=["--scenario", "intersection", "--goal", "left", "--min-std", "0.1"])
     with pytest.raises(SystemExit):
         parsed("--scenario", "intersection", "--goal", "left", "--epochs", "0")
