@@ -102,8 +102,8 @@ def run_train_script(script: str, argv: list) -> str:
     """Run a train script's `main(argv)` (train_il.py, ...) in this process and return what
     it printed (stdout and stderr together).
 
-    In-process saves TensorFlow's import, seconds for every run; Keras's session is cleared
-    after each run, so runs do not pile up layers. A UserError or Stopped (130 / 143 after
+    In-process saves TensorFlow's import, seconds for every run; Keras's global state is
+    reset after each run, so runs do not pile up layers. A UserError or Stopped (130 / 143 after
     Ctrl-C / SIGTERM, the policy then saved after the current epoch) is a ScriptExit whose
     output ends with the line the script would print, as is an argparse error.
     """
