@@ -34,7 +34,7 @@ import numpy as np
 
 import utils
 from carlo.files import write_atomically
-from hri import training
+from hri import policy_files
 from hri.report import findings, write_text
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -65,8 +65,8 @@ def dagger_runs(args, work: str):
             run(["train_dagger.py", "--scenario", SCENARIO, "--goal", args.goal, "--drives", start,
                  "--seed", seed, "--episodes", args.episodes, "--policy-dir", policy_dir,
                  *epochs_flag(args), *args.extra.split()])
-            log = pd.read_csv(training.log_path(
-                training.policy_path(policy_dir, SCENARIO, args.goal, "DAgger")))
+            log = pd.read_csv(policy_files.log_path(
+                policy_files.policy_path(policy_dir, SCENARIO, args.goal, "DAgger")))
             log["start"] = start
             logs.append(log)
             print(f"DAgger from {start} drives, seed {seed}: {time.perf_counter() - started:.0f} s, "

@@ -247,13 +247,13 @@ def load_checked_policy(args: argparse.Namespace, kind: str):
     """The saved `kind` policy for args.scenario and args.goal, checked against the
     scenario. A missing or unfit file is a UserError (exit 2) whose one line says what to
     do (for a missing file: the train command)."""
-    from hri import training
+    from hri import policy_files
 
-    path = training.policy_path(args.policy_dir, args.scenario, args.goal, kind)
+    path = policy_files.policy_path(args.policy_dir, args.scenario, args.goal, kind)
     try:
-        model = training.load_policy(path)  # a missing file names its train command
-        check_model(model, args.scenario, training.DERIVED_KINDS.get(kind, kind), path)
-    except (FileNotFoundError, ValueError, training.TrainingError) as err:
+        model = policy_files.load_policy(path)  # a missing file names its train command
+        check_model(model, args.scenario, policy_files.DERIVED_KINDS.get(kind, kind), path)
+    except (FileNotFoundError, ValueError, policy_files.TrainingError) as err:
         raise UserError(str(err)) from err
     return model
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from carlo.drivers import DRIVERS, draw_episode_goals
 from hri.errors import UserError
-from hri.training import TrainingError, load_policy, policy_path
+from hri.policy_files import TrainingError, load_policy, policy_path
 from utils import goals, obs_sizes
 
 # The simulated drivers a script offers: carlo.drivers' own ('human' is the keyboard human).
