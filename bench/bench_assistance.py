@@ -33,7 +33,7 @@ from carlo.drivers import SteeringHumanTraits  # noqa: E402
 from carlo.experts import get_expert  # noqa: E402
 from hri.assistance import SCENARIOS, final_values, key_presses, run_shared_autonomy  # noqa: E402
 from hri.goal_policies import load_goal_policies, plan_episodes  # noqa: E402
-from shared_autonomy import goal_posterior, robot_action  # noqa: E402
+from hri.parts import assignment_part  # noqa: E402
 
 DEFAULT = SteeringHumanTraits()
 VARIANTS = [  # (label, the person's traits)
@@ -49,9 +49,11 @@ VARIANTS = [  # (label, the person's traits)
 
 def run(scenario, driver, policies, episodes, seed, **options):
     plan = plan_episodes(scenario, episodes, seed)  # the script's rule
+    # shared_autonomy.py's parts, as the script hands them to the library
     return run_shared_autonomy(scenario, driver, policies, plan.goals, plan.seeds,
-                               plan.driver_rng, goal_posterior=goal_posterior,
-                               robot_action=robot_action, **options)
+                               plan.driver_rng, robot_action=assignment_part("robot_action"),
+                               goal_posterior=assignment_part("goal_posterior", "shared_autonomy.py"),
+                               **options)
 
 
 def outcome_line(label, result) -> str:

@@ -24,7 +24,7 @@ import carlo  # noqa: E402
 from hri import intent  # noqa: E402
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
 from hri.goal_policies import load_goal_policies  # noqa: E402
-from intent_inference import goal_posterior  # noqa: E402
+from hri.parts import assignment_part  # noqa: E402
 
 SCENARIO = "intersection"
 HELD = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # no steering key, Up held
@@ -53,7 +53,7 @@ def main(argv=None) -> int:
         counted = intent.scored_steps(SCENARIO, seen)
         means, covariances = policies.gaussians(seen[counted].astype(np.float32))
         log_likelihood = intent.log_likelihoods(actions[counted], means, covariances)
-        posterior = goal_posterior(actions[counted], means, covariances)
+        posterior = assignment_part("goal_posterior")(actions[counted], means, covariances)
         print(f"episode seed {seed}: posterior sums "
               + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, posterior.sum(axis=0)))
               + f" -> {names[int(np.argmax(posterior.sum(axis=0)))]}; log-likelihood sums "

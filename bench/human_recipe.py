@@ -53,7 +53,7 @@ from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT  # noqa: E402
 from hri import evaluation, intent, policy_files  # noqa: E402
 from hri.demonstrations import PARTS  # noqa: E402
 from hri.goal_policies import GoalPolicies, plan_episodes  # noqa: E402
-from intent_inference import goal_posterior  # noqa: E402
+from hri.parts import assignment_part  # noqa: E402
 from utils import goals  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -102,7 +102,7 @@ def held_up_straight(policies: GoalPolicies, episodes: int = HOLD_UP_EPISODES) -
     running, posterior, counted = np.ones(episodes, dtype=bool), [], []
     while running.any():
         means, covariances = policies.gaussians(obs)
-        posterior.append(goal_posterior(held, means, covariances))
+        posterior.append(assignment_part("goal_posterior")(held, means, covariances))
         counted.append(running & intent.scored_steps(SCENARIO, obs))
         obs, _, terminated, truncated, _ = env.step(held)
         running &= ~(terminated | truncated)
@@ -120,7 +120,7 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
         plan = plan_episodes(SCENARIO, episodes, 0)
         result = intent.run_intent_inference(SCENARIO, make_driver(driver, SCENARIO, plan.goals, plan.driver_rng),
                                              policies, plan.goals, plan.seeds,
-                                             goal_posterior=goal_posterior)
+                                             goal_posterior=assignment_part("goal_posterior"))
         found[driver] = result.accuracy
         if driver == "human":  # the other rule on the same steps
             found["human loglik"] = float(np.mean(result.predictions_by("loglik") == result.goals))
@@ -128,7 +128,7 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
     for rule in intent.RULES:
         found[f"recorded {rule}"] = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals,
                                                                 files, rule,
-                                                                goal_posterior=goal_posterior).accuracy
+                                                                goal_posterior=assignment_part("goal_posterior")).accuracy
     found["hold Up straight"] = held_up_straight(policies)
     return found
 

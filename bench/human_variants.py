@@ -44,7 +44,7 @@ from carlo.files import write_atomically
 from hri import intent
 from hri.goal_policies import GoalPolicies
 from hri.human_statistics import drive_statistics, load_drives
-from intent_inference import goal_posterior
+from hri.parts import assignment_part
 from hri.human_variants import DRIVES, GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -65,7 +65,7 @@ def shipped_reading(data_dir: str, policies) -> dict:
     found = {}
     for rule in intent.RULES:
         result = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals, files, rule,
-                                             goal_posterior=goal_posterior)
+                                             goal_posterior=assignment_part("goal_posterior"))
         right = {goal: int(((true_goals == g) & (result.predictions == g)).sum()) for g, goal in enumerate(GOALS)}
         drives = {goal: int((true_goals == g).sum()) for g, goal in enumerate(GOALS)}
         found[rule] = (result.accuracy, right, drives)

@@ -7,7 +7,8 @@ library, `carlo/` the simulator, `bench/` the benches. Arrows point down only:
 - the library imports no root file but utils;
 - a script imports no other script but the five assignment files, whose parts the report
   and the tests read;
-- a bench imports no other bench, and no script but the five assignment files;
+- a bench imports no other bench and no script (it reads the assignment's parts with
+  hri.parts.assignment_part, as the library gets them: by argument, never by import);
 - the root holds only scripts and utils.py.
 
 Read from the source with `ast`, imports inside functions included: a lazy import is a
@@ -206,7 +207,7 @@ def test_a_script_imports_no_other_script_but_the_assignment_files(module):
 
 
 @pytest.mark.parametrize("module", sorted(bench_modules()))
-def test_a_bench_imports_no_other_bench_nor_a_script_but_the_assignment_files(module):
+def test_a_bench_imports_no_other_bench_nor_a_script(module):
     """What a bench and a test share lives in the library."""
     benches = bench_modules()
     stems = {name.split(".", 1)[1] for name in benches}
@@ -220,8 +221,7 @@ def test_a_bench_imports_no_other_bench_nor_a_script_but_the_assignment_files(mo
     wrong = sorted(imported & stems - {module.split(".", 1)[1]})
     assert not wrong, f"{module} imports the bench(es) {', '.join(wrong)}"
     scripts = root_imports(module, benches[module]) & set(root_scripts())
-    wrong = sorted(scripts - ASSIGNMENT_FILES)
-    assert not wrong, f"{module} imports the script(s) {', '.join(wrong)}"
+    assert not scripts, f"{module} imports the script(s) {', '.join(sorted(scripts))}"
 
 
 @pytest.mark.parametrize("name", sorted(root_files()))
