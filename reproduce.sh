@@ -65,7 +65,7 @@ done
 step python train_coil.py --scenario intersection --data-dir "$data/expert" --policy-dir "$policies/expert"
 
 # 3. The robot's models of the simulated keyboard human, where the checkout ships them
-#    (policies/human): record the keyboard human ('noisy' is its old name) alone, then fit
+#    (policies/human): record the keyboard human alone, then fit
 #    ILDIST networks to it.
 if [ -d policies/human ]; then
     for scenario in lanechange circularroad; do
