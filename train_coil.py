@@ -73,7 +73,7 @@ def main(argv=None):
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/answers.md says why).
+    # docs/human_driving.md says why).
     data = training_data.load_demonstrations(args)
     x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
 

@@ -59,13 +59,13 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 def main(argv=None):
     """Train and save the policy the command line asks for."""
     # ---- arguments and data ----
-    # 240 epochs: with the recovery copies of a person's drives that is as many Adam steps
-    # as 300 were without, and goal `all` stays within its minute.
+    # 240 epochs: with the recovery copies of a person's drives, goal `all` trains within
+    # its minute.
     args = train_args.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60, argv=argv)
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/answers.md says why).
+    # docs/human_driving.md says why).
     data = training_data.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 

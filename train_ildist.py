@@ -28,13 +28,11 @@ from hri.policy_files import policy_name
 MIN_STD = 0.01
 # A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
 # and by 0.019-0.034 on a turning one (../shared/course-human-data.md). The floor sits at
-# the top of that range. With 0.01 the straight network alone, trained on drives that
-# never press, could claim a released key to within 0.01, while a turn's network spreads
-# over pressing and not yet pressing: every step before a late turn then voted straight
-# at 0.7-0.94, and the course's rule read our simulated human right in 0.945 of 1000
-# drives (0.02: 0.959, 0.03: 0.982, 0.05: 0.988 but a driver holding Up read as turning;
-# `python bench/human_recipe.py --kinds ILDIST --intent`, docs/answers.md, issue 9). The
-# car is driven with the mean, which the floor hardly moves.
+# the top of that range, so that no goal's network claims a released key more tightly than
+# people hold it: below it the straight network, trained on drives that never press,
+# out-votes a turn's network at every step before the turn begins (docs/human_driving.md;
+# `python -m bench.human_recipe --kinds ILDIST --intent --extra="--min-std 0.01"`). The car
+# is driven with the mean, which the floor hardly moves.
 KEYBOARD_MIN_STD = 0.03
 
 
@@ -122,7 +120,7 @@ def main(argv=None):
     # In the intersection a person's drives: those that stop on the way are left out, and
     # copies of the lane-keeping rows turned off course (half of them also moved sideways),
     # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/answers.md says why).
+    # docs/human_driving.md says why).
     data = training_data.load_demonstrations(args)
     x_train, y_train = data["x_train"], data["y_train"]
 
