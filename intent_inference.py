@@ -228,7 +228,7 @@ def report_demonstrations(args) -> int:
 def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     """The course's interactive intent inference: one window, `args.episodes` episodes."""
     from carlo.experts import get_expert
-    from carlo.keyboard import open_driving_window
+    from carlo.keyboard import DriverWait, open_driving_window
     from carlo.rendering import NoDisplayError
 
     scenario, names = args.scenario, goals[args.scenario]
@@ -240,11 +240,15 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
         raise UserError(f"{err}; or run without a window: --driver expert") from err
     scripted_throttle = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
-    went, predicted, records = [], [], []
+    drives = DriverWait(renderer, keyboard, args.episodes, throttle_keys=scenario == "intersection")
+    print(drives.introduction(), flush=True)
+    went, predicted, records, last = [], [], [], None
     try:
         for episode in range(args.episodes):
             obs, _ = env.reset(seed=args.seed + episode)
             renderer.set_world(env.world)
+            if not drives.wait(episode + 1, last):  # a drive never started is not counted
+                break
             score = np.zeros(len(names))
             counted, done, posteriors, counts = False, False, [], []
             while not done and not keyboard.closed:
@@ -280,6 +284,8 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                     f"{names[prediction] if prediction >= 0 else 'none'}, {verdict} "
                     f"({right} of {judged} right so far)")
             print(line, flush=True)
+            print(drives.remaining(episode + 1), flush=True)
+            last = f"Drive {episode + 1}: {verdict}"
             renderer.write(overlay_text(names, posterior, score, False, counted) + "\n" + verdict)
             for _ in range(END_PAUSE_FRAMES):
                 if not renderer.draw():
@@ -287,6 +293,10 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     finally:
         renderer.close()
     judged = [(w, p) for w, p in zip(went, predicted) if w >= 0]
+    if not went:
+        print("No drive finished: nothing to score.")
+    elif not judged:
+        print("No drive reached a goal: nothing to score.")
     if judged:
         true_goals, guesses = (np.array(v) for v in zip(*judged))
         print("\n".join(confusion_lines(scenario, true_goals, guesses)))

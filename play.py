@@ -5,8 +5,10 @@
 
 Up/Down: throttle +-1.5; Left/Right: steer (+-0.5 in the intersection, +-0.15 in the
 others); releasing a key sets its control back to 0. Episodes follow one another until
---episodes are done or the window is closed ('q' closes it). Each one's outcome is
-printed. Needs a display; without one it says so and exits with status 2.
+--episodes are done or the window is closed ('q' closes it). Each one starts when you
+press an arrow key: until then the car stands still and its clock does not run. Each
+one's outcome is printed, with how many remain. Needs a display; without one it says so
+and exits with status 2.
 
 --record DIR keeps every drive that succeeds as a demonstration: its rows (the
 observation at each step, then the [steering, throttle] the keys gave at that step, as
@@ -27,7 +29,7 @@ import numpy as np
 
 import carlo
 from carlo.files import save_array
-from carlo.keyboard import open_driving_window
+from carlo.keyboard import DriverWait, open_driving_window
 from carlo.rendering import NoDisplayError
 from utils import check_goal_argument, read_demonstration_file
 
@@ -183,12 +185,16 @@ def main(argv=None) -> int:
     except NoDisplayError as err:
         print(f"play.py: {err}", file=sys.stderr)
         return 2
-    total_steps, episode, status = 0, 0, 0
+    drives = DriverWait(renderer, controller, args.episodes)
+    print(drives.introduction(), flush=True)
+    total_steps, episode, status, last = 0, 0, 0, None
     try:
         while not controller.closed and (args.episodes == 0 or episode < args.episodes):
             if episode > 0:
                 obs, _ = env.reset()
                 renderer.set_world(env.world)
+            if not drives.wait(episode + 1, last):  # a drive never started is not counted
+                break
             episode += 1
             steps, done, info, rows = 0, False, None, []
             alive = renderer.draw()  # draw() also processes the window's key events
@@ -219,6 +225,9 @@ def main(argv=None) -> int:
                         print(f"play.py: {err}", file=sys.stderr)
                         status = 2
                         break
+                if done:
+                    print(drives.remaining(episode), flush=True)
+                    last = f"Drive {episode}: {result}"
             if args.max_steps and total_steps >= args.max_steps:
                 break
     except KeyboardInterrupt:

@@ -224,8 +224,20 @@ def main(argv=None) -> int:
 
 
 # ---- you at the keyboard -----------------------------------------------------------------
+def keyboard_step(assistant: Assistant, obs: np.ndarray, steering: float, throttle: float,
+                  assist: bool = True):
+    """One step at the keyboard: the robot acts on what it has seen, then hears the human's
+    [steering, throttle]. Returns (the car's action (2,), the robot's (2,), P_g (G,))."""
+    robot, probabilities, means, covariances = assistant.act(obs[None])
+    if not assist:
+        robot = np.zeros_like(robot)
+    human = np.array([[steering, throttle]])
+    assistant.observe(human, means, covariances)
+    return (human + robot)[0], robot[0], probabilities[0]
+
+
 def drive_by_keyboard(args, policies: GoalPolicies) -> int:
-    from carlo.keyboard import open_driving_window
+    from carlo.keyboard import DriverWait, open_driving_window
     from carlo.rendering import NoDisplayError
 
     scenario, names = args.scenario, goals[args.scenario]
@@ -237,24 +249,26 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
         raise UserError(f"{err}; or run without a window: --driver human") from err
     expert = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
-    successes, finished = 0, 0
+    drives = DriverWait(renderer, keyboard, args.episodes, throttle_keys=False)
+    print(drives.introduction(), flush=True)
+    successes, finished, last = 0, 0, None
     try:
         for episode in range(args.episodes):
             obs, _ = env.reset(seed=args.seed + episode)
             renderer.set_world(env.world)
             assistant = Assistant(scenario, policies, 1, goal_posterior=goal_posterior,
                                   robot_action=robot_action)
+            if not drives.wait(episode + 1, last):  # a drive never started is not counted
+                break
             done = False
             while not done and not keyboard.closed:
-                robot, probabilities, means, covariances = assistant.act(obs[None])
-                if args.no_assistance:
-                    robot = np.zeros_like(robot)
-                human = np.array([[keyboard.steering, expert(obs, 0, rng)[0, 1]]])  # the throttle
-                assistant.observe(human, means, covariances)                      # is goal-free
-                renderer.write("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities[0]))
-                               + f"\nrobot steering {robot[0, 0]:+.3f}"
+                throttle = expert(obs, 0, rng)[0, 1]  # the scripted throttle is goal-free
+                action, robot, probabilities = keyboard_step(assistant, obs, keyboard.steering,
+                                                             throttle, not args.no_assistance)
+                renderer.write("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities))
+                               + f"\nrobot steering {robot[0]:+.3f}"
                                + (" (assistance off)" if args.no_assistance else ""))
-                obs, _, terminated, truncated, info = env.step((human + robot)[0])
+                obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
                 if not renderer.draw():
                     break
@@ -265,6 +279,8 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
             outcome = ("collision" if info["collision"] else
                        "success" if info["is_success"] else "no lane reached")
             print(f"Episode {episode + 1}: {outcome} ({successes} of {episode + 1} successes)", flush=True)
+            print(drives.remaining(episode + 1), flush=True)
+            last = f"Drive {episode + 1}: {outcome}"
             renderer.write(outcome)
             for _ in range(END_PAUSE_FRAMES):
                 if not renderer.draw():

@@ -5,10 +5,14 @@ arrow sets its control to the limit, releasing it sets that control back to 0.
 `GoalController` lets the arrows choose a goal (CoIL's high-level command). Both work on
 any matplotlib Figure, so tests can drive them with synthesized KeyEvents. The window
 and its key bindings come from carlo.rendering, which knows nothing of the controllers.
+
+`DriverWait` holds a keyboard drive until the driver is there: the world is not stepped
+before an arrow key is pressed, so a drive's clock starts with the driver's first key, and
+it writes what the keys do in the window and for the terminal.
 """
 from __future__ import annotations
 
-from .rendering import WorldRenderer, base_key, reserve_keys_for_driving
+from .rendering import ARROW_KEYS, WorldRenderer, base_key, reserve_keys_for_driving
 from .scenarios.base import KEYBOARD_THROTTLE_LIMIT
 
 
@@ -52,7 +56,8 @@ class KeyboardController(_FigureKeys):
     Up: throttle = +throttle_limit; Down: throttle = -throttle_limit; Left: steering =
     +steering_limit; Right: steering = -steering_limit. Releasing Up or Down sets the
     throttle to 0, releasing Left or Right the steering. `closed` turns True when the
-    window is closed.
+    window is closed. `started` turns True at the first arrow key pressed after `arm()`
+    (at once if one is held then); it starts True.
     """
 
     def __init__(self, figure, steering_limit: float,
@@ -63,7 +68,14 @@ class KeyboardController(_FigureKeys):
         self.steering_limit, self.throttle_limit = float(steering_limit), float(throttle_limit)
         self._steering = 0.0
         self._throttle = 0.0
+        self._held = set()
+        self.started = True
         super().__init__(figure)
+
+    def arm(self):
+        """Wait for the driver: `started` is False until an arrow key is pressed, or is
+        True at once if one is held now (a driver who keeps Up down goes on driving)."""
+        self.started = bool(self._held)
 
     @property
     def steering(self) -> float:
@@ -74,6 +86,9 @@ class KeyboardController(_FigureKeys):
         return self._throttle
 
     def key_pressed(self, key):
+        if key in ARROW_KEYS:
+            self._held.add(key)
+            self.started = True
         if key == "up":
             self._throttle = self.throttle_limit
         elif key == "down":
@@ -84,6 +99,7 @@ class KeyboardController(_FigureKeys):
             self._steering = -self.steering_limit
 
     def key_released(self, key):
+        self._held.discard(key)
         if key in ("up", "down"):
             self._throttle = 0.0
         elif key in ("left", "right"):
@@ -118,3 +134,66 @@ def open_driving_window(env, title: str, fps: float):
     `carlo.rendering.NoDisplayError` where no window can be opened."""
     renderer = WorldRenderer(env.world, mode="human", fps=fps, title=title)
     return renderer, KeyboardController(renderer.figure, env.keyboard_steering_limit)
+
+
+# ---- waiting for the driver --------------------------------------------------------------
+def keys_text(throttle_keys: bool = True) -> str:
+    """What the keys do, in a sentence: with `throttle_keys` False the arrows only steer."""
+    if throttle_keys:
+        return "Up accelerates, Down brakes, Left and Right steer"
+    return "Left and Right steer (the scripted driver gives the throttle)"
+
+
+class DriverWait:
+    """The pause before each keyboard drive, and what it says.
+
+    `wait(drive)` shows which keys do what in the window and draws it, without stepping
+    the world, until the driver presses an arrow key (any arrow starts a drive; one held
+    from the drive before starts it at once). `introduction()` is the same for the
+    terminal, with the number of drives; `remaining(drive)` the line after a drive ends.
+    `episodes` 0 means drives until the window is closed.
+    """
+
+    def __init__(self, renderer, keyboard: KeyboardController, episodes: int,
+                 throttle_keys: bool = True):
+        self.renderer, self.keyboard = renderer, keyboard
+        self.episodes, self.throttle_keys = int(episodes), throttle_keys
+
+    def introduction(self) -> str:
+        if self.episodes:
+            count = (f"{self.episodes} drive{'s' if self.episodes != 1 else ''} follow"
+                     f"{'s' if self.episodes == 1 else ''} (--episodes sets how many)")
+        else:
+            count = "Drives follow one another until you quit (--episodes N stops after N)"
+        return (f"Keys: {keys_text(self.throttle_keys)}; q (or closing the window) quits.\n"
+                f"{count}; each starts when you press an arrow key in the window, and the car "
+                "stands still until then.")
+
+    def window_text(self, drive: int, note: str | None = None) -> str:
+        of = f" of {self.episodes}" if self.episodes else ""
+        keys = (["Up: accelerate   Down: brake", "Left, Right: steer   q: quit"] if self.throttle_keys
+                else ["Left, Right: steer (the throttle is automatic)", "q: quit"])
+        return "\n".join(([note] if note else []) + [f"Drive {drive}{of}: press an arrow key to start"]
+                         + keys)
+
+    def wait(self, drive: int, note: str | None = None) -> bool:
+        """Hold the car still until the driver presses an arrow key; False if the window
+        was closed first. `note` (the last drive's outcome) is shown above the keys."""
+        self.keyboard.arm()
+        self.renderer.write(self.window_text(drive, note))
+        while not self.keyboard.started:
+            if not self.renderer.draw():
+                return False
+        self.renderer.write(None)
+        return not (self.keyboard.closed or self.renderer.closed)
+
+    def remaining(self, drive: int) -> str:
+        """The line after drive `drive` (1-based) has ended: how many drives remain."""
+        if not self.episodes:
+            return "Next drive: press an arrow key in the window (q quits)."
+        left = self.episodes - drive
+        if left <= 0:
+            return ("That was the only drive." if self.episodes == 1 else
+                    f"That was the last of {self.episodes} drives.")
+        return (f"{left} drive{'s' if left != 1 else ''} to go: press an arrow key in the window "
+                "to start the next.")
