@@ -110,7 +110,7 @@ def test_holding_up_records_a_straight_drive_that_trains(xvfb_display, tmp_path)
                                          focus_timeout=30, timeout=40)
     assert play_proc.returncode == 0, stderr
     assert "Traceback" not in stderr, stderr
-    lines = stdout.strip().splitlines()
+    lines = [line for line in stdout.splitlines() if line.startswith(("episode ", "drive "))]
     assert len(lines) == 2, stdout
     outcome = re.fullmatch(r"episode 1: success \(straight\) after (\d+) steps \(.*\)", lines[0])
     assert outcome, stdout

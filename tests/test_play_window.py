@@ -96,7 +96,7 @@ def test_arrow_keys_in_the_real_window_drive_the_car(xvfb_display):
                             env=env, cwd=ROOT)
     try:
         reader = LineReader(play.stdout)
-        reader.wait_for(lambda line: controls(line) == (0.0, 0.0), timeout=30)
+        reader.wait_for(lambda line: line.startswith("Keys: "), timeout=30)  # waits for a key
         window = xdotool(xvfb_display, "search", "--sync", "--name", "CARLO: intersection")
         window = window.split()[0]
         xdotool(xvfb_display, "windowfocus", "--sync", window)

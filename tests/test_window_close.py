@@ -34,6 +34,7 @@ class WindowedRun:
 RUNS = {
     "play": WindowedRun(
         ["play.py", "--scenario", "intersection", "--log-controls"], "CARLO: intersection",
+        keys=("Up",),  # the drive starts at the first arrow key
         ready=r"step 1 .*", summary=r"episode 1: stopped after \d+ steps \(.* s\)"),
     "intent_inference": WindowedRun(  # Up and Right: into the building within 2 s
         ["intent_inference.py", "--scenario", "intersection", "--episodes", "3"],
