@@ -35,7 +35,7 @@ from hri import dagger
 from hri import evaluation
 from hri.errors import UserError, reported
 from hri.fitting import StopOnCtrlC
-from hri.policy_files import TRAIN_SCRIPTS, load_policy, log_path, policy_path
+from hri.policy_files import TRAIN_SCRIPTS, load_policy, log_path, policy_path, written_line
 from hri.training_data import first_drives
 import utils
 from carlo.files import save_array, write_atomically
@@ -130,6 +130,7 @@ def save_round(args, policy: str, log_rows: list, rows: np.ndarray):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    existed = os.path.exists(policy_path(args.policy_dir, args.scenario, args.goal, KIND))
     rows = human_drives(args)
     betas = [0.0] + dagger.beta_schedule(args.beta, args.rounds)
     log_rows, labelled_drives, labelled_states, target = [], 0, 0, None
@@ -182,6 +183,7 @@ def main(argv=None) -> int:
         return 128 + interrupted
     print(f"saved {target} (round {log_rows[-1]['round']}) and its log "
           f"{log_path(target)}")
+    print(written_line(target, existed))
     return 0
 
 

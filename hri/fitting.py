@@ -26,7 +26,7 @@ import numpy as np
 import utils
 from carlo.files import write_atomically
 from hri.errors import Stopped, UserError
-from hri.policy_files import TRAIN_SCRIPTS, log_path, train_command
+from hri.policy_files import TRAIN_SCRIPTS, log_path, train_command, written_line
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -59,12 +59,14 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
     Ctrl-C or SIGTERM stops training, which then raises Stopped (code 130 or 143); a NaN or
     infinite loss raises a UserError (code 1) and saves nothing. With `args.restore` the
     saved weights and optimizer state are loaded first and the epoch count continues, so N
-    epochs plus N restored epochs equal 2N in one run.
+    epochs plus N restored epochs equal 2N in one run. The last line printed says whether
+    the file is new or replaced one (policy_files.written_line).
     """
     import keras
     import tensorflow as tf
 
     inputs = list(inputs) if isinstance(inputs, (list, tuple)) else [inputs]
+    existed = os.path.exists(args.policy_file)  # before a checkpoint writes it
     num_rows = len(targets)
     if num_rows == 0:
         raise UserError(f"no demonstrations to train on in {args.data_dir}")
@@ -132,6 +134,7 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
                       "(continue with --restore)", 128 + ctrl_c.signum)
     print(f"saved {args.policy_file} after epoch {epoch}: loss {log_rows[-1]['loss']:.5g}, "
           f"{time.perf_counter() - start:.1f} s of training")
+    print(written_line(args.policy_file, existed, args.restore))
     return log_rows
 
 

@@ -52,6 +52,27 @@ def train_command(scenario: str, goal: str, kind: str, policy_dir: str = "polici
     return command
 
 
+def written_line(policy_file: str, existed: bool, restored: bool = False) -> str:
+    """A train script's last line: the policy file it wrote, and what that file held before
+    (`existed`: a file was there; `restored`: the run continued it with --restore)."""
+    if not existed:
+        return f"wrote a new policy file: {policy_file}"
+    if restored:
+        return f"replaced {policy_file} with the policy continued from it (--restore)"
+    line = f"replaced {policy_file}, the policy that was there"
+    if _in_shipped_folder(policy_file):
+        line += " (`git checkout policies/` brings back the shipped one; --policy-dir DIR keeps it)"
+    return line
+
+
+def _in_shipped_folder(path: str) -> bool:
+    """Whether `path` lies in the repository's own policies/ folder, a git checkout's."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    shipped = os.path.join(root, "policies")
+    inside = os.path.commonpath([os.path.realpath(path), os.path.realpath(shipped)])
+    return inside == os.path.realpath(shipped) and os.path.exists(os.path.join(root, ".git"))
+
+
 def load_policy(path: str):
     """The Keras model saved at `path` (optimizer state left out).
 
