@@ -32,14 +32,15 @@ import time
 from carlo.collection import collect, evaluate
 from carlo.drivers import DRIVERS
 from carlo.files import save_array
-from utils import check_goal_argument, data_path, goals, progress_bar, scenario_names
+from utils import check_goal_argument, data_path, goal_help, goals, progress_bar, scenario_names
 
 
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenario", choices=scenario_names,
                         help="scenario to collect (default: all)")
-    parser.add_argument("--goal", help="goal of the scenario (default: every goal of it)")
+    parser.add_argument("--goal", help="goal of the scenario (default: every goal of it): "
+                                       + goal_help(allow_all=False))
     parser.add_argument("--episodes", type=int, default=400,
                         help="successful demonstrations per file, or episodes to evaluate")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
@@ -71,6 +72,13 @@ def main(argv=None):
     scenarios = [args.scenario] if args.scenario else scenario_names
     jobs = [(s, g) for s in scenarios for g in ([args.goal] if args.goal else goals[s])]
     started = time.perf_counter()
+    if args.evaluate:
+        driver = {"human": "the simulated keyboard human", "expert": "the scripted expert",
+                  None: "the course's demonstrator"}.get(args.driver, args.driver)
+        print(f"Success Rate: the share of {args.episodes} episodes (seeds {args.seed}.."
+              f"{args.seed + args.episodes - 1}) that end in success with {driver} at the wheel: the "
+              "goal reached (circularroad: the goal lane at the end) without a collision within "
+              "200 steps")
     for scenario, goal in jobs:
         if args.evaluate:
             with progress_bar(f"{scenario} {goal} episodes", args.episodes) as bar:

@@ -1,4 +1,4 @@
-"""Problem 4(i)-(iii): infer which goal the driver is going for, from their actions.
+"""Problem 4(ii)-(iii): infer which goal the driver is going for, from their actions.
 
     python intent_inference.py --scenario intersection             # you drive: 15 episodes
     python intent_inference.py --scenario lanechange --driver expert --episodes 100 [--plot]
@@ -7,11 +7,12 @@
 
 Each goal g has a Gaussian policy P(a | o, g), the ILDIST network of Problem 2. By Bayes'
 rule with a uniform prior, P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'), which
-`goal_posterior` below computes in log space: the part of this file the handout asks you
-to fill in; the script hands it to the library (hri/intent.py). While the car approaches the intersection
-the window shows the most likely goal and its probability, and each step adds to a running
-score; the goal with the highest score is the overall prediction. Lanechange and
-circularroad have no intersection: there every step of the episode counts.
+`goal_posterior` below computes in log space (Problem 4(i) asks for the formula): the part
+of this file the handout asks you to fill in; the script hands it to the library
+(hri/intent.py). While the car approaches the intersection the window shows the most
+likely goal and its probability, and each step adds to a running score; the goal with the
+highest score is the overall prediction. Lanechange and circularroad have no intersection:
+there every step of the episode counts.
 
 How the steps add up, `--rule` (the functions are in hri/intent.py):
 - `posterior` (the course's, the default): the score of g is the sum of P(g | o, a) over
@@ -23,7 +24,8 @@ How the steps add up, `--rule` (the functions are in hri/intent.py):
 Who drives:
 - you, with the arrow keys (no --driver, no --demonstrations): in the intersection you
   steer and accelerate; in the other scenarios you steer and the scripted driver gives the
-  throttle, as in the course.
+  throttle, as in the course. Each drive starts at your first arrow key; until then the car
+  stands still and nothing is scored.
 - `--driver expert` (the scripted expert) or `--driver human` (a simulated keyboard human,
   carlo.drivers), in every scenario: the
   driver goes for a goal drawn per episode, or for `--goal`; no display is needed, all
@@ -34,9 +36,10 @@ Who drives:
   through the policies at once.
 Headless, the script prints a confusion table, `Accuracy = X` (the share of drives whose
 overall prediction is their goal) and, in the intersection, how early the rule knows the
-goal: the median over drives of y - iy (metres past the crossing's centre, negative before
-it) at the first counted step from which the running prediction stays the true goal, and
-the share of drives that know it 5 m or more before the crossing.
+goal: the median over drives of the distance before the crossing's centre (y - iy in the
+observation, negative before it) at the first counted step from which the running
+prediction stays the true goal, and the share of drives that know it 5 m or more before the
+crossing.
 """
 from __future__ import annotations
 
@@ -55,9 +58,9 @@ from hri.errors import UserError, reported
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
 from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
-                        counted_text, episode_texts, infer_demonstrations, overlay_text,
+                        episode_texts, infer_demonstrations, overlay_text,
                         plot_intents, run_intent_inference, scored_steps)
-from utils import check_goal_argument, gaussian_log_density, goals, scenario_names
+from utils import check_goal_argument, gaussian_log_density, goal_help, goals, scenario_names
 
 
 # ---- the assignment's part: the goal posterior (Problem 4(i)-(ii)) -----------------------
@@ -103,8 +106,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         epilog="--rule posterior (default) sums P(g | o, a) over the counted steps, the "
                "course's equal-weight vote; --rule loglik sums log P(a | o, g), the Bayes "
                "posterior of a goal fixed through the drive. Headless runs print a confusion "
-               "table, 'Accuracy = X' and, in the intersection, how far before the crossing "
-               "(y - iy) the running prediction settles on the true goal.")
+               "table, 'Accuracy = X' and, in the intersection, how far before the crossing's "
+               "centre the running prediction settles on the true goal.")
     parser.add_argument("--scenario", required=True, choices=scenario_names, help="the driving scenario")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--driver", choices=DRIVER_CHOICES, default=None,
@@ -121,7 +124,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                              "sums log P(a | o, g)")
     parser.add_argument("--goal", default=None,
                         help="the simulated driver's goal in every episode (default: drawn per "
-                             "episode from --seed)")
+                             "episode from --seed): " + goal_help(allow_all=False))
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes (default {KEYBOARD_EPISODES} at the keyboard, "
                              f"{HEADLESS_EPISODES} with --driver)")
@@ -184,8 +187,7 @@ def main(argv=None) -> int:
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         raise UserError(str(err), code=1) from err
     print(f"Intent inference, {scenario}, {args.driver} driver, {args.episodes} episodes "
-          f"(seeds {seeds[0]}..{seeds[-1]}); the score {intent.RULE_DESCRIPTIONS[args.rule]} "
-          f"over {counted_text(scenario)}")
+          f"(seeds {seeds[0]}..{seeds[-1]}): {intent.score_text(scenario, args.rule)}")
     print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
     print(f"Accuracy = {round(result.accuracy, 4)}")
     if scenario == "intersection":
@@ -215,8 +217,8 @@ def report_demonstrations(args) -> int:
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         raise UserError(str(err), code=1) from err
     read = ", ".join(f"{count} from {path}" for path, count in files.items())
-    print(f"Intent inference, {scenario}, {len(true_goals)} recorded drives ({read}); the "
-          f"score {intent.RULE_DESCRIPTIONS[args.rule]} over {counted_text(scenario)}")
+    print(f"Intent inference, {scenario}, {len(true_goals)} recorded drives ({read}): "
+          f"{intent.score_text(scenario, args.rule)}")
     print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))
     print(f"Accuracy = {round(result.accuracy, 4)}")
     if scenario == "intersection":

@@ -31,7 +31,7 @@ import carlo
 from carlo.files import save_array
 from carlo.keyboard import DriverWait, open_driving_window
 from carlo.rendering import NoDisplayError
-from utils import check_goal_argument, read_demonstration_file
+from utils import check_goal_argument, goal_help, read_demonstration_file
 
 SPEEDUP = 2  # each step of dt = 0.1 s is shown for 0.05 s
 
@@ -41,8 +41,8 @@ def parse_args(argv=None):
     parser.add_argument("--scenario", required=True, choices=list(carlo.SCENARIOS),
                         help="which scenario to drive in")
     parser.add_argument("--goal", default="all",
-                        help="the goal that counts as success (a goal name of the scenario, "
-                             "or 'all': any target; default all)")
+                        help="the goal that counts as success ('all': any target; default all): "
+                             + goal_help())
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the first episode's start; the next ones follow from it")
     parser.add_argument("--episodes", type=int, default=0,

@@ -1,18 +1,20 @@
-"""Problem 4(iv)-(vii): shared autonomy, the robot adds a little steering towards your goal.
+"""Problem 4(vi)-(vii): shared autonomy, the robot adds a little steering towards your goal.
 
     python shared_autonomy.py --scenario lanechange                   # you steer: 10 episodes
     python shared_autonomy.py --scenario lanechange --driver human --episodes 100 [--plot]
 
-You steer with the left and right arrows; the scripted driver gives the throttle. Each step
-the robot infers your goal as in intent_inference.py: P_g is the mean of the last 100
-steps' posteriors P(g | o, a_H) (uniform before the first step). It then adds
+You steer with the left and right arrows; the scripted driver gives the throttle. Each drive
+starts at your first arrow key (Up and Down only start it); until then the car stands still
+and the robot sees nothing. Each step the robot infers your goal as in intent_inference.py:
+P_g is the mean of the last 100 steps' posteriors P(g | o, a_H) (uniform before the first
+step). It then adds
 
     a_robot = sum_g P_g [m(g, o) - E[a_H | o, g]],  clipped to |steering| <= 0.05, throttle 0,
 
 where m(g, o) is the scripted driver's noise-free action for goal g (`carlo.experts`) and
 E[a_H | o, g] the mean of goal g's ILDIST network, the robot's model of the human; the car
-gets a_human + a_robot. Shared autonomy is defined for lanechange and circularroad, the
-scenarios where the human only steers.
+gets a_human + a_robot (why the clip: Problem 4(v)). Shared autonomy is defined for
+lanechange and circularroad, the scenarios where the human only steers.
 
 The parts of this file the handout asks you to fill in are `goal_posterior` (P(g | o, a),
 as in intent_inference.py) and `robot_action` (a_robot); the script hands them to the
@@ -56,7 +58,7 @@ from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
 from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
 from utils import (ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT, check_goal_argument,
-                   gaussian_log_density, goals, scenario_names)
+                   gaussian_log_density, goal_help, goals, scenario_names)
 
 
 # ---- the assignment's parts (Problem 4(vi)): the goal posterior, the robot's action ------
@@ -135,7 +137,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                         help="episode i starts from seed+i; the goals and the driver's noise "
                              "are drawn from generators seeded by it")
     parser.add_argument("--goal", default=None,
-                        help="the simulated driver's goal in every episode (default: drawn per episode)")
+                        help="the simulated driver's goal in every episode (default: drawn per "
+                             "episode): " + goal_help(allow_all=False, scenarios=SCENARIOS))
     parser.add_argument("--record", metavar="DIR", default=None,
                         help="with --driver: instead of assisting, record --episodes episodes per "
                              "goal of the driver alone as DIR/<scenario>_<goal>.npy, to train a "

@@ -1,4 +1,4 @@
-"""Problem 3(iii): score the conditional (branched) imitation policy of a scenario.
+"""Problem 3(ii)-(iii): score the conditional (branched) imitation policy of a scenario.
 
     python test_coil.py --scenario intersection --goal left
     python test_coil.py --scenario intersection --visualize
@@ -21,23 +21,28 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 
 from hri.errors import reported
 from hri.evaluation import (coil_act, combine, evaluation_parser, gif_path, load_checked_policy,
-                        parse_test_args, rollout, show_episodes, summary_lines)
+                        parse_test_args, rollout, show_episodes, summary_lines, visualize_line)
 from utils import goals
 
 if __name__ == "__main__":
     with reported():
         args = parse_test_args(evaluation_parser(__doc__.splitlines()[0], goal_default="all"))
-        model = load_checked_policy(args, "CoIL")
         names = goals[args.scenario]
-
         if args.visualize:
             from carlo.rendering import display_available
 
             window = display_available()
+            print(visualize_line(args), flush=True)
             if window:
-                # A window: the arrow keys pick the branch at every step, starting from --goal.
                 from carlo.keyboard import GoalController
 
+                print(f"In the window the arrow keys pick the command ({GoalController.keys_text(names)}); "
+                      "q quits.", flush=True)
+        model = load_checked_policy(args, "CoIL")
+
+        if args.visualize:
+            if window:
+                # A window: the arrow keys pick the branch at every step, starting from --goal.
                 start = names.index(args.goal) if args.goal in names else 0
                 keys = {}
 
@@ -70,5 +75,5 @@ if __name__ == "__main__":
                 act = coil_act(model, args.scenario, names.index(goal))
                 results.append(rollout(args.scenario, goal, act, args.episodes, args.seed))
                 if args.goal == "all":
-                    print(f"Goal {goal}: " + "; ".join(summary_lines(results[-1])))
+                    print(f"Goal {goal}: " + "; ".join(summary_lines(results[-1], terms=False)))
             print("\n".join(summary_lines(combine(results) if args.goal == "all" else results[0])))

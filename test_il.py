@@ -1,4 +1,4 @@
-"""Problem 2(iv): score the behavior-cloning policy of a scenario and goal.
+"""Problems 2(ii)-(iv), 3(i): score the behavior-cloning policy of a scenario and goal.
 
     python test_il.py --scenario intersection --goal left [--visualize]
     python test_il.py --scenario intersection --goal straight --kind DAgger
@@ -14,7 +14,8 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 
 from hri.errors import reported
 from hri.evaluation import (evaluation_parser, gif_path, il_act, load_checked_policy,
-                        parse_test_args, rollout, show_episodes, summary_lines)
+                        parse_test_args, rollout, show_episodes, summary_lines,
+                        visualize_line)
 
 if __name__ == "__main__":
     with reported():
@@ -23,6 +24,8 @@ if __name__ == "__main__":
                             help="which behaviour-cloning network: train_il.py's (IL, the default) "
                                  "or train_dagger.py's (DAgger)")
         args = parse_test_args(parser)
+        if args.visualize:
+            print(visualize_line(args), flush=True)
         model = load_checked_policy(args, args.kind)
 
         # The policy: observation in, [steering, throttle] out.

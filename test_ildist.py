@@ -1,4 +1,4 @@
-"""Problem 2(x) and 4(iv): score the Gaussian (mixture density) policy of a scenario and goal.
+"""Problems 2(viii)-(x), 4(iv): score the Gaussian policy of a scenario and goal.
 
     python test_ildist.py --scenario intersection --goal left [--visualize] [--sample]
 
@@ -15,7 +15,8 @@ import numpy as np
 
 from hri.errors import reported
 from hri.evaluation import (evaluation_parser, gif_path, ildist_act, load_checked_policy,
-                        parse_test_args, rollout, show_episodes, summary_lines)
+                        parse_test_args, rollout, show_episodes, summary_lines,
+                        visualize_line)
 
 if __name__ == "__main__":
     with reported():
@@ -24,6 +25,8 @@ if __name__ == "__main__":
                             help="sample each action from the predicted Gaussian instead of "
                                  "driving with its mean")
         args = parse_test_args(parser)
+        if args.visualize:
+            print(visualize_line(args), flush=True)
         model = load_checked_policy(args, "ILDIST")
 
         # The policy: observation in, N(mean, covariance) out; act with the mean or a sample.

@@ -1,4 +1,4 @@
-"""Conditional imitation learning (Problem 3(ii)): one branched network for every goal.
+"""Conditional imitation learning (Problem 3(ii)-(iii)): one branched network for every goal.
 
     python train_coil.py --scenario intersection
 

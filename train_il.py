@@ -1,4 +1,4 @@
-"""Behavior cloning (Problem 2(ii)): regress the expert's action on the observation.
+"""Behavior cloning (Problems 2(ii)-(iv), 3(i)): regress the expert's action on the observation.
 
     python train_il.py --scenario intersection --goal left
 

@@ -1,4 +1,4 @@
-"""Gaussian behavior cloning (Problem 2(viii)): learn pi*(a | o) as a bivariate Gaussian.
+"""Gaussian behavior cloning (Problems 2(viii)-(x), 4(iv)): pi*(a | o) as a bivariate Gaussian.
 
     python train_ildist.py --scenario intersection --goal left
 

@@ -34,6 +34,13 @@ def check_goal(scenario: str, goal: str, allow_all: bool = True):
                          f"{', '.join(valid)})")
 
 
+def goal_help(allow_all: bool = True, scenarios=None) -> str:
+    """Each scenario's goals, for a --goal help: 'intersection: left, straight, right, all;
+    lanechange: left, right, all; ...' (without 'all' unless `allow_all`)."""
+    return "; ".join(f"{name}: {', '.join(goals[name] + (['all'] if allow_all else []))}"
+                     for name in (scenarios or scenario_names))
+
+
 def check_goal_argument(parser, scenario: str, goal: str, allow_all: bool = True):
     """`check_goal` for a command line: an unknown --goal is the parser's usage error."""
     try:

@@ -92,7 +92,8 @@ def collect(scenario: str, goal: str, episodes: int = 400, seed: int = 0, verbos
     if verbose:
         print(f"{scenario} {goal}: {episodes} {driver} demonstrations, {len(data)} rows "
               f"(episodes of {min(lengths)}-{max(lengths)} steps); dropped {dropped} failed "
-              f"episode{'s' if dropped != 1 else ''} of {tried} seeds")
+              f"episode{'s' if dropped != 1 else ''} (a collision, or no success in time) of "
+              f"the {tried} seeds tried")
     return data, {"dropped": dropped, "seeds_tried": tried, "lengths": np.array(lengths)}
 
 

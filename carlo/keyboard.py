@@ -127,6 +127,14 @@ class GoalController(_FigureKeys):
         if key in self.KEY_GOALS:
             self._goal = min(self.KEY_GOALS[key], self.num_goals - 1)
 
+    @classmethod
+    def keys_text(cls, goal_names) -> str:
+        """Which arrow commands which goal: 'Left: left, Up: straight, Right/Down: right'."""
+        keys = {}
+        for key, index in cls.KEY_GOALS.items():
+            keys.setdefault(goal_names[min(index, len(goal_names) - 1)], []).append(key.capitalize())
+        return ", ".join(f"{'/'.join(pressed)}: {goal}" for goal, pressed in keys.items())
+
 
 def open_driving_window(env, title: str, fps: float):
     """A window on `env`'s world (reset it first) driven by the arrow keys at the

@@ -1,4 +1,4 @@
-"""Shared autonomy (Problem 4(iv)-(vii)), the library part: the robot that adds a little
+"""Shared autonomy (Problem 4(vi)-(vii)), the library part: the robot that adds a little
 steering towards the goal it infers, and the paired runs that measure it.
 
 `shared_autonomy.py` and the report both call these. The robot keeps the last
@@ -27,6 +27,7 @@ from carlo.files import save_array, save_figure
 from carlo.scenarios.base import DT, STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from carlo.scenarios.circularroad import lane_distance
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
+from hri.evaluation import success_text
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
 from utils import ROBOT_STEERING_LIMIT, data_path, goals
 
@@ -185,25 +186,30 @@ def _alone_and_assisted(per_step) -> np.ndarray:
 def summary_lines(result: AssistanceResult) -> list[str]:
     """The two success rates, then what differs between the runs: how the cars kept their
     lane, how often the human pressed a key, and what the robot did."""
+    alone = "human alone" if result.driver == "human" else f"{result.driver} alone"
     lines = [f"Shared autonomy, {result.scenario}, {result.driver} driver, {len(result.goals)} "
-             f"episodes (seeds {result.seeds[0]}..{result.seeds[-1]}), each alone and assisted",
-             f"Success Rate (human alone) = {round(result.success_rate(False), 4)}",
+             f"episodes (seeds {result.seeds[0]}..{result.seeds[-1]}), each alone and assisted; "
+             f"{success_text(result.scenario)}",
+             f"Success Rate ({alone}) = {round(result.success_rate(False), 4)}",
              f"Success Rate (with assistance) = {round(result.success_rate(True), 4)}",
              f"Episodes the assistance saved: {int(np.sum(~result.success[0] & result.success[1]))}; "
-             f"episodes it lost: {int(np.sum(result.success[0] & ~result.success[1]))}"]
+             f"episodes it lost: {int(np.sum(result.success[0] & ~result.success[1]))} (saved: "
+             "failed alone, succeeded assisted; lost: the other way round)"]
     goal_probability = np.take_along_axis(result.goal_probabilities[:, 1],
                                           result.goals[None, :, None], axis=2)[..., 0]
     for k, label in enumerate(("alone   ", "assisted")):
         error = result.lane_error[:, k]
-        line = (f"  {label}: collisions {int(result.collision[k].sum())}, lane error mean "
-                f"{np.nanmean(error):.2f} m, at the end {np.nanmean(final_values(error)):.2f} m")
+        line = (f"  {label}: collisions {int(result.collision[k].sum())}, distance from the goal "
+                f"lane's centre: mean {np.nanmean(error):.2f} m, at the end "
+                f"{np.nanmean(final_values(error)):.2f} m")
         if result.driver == "human":
             line += f", key presses per episode {np.mean(key_presses(result.human_steering[:, k])):.1f}"
         lines.append(line)
     robot = np.abs(result.robot_steering[:, 1])
-    lines.append(f"  robot: mean |steering| {np.nanmean(robot):.3f}, at the "
-                 f"{ROBOT_STEERING_LIMIT} limit {np.nanmean(robot >= ROBOT_STEERING_LIMIT - 1e-9):.0%} "
-                 f"of steps; mean P_g of the driver's goal {np.nanmean(goal_probability):.2f}")
+    lines.append(f"  robot: mean |steering| {np.nanmean(robot):.3f}, at its "
+                 f"{ROBOT_STEERING_LIMIT} limit in {np.nanmean(robot >= ROBOT_STEERING_LIMIT - 1e-9):.0%} "
+                 f"of steps; P_g of the driver's goal (the probability the robot gives it), mean "
+                 f"{np.nanmean(goal_probability):.2f}")
     return lines
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import carlo
 from carlo.scenarios.base import DEFAULT_T, DT
 from hri.errors import UserError
-from utils import check_goal_argument, goals, obs_sizes, scenario_names
+from utils import check_goal_argument, goal_help, goals, obs_sizes, scenario_names
 
 VISUALIZE_EPISODES = 10  # the course's --visualize default
 DEFAULT_EPISODES = 100
@@ -158,13 +158,29 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return max(0.0, float(centre - half)), min(1.0, float(centre + half))
 
 
-def summary_lines(result: RolloutResult) -> list[str]:
-    """The course's `Success Rate = 0.97` line, the 95% Wilson interval and, for goal 'all'
-    in a scenario with targets, how many episodes reached each one."""
+MAX_STEPS = int(np.ceil(DEFAULT_T / DT))  # an evaluation episode's time limit: 200 steps
+
+
+def success_text(scenario: str, goal: str = "left") -> str:
+    """What counts as a success in `scenario`, in words (goal 'all': any target)."""
+    if not has_targets(scenario):
+        return f"a success ends the {MAX_STEPS} steps in the goal lane without a collision"
+    target = "any target" if goal == "all" else "the goal's target"
+    return (f"a success reaches {target} within {MAX_STEPS} steps ({MAX_STEPS * DT:g} s) "
+            "without a collision")
+
+
+def summary_lines(result: RolloutResult, terms: bool = True) -> list[str]:
+    """The course's `Success Rate = 0.97` line, the 95% Wilson interval (with `terms`, what
+    the interval and a success are) and, for goal 'all' in a scenario with targets, how
+    many episodes reached each one."""
     low, high = wilson_interval(result.successes, result.episodes)
-    lines = [f"Success Rate = {round(result.success_rate, 4)}",
-             f"95% Wilson interval [{low:.3f}, {high:.3f}] over {result.episodes} episodes "
-             f"(seeds {result.seeds[0]}..{result.seeds[-1]})"]
+    interval = (f"95% Wilson interval [{low:.3f}, {high:.3f}] over {result.episodes} episodes "
+                f"(seeds {result.seeds[0]}..{result.seeds[-1]})")
+    if terms:
+        interval += (": the policy's success rate lies in it with 95% confidence; "
+                     + success_text(result.scenario, result.goal))
+    lines = [f"Success Rate = {round(result.success_rate, 4)}", interval]
     if result.goal == "all" and has_targets(result.scenario):
         names = goals[result.scenario]
         counts = [f"{name} {int(np.sum(result.reached_goal == k))}" for k, name in enumerate(names)]
@@ -184,13 +200,13 @@ def evaluation_parser(description: str, goal_default: str | None = None) -> argp
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--scenario", type=str, required=True, choices=scenario_names,
                         help="the driving scenario")
-    all_goals = sorted({g for names in goals.values() for g in names}) + ["all"]
     parser.add_argument("--goal", type=str, required=goal_default is None, default=goal_default,
-                        metavar="{" + ",".join(all_goals) + "}",
-                        help="the goal of the policy (the scenario's goals, or 'all')")
+                        help="the goal of the policy: " + goal_help()
+                             + (f" (default {goal_default})" if goal_default else ""))
     parser.add_argument("--visualize", action="store_true",
-                        help=f"show {VISUALIZE_EPISODES} episodes at twice real time "
-                             "(a window if a display exists, else an animated GIF in out/)")
+                        help=f"show {VISUALIZE_EPISODES} episodes (the course's number for "
+                             "watching; --episodes N shows N) at twice real time (a window if a "
+                             "display exists, else an animated GIF in out/)")
     parser.add_argument("--episodes", type=int, default=None,
                         help=f"episodes to run (default {DEFAULT_EPISODES}, "
                              f"{VISUALIZE_EPISODES} with --visualize)")
@@ -208,11 +224,21 @@ def parse_test_args(parser: argparse.ArgumentParser, argv=None) -> argparse.Name
     """Parse, then check the goal against the scenario's and fill in --episodes."""
     args = parser.parse_args(argv)
     check_goal_argument(parser, args.scenario, args.goal)
+    args.episodes_given = args.episodes is not None
     if args.episodes is None:
         args.episodes = VISUALIZE_EPISODES if args.visualize else DEFAULT_EPISODES
     if args.episodes < 1:
         parser.error(f"argument --episodes: must be at least 1, got {args.episodes}")
     return args
+
+
+def visualize_line(args: argparse.Namespace) -> str:
+    """What a test script with --visualize runs, and why (args from `parse_test_args`)."""
+    count = f"{args.episodes} episode{'s' if args.episodes != 1 else ''}"
+    why = (f"--episodes {args.episodes}" if args.episodes_given else
+           f"the course's --visualize default; --episodes N shows N, and without --visualize "
+           f"the score is over {DEFAULT_EPISODES}")
+    return f"--visualize: showing {count} at twice real time ({why})"
 
 
 # ---- Keras policies as act functions ------------------------------------------------------

@@ -189,17 +189,28 @@ def knowing_summary(positions, early: float = KNOWS_EARLY):
 
 
 def knowing_line(positions, early: float = KNOWS_EARLY) -> str:
-    """The script's one-line summary of `knowing_positions` (y - iy in the intersection)."""
+    """The script's one-line summary of `knowing_positions` (y - iy in the intersection),
+    in words: how far before (or past) the crossing's centre the drives know their goal."""
     median, share, never = knowing_summary(positions, early)
     if np.isnan(median):
         told = "no drives"
     elif np.isinf(median):
-        told = "never (most drives never settle on their goal)"
+        told = "never, for most drives (their running prediction does not settle on their goal)"
     else:
-        told = f"{median:+.2f} m"
-    return (f"Knows the goal (the running prediction stays right from there on): median "
-            f"y - iy = {told}; {round(share, 4)} of drives know it {early:g} m or more "
+        told = f"a median {abs(median):.2f} m {'before' if median < 0 else 'past'} the crossing"
+    return (f"Knows the goal (the running prediction is the drive's goal from there on): "
+            f"{told}; {round(share, 4)} of drives know it {early:g} m or more "
             f"before the crossing; {never} never")
+
+
+def score_text(scenario: str, rule: str) -> str:
+    """How the overall prediction is made, in words, for the scripts' first line."""
+    summand = ("P(g | o, a), the probability of goal g given the step's observation o and "
+               "action a" if rule == "posterior" else
+               "log P(a | o, g), the log-likelihood of the step's action a under goal g's "
+               "policy at observation o")
+    return (f"each goal g's score sums {summand}, over {counted_text(scenario)}; the overall "
+            "prediction is the goal with the highest score")
 
 
 # ---- demonstration files -----------------------------------------------------------------
@@ -221,8 +232,10 @@ def read_demonstrations(scenario: str, data_dir: str):
     if not found:
         expected = ", ".join(f"{scenario}_{name}.npy" for name in goals[scenario])
         raise FileNotFoundError(
-            f"no demonstrations in {data_dir}: none of {expected} exists (make them with "
-            f"`python collect_data.py --scenario {scenario} --goal <goal> --out {data_dir}`)")
+            f"no demonstrations in {data_dir}: none of {expected} exists (record your own "
+            f"drives with `python play.py --scenario {scenario} --record {data_dir}`, or make "
+            f"the simulated person's with `python collect_data.py --scenario {scenario} --goal "
+            f"<goal> --out {data_dir}`)")
     parts, drive_of, true_goals, files = [], [], [], {}
     for name, path in found.items():
         data = read_demonstration_file(scenario, path)
@@ -355,7 +368,9 @@ def confusion_lines(scenario: str, true_goals, predictions) -> list[str]:
     names = goals[scenario]
     columns = names + (["none"] if np.any(predictions < 0) else [])
     width = max(len(name) for name in names + ["none", "goal"]) + 2
-    lines = ["Confusion (rows: the driver's goal, columns: the overall prediction)",
+    none = ", none: no step counted" if "none" in columns else ""
+    lines = [f"Confusion (rows: the driver's goal, columns: the overall prediction{none}; "
+             "Accuracy is the share of drives on the diagonal)",
              "goal".ljust(width) + "".join(c.rjust(width) for c in columns)]
     for g, name in enumerate(names):
         row = [np.sum((true_goals == g) & (predictions == (k if k < len(names) else -1)))

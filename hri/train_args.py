@@ -34,8 +34,7 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                         help="the driving scenario")
     if kind != "CoIL":
         parser.add_argument("--goal", required=True,
-                            help="the goal to imitate: " + "; ".join(
-                                f"{s}: {', '.join(g + ['all'])}" for s, g in utils.goals.items()))
+                            help="the goal to imitate: " + utils.goal_help())
     parser.add_argument("--epochs", type=int, default=None,
                         help=f"epochs to train, passes over the data (default {epochs}{there['epochs']})")
     parser.add_argument("--lr", type=float, default=lr, help=f"Adam's learning rate (default {lr})")

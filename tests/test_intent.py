@@ -275,7 +275,8 @@ def test_where_each_drive_comes_to_know_its_goal():
     median, share, never = intent.knowing_summary(knows[:3])
     assert median == -4.0 and share == pytest.approx(1 / 3) and never == 1
     line = intent.knowing_line(knows[:3])
-    assert "median y - iy = -4.00 m" in line and "0.3333 of drives" in line and "1 never" in line
+    assert "a median 4.00 m before the crossing" in line
+    assert "0.3333 of drives" in line and "1 never" in line
     # the posterior vote: each step's (0, -k) or (-k, 0) is a vote of sigmoid(k) : sigmoid(-k)
     knows = intent.knowing_positions(reference_steps(log_likelihood, "posterior"), drive,
                                      true_goals, where, counted)
@@ -383,7 +384,7 @@ def parse_demonstration_run(stdout: str):
     columns = lines[header].split()[1:]
     table = np.array([[int(v) for v in lines[header + 1 + k].split()[1:]] for k in range(3)])
     accuracy = float(re.search(r"^Accuracy = ([0-9.]+)$", stdout, re.M).group(1))
-    knows = re.search(r"^Knows the goal .*median y - iy = ([-+0-9.]+ m|never[^;]*); "
+    knows = re.search(r"^Knows the goal .*: (a median [0-9.]+ m (?:before|past) the crossing|never[^;]*); "
                       r"([0-9.]+) of drives know it 5 m or more before the crossing; (\d+) never$",
                       stdout, re.M)
     assert knows, stdout

@@ -389,7 +389,9 @@ def test_report_intent_rules_are_intent_inference_py_s(standin_policies, standin
             cells = row_of(markdown, f"{driver} demonstrations, {folder}/", "intersection", "keyboard human", label)
             assert float(cells[0]) == pytest.approx(accuracy, abs=5e-4)
             assert cells[2] == str(3 * DEMONSTRATIONS_PER_FILE)
-            median = re.search(r"median y - iy = (\S+ m|never)", knows).group(1)
+            told = re.search(r": a median (\S+) m (before|past) the crossing;|: (never)", knows)
+            median = "never" if told.group(3) else \
+                f"{float(told.group(1)) * (-1 if told.group(2) == 'before' else 1):+.2f} m"
             assert cells[3] == median if median != "never" else cells[3].startswith("never")
             share = float(re.search(r"; (\S+) of drives know it", knows).group(1))
             assert float(cells[4]) == pytest.approx(share, abs=5e-4)
