@@ -1,0 +1,359 @@
+"""Keyboard drives wait for the driver (play.py, intent_inference.py, shared_autonomy.py):
+the car stands still, with the keys written in the window and the terminal, until the
+first arrow key; a drive never started is not counted; closing the window while waiting
+ends the script cleanly.
+
+Headless, a stand-in window (Agg frames, keys pressed at a chosen frame) runs each script
+in-process and counts env.step calls; under Xvfb each script is opened, left alone for
+10 s, then driven by a held Up: its one drive is counted, and it is the drive a held Up
+gives from the start (computed here without a window).
+"""
+import os
+import re
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import carlo
+from carlo.keyboard import KeyboardController
+from carlo.rendering import WorldRenderer
+from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
+from conftest import ROOT, focus_window, headless_env, xdotool
+
+HELD_UP = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # Up held, no steering key
+PLAY_SEED = 4  # a held Up reaches the straight target from this start
+KEYS_LINE = r"Keys: .* q \(or closing the window\) quits\."
+
+
+# ---- what a held Up gives, without a window ---------------------------------------------
+def held_up_rows(seed: int) -> np.ndarray:
+    """play.py --record's rows of a drive that holds Up from its first step."""
+    env = carlo.SCENARIOS["intersection"]("all")
+    obs, _ = env.reset(seed=seed)
+    rows, done = [], False
+    while not done:
+        rows.append(np.concatenate([obs, HELD_UP]))
+        obs, _, terminated, truncated, _ = env.step(HELD_UP)
+        done = terminated or truncated
+    return np.stack(rows)
+
+
+class HeldUp:
+    """A simulated driver for hri.intent.run_intent_inference: Up held, no steering."""
+
+    def act(self, obs):
+        return np.tile(HELD_UP, (len(obs), 1))
+
+
+def held_up_intent(seed: int) -> tuple[str, str]:
+    """(overall prediction, goal reached) of an intersection drive holding Up, headless."""
+    import intent_inference
+    from hri import intent
+    from hri.goal_policies import load_goal_policies
+
+    names = carlo.SCENARIOS["intersection"].goals
+    result = intent.run_intent_inference("intersection", HeldUp(),
+                                         load_goal_policies("intersection", "policies"),
+                                         [names.index("straight")], [seed],
+                                         goal_posterior=intent_inference.goal_posterior)
+    return names[result.predictions[0]], names[result.reached_goal[0]]
+
+
+def held_up_assisted(scenario: str, seed: int) -> str:
+    """shared_autonomy.py's outcome word of a keyboard drive without a steering key."""
+    import shared_autonomy
+    from carlo.experts import get_expert
+    from hri.assistance import Assistant
+    from hri.goal_policies import load_goal_policies
+
+    env = carlo.SCENARIOS[scenario](goal="all")
+    obs, _ = env.reset(seed=seed)
+    assistant = Assistant(scenario, load_goal_policies(scenario, os.path.join("policies", "human")),
+                          1, goal_posterior=shared_autonomy.goal_posterior,
+                          robot_action=shared_autonomy.robot_action)
+    expert, rng, done = get_expert(scenario), np.random.default_rng(seed), False
+    while not done:
+        action, _, _ = shared_autonomy.keyboard_step(assistant, obs, 0.0, expert(obs, 0, rng)[0, 1])
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return ("collision" if info["collision"] else
+            "success" if info["is_success"] else "no lane reached")
+
+
+# ---- headless: a stand-in window --------------------------------------------------------
+class ScriptedWindow(WorldRenderer):
+    """An Agg renderer standing in for the driving window: its `draw` presses `key` at draw
+    `press_at` (and holds it) or closes the window at draw `close_at`, and notes at every
+    draw how many env steps have been taken and what the window says."""
+
+    def __init__(self, env, press_at=None, close_at=None, key="up"):
+        super().__init__(env.world, mode="rgb_array")
+        self.keyboard = KeyboardController(self.figure, env.keyboard_steering_limit)
+        self.press_at, self.close_at, self.key = press_at, close_at, key
+        self.steps, self.draws = 0, []  # draws: (steps so far, text shown)
+        step = env.step
+
+        def counted_step(action):
+            self.steps += 1
+            return step(action)
+
+        env.step = counted_step
+
+    def draw(self) -> bool:
+        if len(self.draws) + 1 == self.close_at:
+            self.closed = self.keyboard.closed = True
+            return False
+        if len(self.draws) + 1 == self.press_at:
+            self.keyboard.key_pressed(self.key)
+        self.draws.append((self.steps, self._text))
+        return super().draw()
+
+
+@pytest.fixture
+def stand_in_window(monkeypatch):
+    """Make the keyboard scripts open ScriptedWindows: call it with their arguments; the
+    windows opened are in its `windows` list."""
+    import carlo.keyboard
+    import carlo.rendering
+    import play
+
+    windows = []
+
+    def configure(**kwargs):
+        def open_window(env, title, fps):
+            windows.append(ScriptedWindow(env, **kwargs))
+            return windows[-1], windows[-1].keyboard
+
+        monkeypatch.setattr(carlo.keyboard, "open_driving_window", open_window)
+        monkeypatch.setattr(play, "open_driving_window", open_window)
+        monkeypatch.setattr(carlo.rendering, "display_available", lambda: True)
+        return windows
+
+    return configure
+
+
+PRESS_AT = 50  # draws of the still car before the key: 2.5 s of window time
+
+
+def waited(window) -> list:
+    """The texts the window showed while no step had been taken."""
+    assert window.draws[PRESS_AT - 1][0] == 0, "the car moved before the first key"
+    return [text for steps, text in window.draws[:PRESS_AT] if steps == 0]
+
+
+def test_play_waits_for_the_first_key_and_records_only_the_drive(stand_in_window, tmp_path, capsys):
+    import play
+
+    windows = stand_in_window(press_at=PRESS_AT)
+    record = tmp_path / "drives"
+    assert play.main(["--scenario", "intersection", "--episodes", "1", "--seed", str(PLAY_SEED),
+                      "--record", str(record)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    expected = held_up_rows(PLAY_SEED)
+    assert lines == [
+        "Keys: Up accelerates, Down brakes, Left and Right steer; q (or closing the window) quits.",
+        "1 drive follows (--episodes sets how many); each starts when you press an arrow key in "
+        "the window, and the car stands still until then.",
+        f"episode 1: success (straight) after {len(expected)} steps ({len(expected) / 10:.1f} s)",
+        f"drive 1: straight, {len(expected)} steps -> {record / 'intersection_straight.npy'} (1 drive)",
+        "That was the only drive."]
+    texts = waited(windows[0])
+    assert set(texts) == {"Drive 1 of 1: press an arrow key to start\nUp: accelerate   Down: brake\n"
+                          "Left, Right: steer   q: quit"}
+    assert windows[0].steps == len(expected)
+    np.testing.assert_array_equal(np.load(record / "intersection_straight.npy"), expected)
+
+
+def test_play_counts_only_the_drives_started(stand_in_window, capsys):
+    import play
+
+    stand_in_window(close_at=30)  # the window goes before any key
+    assert play.main(["--scenario", "lanechange", "--episodes", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[1].startswith("3 drives follow (--episodes sets how many)")
+    assert len(out.splitlines()) == 2, out  # the keys and the drives to come: no drive
+
+
+def test_intent_inference_waits_and_scores_only_the_drive(stand_in_window, capsys):
+    import intent_inference
+
+    windows = stand_in_window(press_at=PRESS_AT)
+    assert intent_inference.main(["--scenario", "intersection", "--episodes", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    prediction, went = held_up_intent(0)
+    assert went == "straight"
+    assert lines[:2] == [
+        "Keys: Up accelerates, Down brakes, Left and Right steer; q (or closing the window) quits.",
+        "2 drives follow (--episodes sets how many); each starts when you press an arrow key in "
+        "the window, and the car stands still until then."]
+    right = int(prediction == "straight")
+    assert lines[2] == (f"Episode 1: overall prediction {prediction}, you went straight: "
+                        f"{'right' if right else 'wrong'} ({right} of 1 right so far)")
+    assert lines[3] == "1 drive to go: press an arrow key in the window to start the next."
+    assert lines[4].startswith("Episode 2: ") and lines[5] == "That was the last of 2 drives."
+    assert set(waited(windows[0])) == {"Drive 1 of 2: press an arrow key to start\n"
+                                       "Up: accelerate   Down: brake\nLeft, Right: steer   q: quit"}
+
+
+def test_intent_inference_closed_while_waiting_scores_nothing(stand_in_window, capsys):
+    import intent_inference
+
+    stand_in_window(close_at=20)
+    assert intent_inference.main(["--scenario", "lanechange", "--episodes", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == [
+        "Keys: Left and Right steer (the scripted driver gives the throttle); q (or closing the "
+        "window) quits.",
+        "2 drives follow (--episodes sets how many); each starts when you press an arrow key in "
+        "the window, and the car stands still until then.",
+        "No drive finished: nothing to score."]
+
+
+def test_shared_autonomy_waits_and_assists_only_the_drive(stand_in_window, capsys):
+    import shared_autonomy
+
+    windows = stand_in_window(press_at=PRESS_AT)
+    assert shared_autonomy.main(["--scenario", "lanechange", "--episodes", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    outcome = held_up_assisted("lanechange", 0)
+    assert lines[1:] == [
+        "Keys: Left and Right steer (the scripted driver gives the throttle); q (or closing the "
+        "window) quits.",
+        "1 drive follows (--episodes sets how many); each starts when you press an arrow key in "
+        "the window, and the car stands still until then.",
+        f"Episode 1: {outcome} ({int(outcome == 'success')} of 1 successes)",
+        "That was the only drive.",
+        f"Success Rate (with assistance) = {float(outcome == 'success')} "
+        f"({int(outcome == 'success')} of 1 episodes finished)"]
+    assert set(waited(windows[0])) == {"Drive 1 of 1: press an arrow key to start\n"
+                                       "Left, Right: steer (the throttle is automatic)\nq: quit"}
+
+
+def test_a_held_key_starts_the_next_drive_and_a_new_press_starts_one():
+    env = carlo.SCENARIOS["lanechange"]("all")
+    env.reset(seed=0)
+    keyboard = KeyboardController(WorldRenderer(env.world, mode="rgb_array").figure, 0.15)
+    assert keyboard.started  # a controller no script waits on drives at once
+    keyboard.arm()
+    assert not keyboard.started
+    keyboard.key_pressed("q")
+    keyboard.key_pressed("a")
+    assert not keyboard.started  # only the arrows start a drive
+    keyboard.key_pressed("down")
+    assert keyboard.started and keyboard.throttle == -1.5
+    keyboard.arm()
+    assert keyboard.started  # Down is still held
+    keyboard.key_released("down")
+    keyboard.arm()
+    assert not keyboard.started
+    keyboard.key_pressed("up")  # in shared autonomy Up only starts the drive
+    assert keyboard.started and keyboard.steering == 0.0
+
+
+# ---- under Xvfb: 10 s without a key, then Up held ---------------------------------------
+FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
+WAIT = 10.0  # s without a key: the first drive must still be counted
+EXIT_TIMEOUT = 90
+
+
+def wait_for_line(path, pattern: str, proc, timeout: float):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if any(re.fullmatch(pattern, line) for line in path.read_text().splitlines()):
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    raise AssertionError(f"no line {pattern!r} within {timeout} s; it printed:\n"
+                         f"{path.read_text()[-2000:]}")
+
+
+def run_live(display, command, title, tmp_path, end: str) -> tuple[int, list, str]:
+    """Start a keyboard script, wait for its keys line, leave it WAIT s without a key (it
+    must still be waiting), then end it by `end`: 'Up' (held until it exits), 'q' or
+    'windowclose'. Its (exit status, stdout lines, stderr)."""
+    stdout_path = tmp_path / "stdout"
+    env = {**headless_env(), "DISPLAY": display, "MPLBACKEND": "TkAgg",
+           "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}
+    with open(stdout_path, "w") as stdout:
+        proc = subprocess.Popen([sys.executable, *command], stdout=stdout, stderr=subprocess.PIPE,
+                                text=True, env=env, cwd=ROOT)
+    try:
+        window = focus_window(display, title, proc, timeout=FOCUS_TIMEOUT)
+        wait_for_line(stdout_path, KEYS_LINE, proc, FOCUS_TIMEOUT)
+        time.sleep(WAIT)
+        assert proc.poll() is None, "the script ended without a key"
+        so_far = stdout_path.read_text()
+        assert not re.search(r"^[Ee]pisode ", so_far, re.M), so_far  # still waiting
+        if end == "Up":
+            xdotool(display, "keydown", "Up")
+        elif end == "q":
+            xdotool(display, "key", "q")
+        else:
+            xdotool(display, "windowclose", window)
+        _, stderr = proc.communicate(timeout=EXIT_TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        subprocess.run(["xdotool", "keyup", "Up"], env={**os.environ, "DISPLAY": display},
+                       capture_output=True, timeout=20)
+    assert "Traceback" not in stderr and "TclError" not in stderr, stderr[-2000:]
+    return proc.returncode, stdout_path.read_text().splitlines(), stderr
+
+
+def test_play_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
+    record = tmp_path / "drives"
+    status, lines, stderr = run_live(
+        xvfb_display, ["play.py", "--scenario", "intersection", "--episodes", "1", "--seed",
+                       str(PLAY_SEED), "--record", str(record)],
+        "CARLO: intersection", tmp_path, "Up")
+    assert status == 0, stderr[-2000:]
+    expected = held_up_rows(PLAY_SEED)
+    assert lines[2] == f"episode 1: success (straight) after {len(expected)} steps " \
+                       f"({len(expected) / 10:.1f} s)", lines
+    assert lines[-1] == "That was the only drive."
+    # the drive a held Up gives from the start: no row of the 10 s of waiting
+    np.testing.assert_array_equal(np.load(record / "intersection_straight.npy"), expected)
+
+
+def test_intent_inference_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
+    status, lines, stderr = run_live(
+        xvfb_display, ["intent_inference.py", "--scenario", "intersection", "--episodes", "1"],
+        "Intent inference: intersection", tmp_path, "Up")
+    assert status == 0, stderr[-2000:]
+    prediction, went = held_up_intent(0)
+    right = int(prediction == went)
+    assert lines[2] == (f"Episode 1: overall prediction {prediction}, you went {went}: "
+                        f"{'right' if right else 'wrong'} ({right} of 1 right so far)"), lines
+    assert lines[3] == "That was the only drive."
+    assert lines[-1] == f"Accuracy = {float(right)} ({right} of 1 episodes that reached a goal)"
+
+
+def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
+    status, lines, stderr = run_live(
+        xvfb_display, ["shared_autonomy.py", "--scenario", "lanechange", "--episodes", "1"],
+        "Shared autonomy: lanechange", tmp_path, "Up")  # Up steers nothing: it only starts
+    assert status == 0, stderr[-2000:]
+    outcome = held_up_assisted("lanechange", 0)
+    successes = int(outcome == "success")
+    assert lines[3:] == [f"Episode 1: {outcome} ({successes} of 1 successes)",
+                         "That was the only drive.",
+                         f"Success Rate (with assistance) = {float(successes)} "
+                         f"({successes} of 1 episodes finished)"], lines
+
+
+@pytest.mark.parametrize("command, title, end", [
+    (["play.py", "--scenario", "intersection"], "CARLO: intersection", "q"),
+    (["intent_inference.py", "--scenario", "intersection"], "Intent inference: intersection",
+     "windowclose"),
+    (["shared_autonomy.py", "--scenario", "lanechange"], "Shared autonomy: lanechange", "q"),
+])
+def test_closing_the_window_while_waiting_ends_cleanly(xvfb_display, tmp_path, command, title, end):
+    status, lines, stderr = run_live(xvfb_display, command, title, tmp_path, end)
+    assert status == 0, stderr[-2000:]
+    assert not any(line.lower().startswith("episode") for line in lines), lines
+    assert "X Error" not in stderr, stderr[-2000:]
