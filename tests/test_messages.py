@@ -81,11 +81,10 @@ def test_the_readme_says_before_the_first_training_command_what_it_replaces():
     before_table = words(section.split("| problem |", 1)[0])
     first_command = re.search(r"`(python train_\w+\.py [^`]*)`", section.split("| problem |", 1)[1])
     assert first_command.group(1) == "python train_il.py --scenario intersection --goal left"
-    assert "Training replaces the shipped policy of that name" in before_table
-    assert "`python train_il.py --scenario intersection --goal left`, writes over the shipped " \
-           "`policies/intersection_left_IL.keras`" in before_table
-    assert "`--policy-dir DIR` to keep the shipped policies" in before_table
-    assert "`git checkout policies/` brings the shipped ones back" in before_table
+    assert "Training replaces the shipped policy of that name**: the first command below " \
+           "writes over `policies/intersection_left_IL.keras`" in before_table
+    assert "`--policy-dir DIR` keeps the shipped ones" in before_table
+    assert "`git checkout policies/` brings them back" in before_table
 
 
 # ---- the test scripts: --visualize, and what a summary line means ------------------------
