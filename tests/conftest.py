@@ -1,15 +1,21 @@
 """Fixtures shared by the test files."""
+import contextlib
+import io
 import os
+import runpy
 import shutil
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-import carlo
-from utils import goals, obs_sizes
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # as the scripts set it, before TensorFlow loads
+
+import carlo  # noqa: E402
+from utils import goals, obs_sizes  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHIPPED_POLICIES = os.path.join(ROOT, "policies")
@@ -95,9 +101,52 @@ def hold_key_until_exit(display, proc, window: str, key: str, focus_timeout: flo
 
 # ---- running the scripts, and goal policies for them -----------------------------------
 def run_script(*args, env=None, timeout=300):
-    """Run a script of the repository (its path relative to the root, then its arguments)."""
+    """Run a script of the repository in a process of its own (its path relative to the
+    root, then its arguments): for what needs a real process, such as an error that must
+    come before TensorFlow loads. Everything else runs in this process (`run_main`)."""
     return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True,
                           env=env, timeout=timeout)
+
+
+@dataclass
+class Ran:
+    """What a script run in-process did, named as subprocess.CompletedProcess names it."""
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run_main(*command, cwd=ROOT, env=None) -> Ran:
+    """Run a script in this process as `python SCRIPT ARGS...` would: `run_main("play.py",
+    "--scenario", "x")`, or a module, `run_main("-m", "bench.hold_up", ...)`; what it
+    writes to sys.stdout and sys.stderr is captured, and SystemExit gives the exit status.
+    Without a display (DISPLAY and WAYLAND_DISPLAY unset, matplotlib's Agg) and in the
+    repository's root unless `cwd` says otherwise; `env` holds variables to set for the
+    run. TensorFlow is then imported once per test process, not once per run."""
+    module = command[0] == "-m"
+    target, args = (command[1], command[2:]) if module else (command[0], command[1:])
+    path = target if module else os.path.join(ROOT, target)
+    out, err = io.StringIO(), io.StringIO()
+    code = 0
+    with pytest.MonkeyPatch.context() as patch, \
+            contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        for name in ("DISPLAY", "WAYLAND_DISPLAY"):
+            patch.delenv(name, raising=False)
+        patch.setenv("MPLBACKEND", "Agg")
+        for name, value in (env or {}).items():
+            patch.setenv(name, value)
+        patch.chdir(cwd)
+        patch.setattr(sys, "argv", [path, *map(str, args)])
+        try:
+            if module:
+                runpy.run_module(target, run_name="__main__", alter_sys=True)
+            else:
+                runpy.run_path(path, run_name="__main__")
+        except SystemExit as end:
+            if isinstance(end.code, str):  # sys.exit("message"), as Python reports it
+                print(end.code, file=sys.stderr)
+            code = 1 if isinstance(end.code, str) else (end.code or 0)
+    return Ran(code, out.getvalue(), err.getvalue())
 
 
 def shipped(scenario: str, policy_dir: str = SHIPPED_POLICIES) -> bool:

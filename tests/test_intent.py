@@ -8,7 +8,7 @@ import pytest
 
 import intent_inference
 import shared_autonomy
-from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_script, shipped
+from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_main, run_script, shipped
 from hri import intent
 from intent_inference import goal_posterior
 from utils import gaussian_log_density, goals, split_drives
@@ -111,12 +111,11 @@ def lanechange_policies(tmp_path_factory):
 
 def test_headless_intent_inference_prints_a_confusion_table_and_repeats(lanechange_policies, tmp_path):
     policy_dir, real = lanechange_policies
-    headless = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""}
 
     def run(out_dir, episodes="6", *pictures):
-        return run_script("intent_inference.py", "--scenario", "lanechange", "--driver", "expert",
-                          "--episodes", episodes, "--seed", "3", "--policy-dir", policy_dir,
-                          "--out-dir", str(out_dir), *pictures, env=headless)
+        return run_main("intent_inference.py", "--scenario", "lanechange", "--driver", "expert",
+                        "--episodes", episodes, "--seed", "3", "--policy-dir", policy_dir,
+                        "--out-dir", str(out_dir), *pictures)
 
     first = run(tmp_path, "6", "--plot")
     assert first.returncode == 0, first.stderr
@@ -144,6 +143,7 @@ def test_headless_intent_inference_prints_a_confusion_table_and_repeats(lanechan
 
 
 def test_keyboard_mode_without_a_display_says_so_and_exits_2():
+    """A process of its own: the message comes before TensorFlow loads."""
     env = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": "", "MPLBACKEND": "Agg"}
     result = run_script("intent_inference.py", "--scenario", "intersection", env=env, timeout=60)
     assert result.returncode == 2
@@ -161,14 +161,14 @@ def test_keyboard_mode_without_a_display_says_so_and_exits_2():
     (["--scenario", "lanechange", "--driver", "expert", "--episodes", "0"], "at least 1"),
 ])
 def test_bad_arguments_are_clear_errors(args, expected):
-    result = run_script("intent_inference.py", *args, timeout=60)
+    result = run_main("intent_inference.py", *args)
     assert result.returncode == 2
     assert expected in result.stderr and "Traceback" not in result.stderr
 
 
 def test_a_missing_policy_names_the_command_that_trains_it(tmp_path):
-    result = run_script("intent_inference.py", "--scenario", "lanechange", "--driver", "expert",
-                        "--policy-dir", str(tmp_path), timeout=120)
+    result = run_main("intent_inference.py", "--scenario", "lanechange", "--driver", "expert",
+                      "--policy-dir", str(tmp_path))
     assert result.returncode == 2
     assert "train_ildist.py --scenario lanechange --goal left" in result.stderr
     assert "Traceback" not in result.stderr
@@ -396,9 +396,8 @@ def parse_demonstration_run(stdout: str):
 def test_recorded_drives_end_to_end(tmp_path):
     folder = tmp_path / "demos"
     drives = cut_demonstrations(folder, goals["intersection"])
-    headless = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""}
-    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
-                        str(folder), env=headless)
+    result = run_main("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                      str(folder))
     assert result.returncode == 0, result.stderr
     read = ", ".join(f"20 from {folder / f'intersection_{g}.npy'}" for g in goals["intersection"])
     assert f"{drives} recorded drives ({read})" in result.stdout
@@ -412,8 +411,8 @@ def test_recorded_drives_end_to_end(tmp_path):
     # One goal's file missing, the other rule: its row is empty, the rest as read.
     partial = tmp_path / "partial"
     drives = cut_demonstrations(partial, ["left", "right"], 10)
-    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
-                        str(partial), "--rule", "loglik", env=headless)
+    result = run_main("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                      str(partial), "--rule", "loglik")
     assert result.returncode == 0, result.stderr
     assert f"{drives} recorded drives (10 from {partial / 'intersection_left.npy'}, 10 from " \
            f"{partial / 'intersection_right.npy'})" in result.stdout
@@ -424,19 +423,19 @@ def test_recorded_drives_end_to_end(tmp_path):
 
 
 def test_missing_or_unsplittable_demonstrations_are_one_line_errors(tmp_path):
-    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
-                        str(tmp_path), timeout=60)
+    result = run_main("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                      str(tmp_path))
     assert result.returncode == 2
     message = result.stderr.strip().splitlines()
     assert len(message) == 1 and "intersection_left.npy" in message[0] and str(tmp_path) in message[0]
     np.save(tmp_path / "lanechange_left.npy", np.zeros((10, 5)))
-    result = run_script("intent_inference.py", "--scenario", "lanechange", "--demonstrations",
-                        str(tmp_path), timeout=60)
+    result = run_main("intent_inference.py", "--scenario", "lanechange", "--demonstrations",
+                      str(tmp_path))
     assert result.returncode == 2
     message = result.stderr.strip().splitlines()
     assert len(message) == 1 and "cannot be told apart" in message[0]
     np.save(tmp_path / "intersection_left.npy", np.zeros((10, 4)))
-    result = run_script("intent_inference.py", "--scenario", "intersection", "--demonstrations",
-                        str(tmp_path), timeout=60)
+    result = run_main("intent_inference.py", "--scenario", "intersection", "--demonstrations",
+                      str(tmp_path))
     assert result.returncode == 2 and "shape (10, 4)" in result.stderr
     assert "Traceback" not in result.stderr
