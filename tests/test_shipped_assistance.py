@@ -1,26 +1,21 @@
 """Shared autonomy with the shipped models of the human does what it is for (issue 11): it
 lifts the simulated keyboard human and costs the scripted expert next to nothing. Each
-case runs the real script, seeded, on about 100 paired episodes (the same start and the
-same random numbers, alone and assisted)."""
-import os
+case runs the real script in-process, seeded, on about 100 paired episodes (the same start
+and the same random numbers, alone and assisted)."""
 import re
-import subprocess
-import sys
 
 import pytest
 
+from conftest import run_main
 from hri import targets
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+pytestmark = pytest.mark.slow
 EPISODES = 100
 
 
 def success_rates(scenario: str, driver: str) -> tuple[float, float]:
-    result = subprocess.run(
-        [sys.executable, os.path.join(REPO, "shared_autonomy.py"), "--scenario", scenario,
-         "--driver", driver, "--episodes", str(EPISODES)],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
-        env={**os.environ, "TF_CPP_MIN_LOG_LEVEL": "3"})
+    result = run_main("shared_autonomy.py", "--scenario", scenario, "--driver", driver,
+                      "--episodes", str(EPISODES))
     assert result.returncode == 0, result.stderr[-2000:]
     print(result.stdout)
     assert "models of the human: policies/human" in result.stdout  # the shipped default
