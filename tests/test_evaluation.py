@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import carlo
+from conftest import run_main
 from hri import evaluation
 from hri.errors import UserError, exit_on
 from hri.evaluation import gaussian_actions, rollout, summary_lines, wilson_interval
@@ -236,6 +237,12 @@ def policy_dir(tmp_path_factory):
 
 
 def run_script(script, *args, cwd):
+    """The script in this process, headless, from the folder `cwd`."""
+    return run_main(script, *args, cwd=cwd)
+
+
+def run_process(script, *args, cwd):
+    """The script in a process of its own, headless."""
     env = dict(os.environ, PYTHONPATH=REPO, MPLBACKEND="Agg", TF_CPP_MIN_LOG_LEVEL="3")
     env.pop("DISPLAY", None)
     env.pop("WAYLAND_DISPLAY", None)
@@ -293,7 +300,8 @@ def test_test_coil_routes_the_command(policy_dir, tmp_path):
     ("test_coil.py", "left", "python train_coil.py --scenario intersection"),
 ])
 def test_missing_policy_names_the_train_command(script, goal, kind_command, tmp_path):
-    done = run_script(script, "--scenario", "intersection", "--goal", goal, cwd=tmp_path)
+    """A process of its own per script: the error comes before TensorFlow loads."""
+    done = run_process(script, "--scenario", "intersection", "--goal", goal, cwd=tmp_path)
     assert done.returncode == 2
     assert kind_command in done.stderr
     assert "Traceback" not in done.stderr

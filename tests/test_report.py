@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from carlo import collection
+from conftest import run_main
 from hri import evaluation
 import report
 from hri.report import evaluations, figures, markdown, tables
@@ -19,6 +20,8 @@ from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import goals, obs_sizes, split_drives
 
+# One worker runs this file, so that the end-to-end run (a module fixture) is made once.
+pytestmark = pytest.mark.xdist_group("report")
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SECTIONS = ["## Imitation policies", "## Training", "## Drivers and demonstrations",
             "## Intent inference", "### The two intent rules side by side", "## Shared autonomy"]
@@ -264,12 +267,17 @@ def standin_data(tmp_path_factory):
     return folder
 
 
+def report_args(out, policy_dir, data_dir, *extra):
+    return ["--quick", "--episodes", "6", "--policy-dir", str(policy_dir), "--data-dir", str(data_dir),
+            "--out", str(out), "--bench-dir", os.path.join(data_dir, "no_benches"), *extra]
+
+
 def run_report(out, policy_dir, data_dir, *extra):
+    """report.py in a process of its own."""
     env = dict(os.environ, PYTHONPATH=REPO, MPLBACKEND="Agg", TF_CPP_MIN_LOG_LEVEL="3")
     env.pop("DISPLAY", None)
-    return subprocess.run([sys.executable, os.path.join(REPO, "report.py"), "--quick", "--episodes", "6",
-                           "--policy-dir", str(policy_dir), "--data-dir", str(data_dir),
-                           "--out", str(out), "--bench-dir", os.path.join(data_dir, "no_benches"), *extra],
+    return subprocess.run([sys.executable, os.path.join(REPO, "report.py"),
+                           *report_args(out, policy_dir, data_dir, *extra)],
                           cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
 
 
@@ -289,12 +297,14 @@ def script_lines(capsys, main, argv):
 
 @pytest.fixture(scope="module")
 def report_run(standin_policies, standin_data, tmp_path_factory):
+    """report.py run in this process."""
     out = tmp_path_factory.mktemp("run") / "reports"
-    done = run_report(out, standin_policies, standin_data)
+    done = run_main("report.py", *report_args(out, standin_policies, standin_data))
     assert done.returncode == 0, done.stderr
     return out, done
 
 
+@pytest.mark.slow
 def test_report_writes_every_file_it_promises(standin_policies, standin_data, report_run, tmp_path):
     from PIL import Image
 
@@ -369,6 +379,7 @@ def test_report_writes_every_file_it_promises(standin_policies, standin_data, re
         str(DEMONSTRATIONS_PER_FILE)
 
 
+@pytest.mark.slow
 def test_report_intent_rules_are_intent_inference_py_s(standin_policies, standin_data, report_run, capsys):
     """The rules table over the recorded drives says what `intent_inference.py
     --demonstrations DIR --rule R` prints, for both folders and both rules; over the
@@ -422,6 +433,7 @@ def markdown_tables(markdown: str) -> list[tuple[list[str], list[list[str]]]]:
     return found
 
 
+@pytest.mark.slow
 def test_results_json_holds_every_table_of_results_md(report_run):
     out, _ = report_run
     text = (out / "results.json").read_text()
@@ -452,7 +464,10 @@ def test_results_json_holds_every_table_of_results_md(report_run):
         assert f"{row['success rate']} ({row['goal']})" in sentence
 
 
+@pytest.mark.slow
 def test_report_is_the_same_to_the_byte(standin_policies, standin_data, report_run, tmp_path):
+    """The same command in a fresh process gives the same files: nothing that this process
+    has cached (traced functions, generators, fonts) makes the two agree."""
     out, _ = report_run
     again = run_report(tmp_path / "again", standin_policies, standin_data)
     assert again.returncode == 0, again.stderr

@@ -8,7 +8,7 @@ import pytest
 
 from carlo.drivers import CommonRandomNumbers, SteeringHumanTraits, SteeringKeyboardHuman, make_driver
 from carlo.experts import lanechange_expert
-from conftest import SHIPPED_POLICIES, make_standin_policies, run_script, shipped
+from conftest import SHIPPED_POLICIES, make_standin_policies, run_main, run_script, shipped
 from hri.assistance import POSTERIOR_WINDOW, Assistant
 from shared_autonomy import goal_posterior, robot_action
 from utils import goals, load_data
@@ -139,6 +139,7 @@ def lanechange_human_models(tmp_path_factory):
 
 
 def test_intersection_is_a_clear_error():
+    """A process of its own: the error comes before TensorFlow loads."""
     result = run_script("shared_autonomy.py", "--scenario", "intersection", "--driver", "human", timeout=60)
     assert result.returncode == 2
     assert "shared autonomy is defined for lanechange and circularroad" in result.stderr
@@ -146,12 +147,10 @@ def test_intersection_is_a_clear_error():
 
 
 def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange_human_models, tmp_path):
-    headless = {**os.environ, "DISPLAY": "", "WAYLAND_DISPLAY": ""}
-
     def run(out_dir, *extra):
-        return run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
-                          "--episodes", "4", "--seed", "2", "--policy-dir", lanechange_human_models,
-                          "--out-dir", str(out_dir), *extra, env=headless)
+        return run_main("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
+                        "--episodes", "4", "--seed", "2", "--policy-dir", lanechange_human_models,
+                        "--out-dir", str(out_dir), *extra)
 
     first = run(tmp_path, "--plot")
     assert first.returncode == 0, first.stderr
@@ -174,8 +173,8 @@ def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange
 
 
 def test_record_writes_demonstrations_that_train_ildist_reads(tmp_path):
-    result = run_script("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
-                        "--episodes", "3", "--record", str(tmp_path), timeout=120)
+    result = run_main("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",
+                      "--episodes", "3", "--record", str(tmp_path))
     assert result.returncode == 0, result.stderr
     assert "train_ildist.py --scenario lanechange --goal right" in result.stdout
     for goal in goals["lanechange"]:
