@@ -2,17 +2,15 @@
 the shipped Gaussian policies at least two of the live test's three drives must read as
 straight by the course's rule, the live test's bar. A driver holding Up reaches 12-13 m/s
 before the crossing, faster than any demonstration, so what the networks say there is
-extrapolation: it depends on the training seed and the drives."""
+extrapolation: it depends on the training seed and the drives. (That the car holding Up
+goes straight from these starts, test_play_record.straight_drive checks.)"""
 import re
-import subprocess
-import sys
 
-from conftest import ROOT
+from conftest import run_main
 
 
 def test_holding_up_reads_as_straight_with_the_shipped_policies():
-    result = subprocess.run([sys.executable, "-m", "bench.hold_up", "--episodes", "3"], cwd=ROOT,
-                            capture_output=True, text=True, timeout=300)
+    result = run_main("-m", "bench.hold_up", "--episodes", "3")
     assert result.returncode == 0, result.stderr[-2000:]
     verdicts = re.findall(r"^episode seed \d+: posterior sums .* -> (\w+);", result.stdout, re.M)
     assert len(verdicts) == 3, result.stdout

@@ -1,24 +1,26 @@
 """intent_inference.py at the keyboard, for real: its Tk window under Xvfb, the Up key held
-by xdotool for the whole run, so the car drives straight (steering exactly 0) in each of
-three episodes. The overall prediction must then be 'straight' in most of them: the ILDIST
-policies must explain a human who simply holds the throttle and does not steer."""
-import os
+by xdotool for the whole run, so the car drives straight (steering exactly 0). One episode
+checks the window's plumbing: the keys reach the car, the episode is scored and said, the
+script ends cleanly. What the policies make of a driver holding Up (at least two of the
+three drives from seeds 0, 1 and 2 read as straight) is checked headless, by
+tests/test_hold_up.py."""
 import re
 import subprocess
 import sys
 
-from conftest import headless_env, hold_key_until_exit
+import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-INTENT = os.path.join(ROOT, "intent_inference.py")
+from conftest import ROOT, headless_env, hold_key_until_exit
+
+pytestmark = pytest.mark.slow  # a live window, TensorFlow in a process of its own
+
+INTENT = f"{ROOT}/intent_inference.py"
 EPISODE_LINE = re.compile(r"Episode (\d+): overall prediction (\w+), (.*)")
-EPISODES, SEED = 3, 0
-TIMEOUT = 100  # TensorFlow's import, then up to 3 x (200 steps at 20 fps + a 1 s pause)
+EPISODES, SEED = 1, 0
+TIMEOUT = 100  # TensorFlow's import, then 200 steps at 20 fps and a 1 s pause
 
 
-
-
-def test_holding_up_in_the_intersection_is_predicted_straight(xvfb_display):
+def test_holding_up_in_the_intersection_drives_straight_and_is_scored(xvfb_display):
     env = {**headless_env(), "DISPLAY": xvfb_display, "MPLBACKEND": "TkAgg",
            "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}
     proc = subprocess.Popen([sys.executable, INTENT, "--scenario", "intersection",
@@ -33,8 +35,11 @@ def test_holding_up_in_the_intersection_is_predicted_straight(xvfb_display):
     episodes = [EPISODE_LINE.fullmatch(line) for line in stdout.splitlines()]
     episodes = [match for match in episodes if match]
     assert [int(m.group(1)) for m in episodes] == list(range(1, EPISODES + 1)), stdout
-    # holding Up with no steering reaches the straight target from every start
-    assert all("you went straight" in m.group(3) for m in episodes), stdout
-    predictions = [m.group(2) for m in episodes]
-    assert predictions.count("straight") >= 2, (
-        f"overall predictions {predictions} for three straight drives; the run printed:\n{stdout}")
+    # holding Up with no steering reaches the straight target
+    [episode] = episodes
+    assert episode.group(3).startswith("you went straight"), stdout
+    prediction = episode.group(2)
+    assert prediction in ("left", "straight", "right"), stdout
+    right = int(prediction == "straight")
+    assert episode.group(3) == f"you went straight: {'right' if right else 'wrong'} ({right} of 1 right so far)"
+    assert f"Accuracy = {float(right)} ({right} of 1 episodes that reached a goal)" in stdout
