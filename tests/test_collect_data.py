@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from carlo import collection
+from conftest import run_main
 from carlo.experts import lanechange_expert
 from utils import goals, obs_sizes
 
@@ -14,6 +15,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def run(*args, cwd):
+    """collect_data.py in this process, from the folder `cwd`."""
+    return run_main("collect_data.py", *args, cwd=cwd)
+
+
+def run_process(*args, cwd):
+    """collect_data.py in a process of its own."""
     return subprocess.run([sys.executable, os.path.join(ROOT, "collect_data.py"), *args],
                           cwd=cwd, capture_output=True, text=True, timeout=300,
                           env={**os.environ, "PYTHONPATH": ROOT})
@@ -62,7 +69,8 @@ def test_same_seed_same_bytes_other_seed_other_bytes(tmp_path):
 
 
 def test_no_scenario_regenerates_all_seven_files(tmp_path):
-    result = run("--episodes", "1", "--out", "d", cwd=tmp_path)
+    """A process of its own: the script runs as a user runs it."""
+    result = run_process("--episodes", "1", "--out", "d", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     expected = sorted(f"{s}_{g}.npy" for s in goals for g in goals[s])
     assert len(expected) == 7 and sorted(os.listdir(tmp_path / "d")) == expected

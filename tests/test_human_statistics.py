@@ -2,14 +2,12 @@
 bench.human_statistics (the error for a missing file, the CSV)."""
 import math
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import ROOT
+from conftest import run_main
 from hri import human_statistics as hs
 
 LANE = 42.45
@@ -143,8 +141,7 @@ def test_every_figure_is_measured(measured):
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "bench.human_statistics", *args], capture_output=True,
-                          text=True, cwd=ROOT, timeout=120)
+    return run_main("-m", "bench.human_statistics", *args)
 
 
 def test_missing_file(tmp_path):

@@ -8,6 +8,7 @@ import sys
 import threading
 import time
 
+from conftest import run_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PLAY = os.path.join(ROOT, "play.py")
@@ -18,9 +19,9 @@ def headless_env():
     return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
 
-def run_play(*args, env=None):
-    return subprocess.run([sys.executable, PLAY, *args], capture_output=True, text=True,
-                          env=env or headless_env(), cwd=ROOT, timeout=60)
+def run_play(*args):
+    """play.py in this process, headless."""
+    return run_main("play.py", *args)
 
 
 def test_unknown_scenario_is_an_argparse_error_listing_the_choices():
@@ -38,7 +39,9 @@ def test_unknown_goal_names_the_scenario_goals():
 
 
 def test_without_a_display_play_says_so_in_one_line():
-    result = run_play("--scenario", "intersection")
+    """A process of its own, without a display."""
+    result = subprocess.run([sys.executable, PLAY, "--scenario", "intersection"], capture_output=True,
+                            text=True, env=headless_env(), cwd=ROOT, timeout=60)
     assert result.returncode == 2
     assert result.stdout == ""
     lines = result.stderr.strip().splitlines()
