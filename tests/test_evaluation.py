@@ -369,6 +369,7 @@ def test_coil_visualize_headless_cycles_the_goals(policy_dir, tmp_path):
     assert success_line(done.stdout) == ["Success Rate = 0.5"]
 
 
+@pytest.mark.slow  # a live window, TensorFlow in a process of its own
 def test_coil_visualize_in_a_window_takes_the_branch_from_the_arrow_keys(tmp_path, xvfb_display):
     """A CoIL net whose left head brakes to a standstill (the episode times out) and whose
     straight head drives: started with --goal left, the episode succeeds only if the Up

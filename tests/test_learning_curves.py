@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import run_main
 from hri import training
 from hri.report import findings
 import utils
@@ -19,9 +20,12 @@ DATA = os.path.join(REPO, "data")
 REPORTS = os.path.join(REPO, "reports")
 
 
+@pytest.mark.slow
 def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
+    """A process of its own: the bench starts worker processes (one here, the suite's other
+    workers using the other cores)."""
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
-    result = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--quick",
+    result = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--quick", "--workers", "1",
                              "--out", str(tmp_path)], cwd=REPO, env=env, capture_output=True,
                             text=True, timeout=240)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -41,8 +45,7 @@ def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
     written = (tmp_path / "learning_curves.md").read_text()
     assert written == findings.learning_curves_markdown(table)
     (tmp_path / "learning_curves.md").unlink()
-    again = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--findings-only", "--out",
-                            str(tmp_path)], cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    again = run_main("-m", "bench.learning_curves", "--findings-only", "--out", str(tmp_path))
     assert again.returncode == 0, again.stderr
     assert (tmp_path / "learning_curves.md").read_text() == written
 

@@ -7,11 +7,12 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 import carlo
 import play
 from utils import load_data, obs_sizes
-from conftest import headless_env, hold_key_until_exit
+from conftest import headless_env, hold_key_until_exit, run_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PLAY = os.path.join(ROOT, "play.py")
@@ -98,6 +99,7 @@ def test_a_file_of_the_wrong_shape_is_refused_before_the_window(tmp_path):
 SEED = 4  # full throttle, no steering reaches the straight target in about 76 steps
 
 
+@pytest.mark.slow  # a live window, then a training run
 def test_holding_up_records_a_straight_drive_that_trains(xvfb_display, tmp_path):
     record = str(tmp_path / "human")
     env = {**headless_env(), "DISPLAY": xvfb_display, "MPLBACKEND": "TkAgg",
@@ -130,10 +132,7 @@ def test_holding_up_records_a_straight_drive_that_trains(xvfb_display, tmp_path)
     # --without stops: on a loaded machine the held key can reach the window a second or
     # more after the start, and a start that slow counts as a stop to the recipe (it checks
     # the speed from the first second, key or no key), which would leave no drive to learn.
-    train = subprocess.run([sys.executable, os.path.join(ROOT, "train_il.py"), "--scenario",
-                            "intersection", "--goal", "straight", "--data-dir", record,
-                            "--policy-dir", str(policies), "--epochs", "2", "--without", "stops"],
-                           capture_output=True, text=True, cwd=ROOT, timeout=120,
-                           env={**headless_env(), "TF_CPP_MIN_LOG_LEVEL": "3"})
+    train = run_main("train_il.py", "--scenario", "intersection", "--goal", "straight", "--data-dir",
+                     record, "--policy-dir", str(policies), "--epochs", "2", "--without", "stops")
     assert train.returncode == 0, train.stderr[-2000:]
     assert (policies / "intersection_straight_IL.keras").is_file(), train.stdout

@@ -146,6 +146,7 @@ def test_intersection_is_a_clear_error():
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow  # three runs, one of them drawing a GIF
 def test_headless_shared_autonomy_runs_each_episode_twice_and_repeats(lanechange_human_models, tmp_path):
     def run(out_dir, *extra):
         return run_main("shared_autonomy.py", "--scenario", "lanechange", "--driver", "human",

@@ -96,6 +96,7 @@ def run_and_end(display, run: WindowedRun, end: str, out_dir) -> tuple[int, str,
     return proc.returncode, stdout_path.read_text(), stderr
 
 
+@pytest.mark.slow  # live windows; three of the scripts load TensorFlow first
 @pytest.mark.parametrize("script, end", [(name, "windowclose") for name in RUNS]
                          + [("play", "q"), ("test_coil", "q")])
 def test_the_window_ends_the_script_cleanly(script, end, xvfb_display, tmp_path):
