@@ -21,15 +21,27 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHIPPED_POLICIES = os.path.join(ROOT, "policies")
 
 
+# ---- every core, with pytest-xdist -----------------------------------------------------
 @pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the number of workers
 def pytest_cmdline_main(config):
-    """With pytest-xdist installed, run on every core (`-n auto`), keeping each
-    `xdist_group` in one worker, unless -n is given; `-n 0` or `-p no:xdist` runs serially."""
+    """With pytest-xdist installed, run on every core (`-n auto`), each `xdist_group` in one
+    worker (`--dist loadgroup`), unless -n is given; `-n 0` or `-p no:xdist` runs serially."""
     if (config.pluginmanager.hasplugin("xdist") and config.option.numprocesses is None
             and not hasattr(config, "workerinput")):
         config.option.numprocesses = "auto"
         if config.option.dist == "no":
             config.option.dist = "loadgroup"
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """A worker parses the command line, not the options set above: tell it the mode."""
+    node.workerinput["loadgroup"] = node.config.getoption("dist") == "loadgroup"
+
+
+def pytest_configure(config):
+    if getattr(config, "workerinput", {}).get("loadgroup"):
+        config.option.loadgroup = True  # the worker then names each test's group
 
 
 def _window_tools_missing() -> str | None:
