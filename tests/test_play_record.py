@@ -75,9 +75,7 @@ def test_circularroad_drive_counts_for_the_lane_it_ends_in():
 def test_unwritable_record_dir_is_a_one_line_error(tmp_path):
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    result = subprocess.run([sys.executable, PLAY, "--scenario", "intersection", "--record",
-                             str(blocker / "drives")], capture_output=True, text=True,
-                            env=headless_env(), cwd=ROOT, timeout=60)
+    result = run_main("play.py", "--scenario", "intersection", "--record", str(blocker / "drives"))
     assert result.returncode == 2 and result.stdout == ""
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("play.py: cannot record to "), result.stderr
@@ -85,9 +83,7 @@ def test_unwritable_record_dir_is_a_one_line_error(tmp_path):
 
 def test_a_file_of_the_wrong_shape_is_refused_before_the_window(tmp_path):
     np.save(tmp_path / "intersection_left.npy", np.zeros((3, 4)))
-    result = subprocess.run([sys.executable, PLAY, "--scenario", "intersection", "--record",
-                             str(tmp_path)], capture_output=True, text=True,
-                            env=headless_env(), cwd=ROOT, timeout=60)
+    result = run_main("play.py", "--scenario", "intersection", "--record", str(tmp_path))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "intersection_left.npy" in lines[0] and "(3, 4)" in lines[0]
