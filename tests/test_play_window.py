@@ -8,15 +8,11 @@ import sys
 import threading
 import time
 
-from conftest import run_main
+from conftest import headless_env, run_main, xdotool
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PLAY = os.path.join(ROOT, "play.py")
 STEP_LINE = re.compile(r"step (\d+) steering=(\S+) throttle=(\S+)")
-
-
-def headless_env():
-    return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
 
 def run_play(*args):
@@ -83,11 +79,6 @@ class LineReader:
 def controls(line):
     match = STEP_LINE.fullmatch(line)
     return None if match is None else (float(match.group(2)), float(match.group(3)))
-
-
-def xdotool(display, *args):
-    return subprocess.run(["xdotool", *args], env={**os.environ, "DISPLAY": display},
-                          capture_output=True, text=True, timeout=20, check=True).stdout
 
 
 def test_arrow_keys_in_the_real_window_drive_the_car(xvfb_display):
