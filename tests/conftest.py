@@ -44,6 +44,13 @@ def pytest_configure(config):
         config.option.loadgroup = True  # the worker then names each test's group
 
 
+def pytest_collection_modifyitems(config, items):
+    """Across workers, the slow tests go out first, so that the quick ones fill the gaps at
+    the end rather than one long test keeping a core busy after the rest are done."""
+    if hasattr(config, "workerinput"):
+        items.sort(key=lambda item: item.get_closest_marker("slow") is None)  # a stable sort
+
+
 def _window_tools_missing() -> str | None:
     missing = [tool for tool in ("Xvfb", "xdotool") if shutil.which(tool) is None]
     if missing:
