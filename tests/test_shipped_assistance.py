@@ -19,7 +19,7 @@ def success_rates(scenario: str, driver: str) -> tuple[float, float]:
     assert result.returncode == 0, result.stderr[-2000:]
     print(result.stdout)
     assert "models of the human: policies/human" in result.stdout  # the shipped default
-    alone = re.search(r"^Success Rate \(human alone\) = ([0-9.]+)$", result.stdout, re.M)
+    alone = re.search(rf"^Success Rate \({driver} alone\) = ([0-9.]+)$", result.stdout, re.M)
     assisted = re.search(r"^Success Rate \(with assistance\) = ([0-9.]+)$", result.stdout, re.M)
     return float(alone.group(1)), float(assisted.group(1))
 
