@@ -18,6 +18,8 @@ from hri import errors, policy_files
 import utils
 from carlo.experts import intersection_expert
 
+# Under pytest-xdist one worker builds the module's shared runs and runs every test that uses them.
+pytestmark = pytest.mark.xdist_group("dagger")
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.join(REPO, "data")
 STRAIGHT = utils.goals["intersection"].index("straight")
@@ -83,6 +85,7 @@ def dagger_run(tmp_path_factory):
     return folder, result
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_train_dagger_saves_the_policy_the_log_and_the_data(dagger_run):
     folder, result = dagger_run
     policy = folder / "policies" / "intersection_straight_DAgger.keras"
@@ -103,6 +106,7 @@ def test_train_dagger_saves_the_policy_the_log_and_the_data(dagger_run):
     assert model.outputs[0].shape[-1] == 2
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_test_il_scores_the_dagger_policy(dagger_run):
     folder, _ = dagger_run
     result = script("test_il.py", "--scenario", "intersection", "--goal", "straight", "--kind", "DAgger",
@@ -157,6 +161,7 @@ def test_a_failed_round_says_what_the_train_script_would(tmp_path):
     assert usage.value.code == 2 and "the following arguments are required: --goal" in usage.value.output
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_ctrl_c_keeps_the_rounds_done(tmp_path):
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
     command = [*TINY, "--rounds", 50, "--policy-dir", "policies"]
@@ -176,6 +181,7 @@ def test_ctrl_c_keeps_the_rounds_done(tmp_path):
     policy_files.load_policy(str(tmp_path / "policies" / "intersection_straight_DAgger.keras"))
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_the_same_seed_gives_the_same_rounds(dagger_run, tmp_path, monkeypatch, capsys):
     """The subprocess's rounds again, from train_dagger.main in this process."""
     folder, _ = dagger_run

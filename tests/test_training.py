@@ -28,6 +28,8 @@ import train_ildist
 from hri import errors, fitting, policy_files, train_args
 import utils
 
+# Under pytest-xdist one worker builds the module's shared runs and runs every test that uses them.
+pytestmark = pytest.mark.xdist_group("training")
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
 MODULES = {"IL": train_il, "ILDIST": train_ildist, "CoIL": train_coil}
@@ -144,6 +146,7 @@ def runs(tmp_path_factory):
 
 
 @pytest.mark.parametrize("kind", SCRIPTS)
+@pytest.mark.slow  # an end-to-end run of the script
 def test_script_trains_saves_and_logs(runs, kind):
     folder, result = runs[kind]["full"]
     assert result.returncode == 0, result.stderr
@@ -161,6 +164,7 @@ def test_script_trains_saves_and_logs(runs, kind):
     assert np.all(np.isfinite(log["loss"]))
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_saved_policies_load_in_a_fresh_process_and_give_the_same_outputs(runs, tmp_path):
     """Round trip: what a process that only imports keras gets from each saved file equals
     what load_policy gives here (no custom layers to register)."""
@@ -183,6 +187,7 @@ def test_saved_policies_load_in_a_fresh_process_and_give_the_same_outputs(runs, 
 
 
 @pytest.mark.parametrize("kind", SCRIPTS)
+@pytest.mark.slow  # an end-to-end run of the script
 def test_restore_continues_exactly(runs, kind):
     """Problem 1(iv): 1 epoch, then 1 more with --restore, ends where 2 epochs in one run end:
     Adam's moments and step count, the epoch count and the shuffling all continue."""
@@ -206,6 +211,7 @@ def test_restore_continues_exactly(runs, kind):
     np.testing.assert_allclose(log_two["loss"], log_one["loss"], rtol=1e-6)
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_the_seed_decides_the_policy(runs):
     """Same seed, same policy, across processes (the full and the split run's first epoch
     agree, see above); another seed gives other weights."""
@@ -217,6 +223,7 @@ def test_the_seed_decides_the_policy(runs):
     assert not np.allclose(a[-2], b[-2])
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_ildist_covariance_is_positive_definite(runs):
     folder, _ = runs["ILDIST"]["full"]
     model = policy_files.load_policy(policy_file(folder, "ILDIST"))
@@ -242,6 +249,7 @@ def test_ildist_floor_is_the_smallest_covariance_the_network_can_give():
     np.testing.assert_allclose(cov, np.tile([0.04, 0.0, 0.0, 0.04], (len(x), 1)), atol=1e-7)
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_coil_command_picks_the_head_row_by_row(runs):
     folder, _ = runs["CoIL"]["full"]
     model = policy_files.load_policy(policy_file(folder, "CoIL"))
@@ -254,6 +262,7 @@ def test_coil_command_picks_the_head_row_by_row(runs):
 
 
 # ---- the NaN guard and Ctrl-C -----------------------------------------------------------
+@pytest.mark.slow  # an end-to-end run of the script
 def test_a_diverging_loss_stops_training_and_leaves_the_policy_untouched(runs, tmp_path):
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "policies", tmp_path / "policies")
@@ -333,6 +342,7 @@ def test_a_signal_stops_fit_after_the_epoch_saved(tmp_path, monkeypatch, stop):
     assert len(pd.read_csv(tmp_path / "p.csv")) == 1
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     """Ctrl-C (the script as a student runs it) saves the epochs done, atomically, and
     exits with 130 (128 + SIGINT); SIGTERM's 143 comes the same way (the test above)."""
@@ -403,6 +413,7 @@ def test_the_scripts_report_bad_input_at_once(tmp_path, kind, args, phrases):
     assert time.perf_counter() - started < 20  # reported before TensorFlow is imported
 
 
+@pytest.mark.slow  # an end-to-end run of the script
 def test_restore_into_a_different_network_is_a_clear_error(runs, tmp_path):
     import keras
 
