@@ -4,6 +4,7 @@ import io
 import os
 import runpy
 import shutil
+import re
 import subprocess
 import sys
 import time
@@ -93,6 +94,19 @@ def headless_env() -> dict:
 def xdotool(display, *args, timeout=60):
     return subprocess.run(["xdotool", *args], env={**os.environ, "DISPLAY": display},
                           capture_output=True, text=True, timeout=timeout, check=True).stdout
+
+
+def wait_for_line(path, pattern: str, proc, timeout: float):
+    """Wait until the file `path` (the script's stdout) holds a line matching `pattern`."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if any(re.fullmatch(pattern, line) for line in path.read_text().splitlines()):
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.1)
+    raise AssertionError(f"no line {pattern!r} within {timeout} s; it printed:\n"
+                         f"{path.read_text()[-2000:]}")
 
 
 def focus_window(display, name: str, proc, timeout: float) -> str:

@@ -21,7 +21,7 @@ import carlo
 from carlo.keyboard import KeyboardController
 from carlo.rendering import WorldRenderer
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
-from conftest import ROOT, focus_window, headless_env, xdotool
+from conftest import ROOT, focus_window, headless_env, wait_for_line, xdotool
 
 HELD_UP = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # Up held, no steering key
 PLAY_SEED = 4  # a held Up reaches the straight target from this start
@@ -257,18 +257,6 @@ def test_a_held_key_starts_the_next_drive_and_a_new_press_starts_one():
 FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
 WAIT = 10.0  # s without a key: the first drive must still be counted
 EXIT_TIMEOUT = 90
-
-
-def wait_for_line(path, pattern: str, proc, timeout: float):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if any(re.fullmatch(pattern, line) for line in path.read_text().splitlines()):
-            return
-        if proc.poll() is not None:
-            break
-        time.sleep(0.1)
-    raise AssertionError(f"no line {pattern!r} within {timeout} s; it printed:\n"
-                         f"{path.read_text()[-2000:]}")
 
 
 def run_live(display, command, title, tmp_path, end: str) -> tuple[int, list, str]:

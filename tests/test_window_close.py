@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from conftest import focus_window, headless_env, xdotool
+from conftest import focus_window, headless_env, wait_for_line, xdotool
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
@@ -50,19 +50,6 @@ RUNS = {
         ["test_coil.py", "--scenario", "intersection", "--visualize", "--episodes", "3"],
         "CARLO", ready="", summary=r"Success Rate = [\d.]+"),
 }
-
-
-def wait_for_line(path, pattern: str, proc, timeout: float):
-    """Wait until the file `path` (the script's stdout) holds a line matching `pattern`."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if any(re.fullmatch(pattern, line) for line in path.read_text().splitlines()):
-            return
-        if proc.poll() is not None:
-            break
-        time.sleep(0.1)
-    raise AssertionError(f"no line {pattern!r} within {timeout} s; it printed:\n"
-                         f"{path.read_text()[-2000:]}")
 
 
 def run_and_end(display, run: WindowedRun, end: str, out_dir) -> tuple[int, str, str]:
