@@ -3,8 +3,8 @@ import contextlib
 import io
 import os
 import runpy
-import shutil
 import re
+import shutil
 import subprocess
 import sys
 import time
