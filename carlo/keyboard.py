@@ -189,8 +189,10 @@ class DriverWait:
         was closed first. `note` (the last drive's outcome) is shown above the keys."""
         self.keyboard.arm()
         self.renderer.write(self.window_text(drive, note))
-        while not self.keyboard.started:
-            if not self.renderer.draw():
+        if not self.renderer.draw():
+            return False
+        while not self.keyboard.started:  # the car stands still: nothing to draw anew
+            if not self.renderer.idle():
                 return False
         self.renderer.write(None)
         return not (self.keyboard.closed or self.renderer.closed)

@@ -198,15 +198,51 @@ def _survive_destruction_from_outside(manager):
     """Let a Tk window be destroyed by another X client (`xdotool windowclose`, a window
     manager's kill) without Xlib ending the process.
 
-    Tk answers the Unmap that comes first by unmapping its inner window, which the server
-    has already destroyed with its frame. The BadWindow error comes back asynchronously;
-    read after Tk has forgotten the window (at the Destroy that follows), Tk hands it to
-    Xlib's default handler, which exits with status 1. A round trip to the server at the
-    Unmap (`winfo pointerxy`) takes the error in while Tk still knows the window, and Tk
-    ignores it."""
+    Until Tk has read the window's DestroyNotify, it may still draw to the window or
+    unmap it; the server answers with a BadWindow, BadDrawable or (for the pixmap it then
+    failed to make) BadPixmap error, and Xlib's default handler prints "X Error of failed
+    request" and exits with status 1. Those errors are ignored (the window is gone; nothing
+    drawn to it matters), every other goes to the handler that was there before."""
     window = getattr(manager, "window", None)
-    if type(window).__module__ == "tkinter":  # a tk.Tk: TkAgg's own window
-        window.bind("<Unmap>", "+catch {winfo pointerxy .}")  # "+": keep other bindings
+    if type(window).__module__ == "tkinter" and window.tk.call("tk", "windowingsystem") == "x11":
+        _ignore_errors_of_destroyed_windows()
+
+
+_X_ERROR_HANDLER = None  # kept alive: Xlib calls it for as long as the process runs
+_ERRORS_OF_A_DESTROYED_WINDOW = (3, 4, 9)  # X.h's BadWindow, BadPixmap, BadDrawable
+
+
+def _ignore_errors_of_destroyed_windows():
+    global _X_ERROR_HANDLER
+    if _X_ERROR_HANDLER is not None:
+        return
+    import ctypes
+    import ctypes.util
+
+    try:  # the libX11 that Tk is linked with: one copy per process
+        xlib = ctypes.CDLL(ctypes.util.find_library("X11") or "libX11.so.6")
+    except OSError:
+        return
+
+    class XErrorEvent(ctypes.Structure):  # Xlib.h's, up to the field read here
+        _fields_ = [("type", ctypes.c_int), ("display", ctypes.c_void_p),
+                    ("resourceid", ctypes.c_ulong), ("serial", ctypes.c_ulong),
+                    ("error_code", ctypes.c_ubyte), ("request_code", ctypes.c_ubyte),
+                    ("minor_code", ctypes.c_ubyte)]
+
+    handler_type = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(XErrorEvent))
+    xlib.XSetErrorHandler.argtypes = [handler_type]
+    xlib.XSetErrorHandler.restype = ctypes.c_void_p
+    previous = None
+
+    def handle(display, event):
+        if event.contents.error_code in _ERRORS_OF_A_DESTROYED_WINDOW or previous is None:
+            return 0
+        return previous(display, event)
+
+    _X_ERROR_HANDLER = handler_type(handle)
+    address = xlib.XSetErrorHandler(_X_ERROR_HANDLER)
+    previous = handler_type(address) if address else None
 
 
 def _forget_destroyed_window(figure):
@@ -227,8 +263,9 @@ class WorldRenderer:
     """Draws a CARLO `World` in a window ("human") or into frames ("rgb_array").
 
     `write(text)` sets the overlay text (None clears it), `draw()` updates the window and
-    processes its events, `frame()` returns the current picture as an HxWx3 uint8 array,
-    and `figure` is the matplotlib Figure (connect key events to it).
+    processes its events, `idle()` only processes them (the picture has not changed),
+    `frame()` returns the current picture as an HxWx3 uint8 array, and `figure` is the
+    matplotlib Figure (connect key events to it).
     In "human" mode `draw()` also paces the display to `fps` frames per second.
     """
 
@@ -381,6 +418,18 @@ class WorldRenderer:
         canvas.blit(self.figure.bbox)
         canvas.flush_events()
         self._wait_for_next_frame()
+        return not self.closed
+
+    def idle(self) -> bool:
+        """One frame of a picture that has not changed: process the window's events and
+        wait out the frame, without drawing anew (a quarter of a core at 20 frames per
+        second, saved while nothing moves). Returns False once the window has been
+        closed."""
+        if self.closed:
+            return False
+        if self.mode == "human":
+            self.figure.canvas.flush_events()
+            self._wait_for_next_frame()
         return not self.closed
 
     def _wait_for_next_frame(self):

@@ -1,7 +1,7 @@
 """DAgger: dagger.py's labelled rollouts on scripted policies and its in-process runs of a
 train script, and train_dagger.py end to end on a few rounds of tiny training in a temporary
-folder (a subprocess, as a student runs it, and its `main` in this process), then test_il.py
---kind DAgger on its policy."""
+folder (in this process; Ctrl-C in a process of its own, as a student presses it), then
+test_il.py --kind DAgger on its policy."""
 import os
 import signal
 import subprocess
@@ -17,6 +17,7 @@ from hri import dagger
 from hri import errors, policy_files
 import utils
 from carlo.experts import intersection_expert
+from conftest import run_main
 
 # Under pytest-xdist one worker builds the module's shared runs and runs every test that uses them.
 pytestmark = pytest.mark.xdist_group("dagger")
@@ -80,7 +81,7 @@ TINY = ["--scenario", "intersection", "--goal", "straight", "--data-dir", DATA, 
 @pytest.fixture(scope="module")
 def dagger_run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("dagger")
-    result = script("train_dagger.py", *TINY, "--rounds", 2, "--policy-dir", "policies", cwd=folder)
+    result = run_main("train_dagger.py", *TINY, "--rounds", 2, "--policy-dir", "policies", cwd=folder)
     assert result.returncode == 0, result.stdout + result.stderr
     return folder, result
 
@@ -109,8 +110,8 @@ def test_train_dagger_saves_the_policy_the_log_and_the_data(dagger_run):
 @pytest.mark.slow  # an end-to-end run of the script
 def test_test_il_scores_the_dagger_policy(dagger_run):
     folder, _ = dagger_run
-    result = script("test_il.py", "--scenario", "intersection", "--goal", "straight", "--kind", "DAgger",
-                    "--episodes", 5, "--policy-dir", "policies", cwd=folder)
+    result = run_main("test_il.py", "--scenario", "intersection", "--goal", "straight", "--kind", "DAgger",
+                      "--episodes", 5, "--policy-dir", "policies", cwd=folder)
     assert result.returncode == 0, result.stderr
     assert "Success Rate = " in result.stdout
     missing = script("test_il.py", "--scenario", "intersection", "--goal", "left", "--kind", "DAgger",

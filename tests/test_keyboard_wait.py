@@ -85,15 +85,17 @@ def held_up_assisted(scenario: str, seed: int) -> str:
 
 # ---- headless: a stand-in window --------------------------------------------------------
 class ScriptedWindow(WorldRenderer):
-    """An Agg renderer standing in for the driving window: its `draw` presses `key` at draw
-    `press_at` (and holds it) or closes the window at draw `close_at`, and notes at every
-    draw how many env steps have been taken and what the window says."""
+    """An Agg renderer standing in for the driving window: at frame `press_at` (a `draw`
+    or an `idle`) it presses `key` (and holds it) or at frame `close_at` closes the
+    window, and it notes at every frame how many env steps have been taken and what the
+    window says."""
 
     def __init__(self, env, press_at=None, close_at=None, key="up"):
         super().__init__(env.world, mode="rgb_array")
         self.keyboard = KeyboardController(self.figure, env.keyboard_steering_limit)
         self.press_at, self.close_at, self.key = press_at, close_at, key
-        self.steps, self.draws = 0, []  # draws: (steps so far, text shown)
+        self.steps, self.draws = 0, []  # draws: (steps so far, text shown) at each frame
+        self.drawn = []  # the frames that drew the picture anew
         step = env.step
 
         def counted_step(action):
@@ -103,13 +105,20 @@ class ScriptedWindow(WorldRenderer):
         env.step = counted_step
 
     def draw(self) -> bool:
+        self.drawn.append(len(self.draws))
+        return self._frame(super().draw)
+
+    def idle(self) -> bool:
+        return self._frame(super().idle)
+
+    def _frame(self, show) -> bool:
         if len(self.draws) + 1 == self.close_at:
             self.closed = self.keyboard.closed = True
             return False
         if len(self.draws) + 1 == self.press_at:
             self.keyboard.key_pressed(self.key)
         self.draws.append((self.steps, self._text))
-        return super().draw()
+        return show()
 
 
 @pytest.fixture
@@ -164,6 +173,7 @@ def test_play_waits_for_the_first_key_and_records_only_the_drive(stand_in_window
     assert set(texts) == {"Drive 1 of 1: press an arrow key to start\nUp: accelerate   Down: brake\n"
                           "Left, Right: steer   q: quit"}
     assert windows[0].steps == len(expected)
+    assert windows[0].drawn[:2] == [0, PRESS_AT]  # while waiting: one picture, then no redraw
     np.testing.assert_array_equal(np.load(record / "intersection_straight.npy"), expected)
 
 
@@ -256,11 +266,12 @@ def test_a_held_key_starts_the_next_drive_and_a_new_press_starts_one():
 # ---- under Xvfb: 10 s without a key, then Up held ---------------------------------------
 FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
 WAIT = 10.0  # s without a key: the first drive must still be counted
+CLOSE_WAIT = 1.0  # s without a key before the window is closed: any wait shows the plumbing
 EXIT_TIMEOUT = 90
 
 
-def run_live(display, command, title, tmp_path, end: str) -> tuple[int, list, str]:
-    """Start a keyboard script, wait for its keys line, leave it WAIT s without a key (it
+def run_live(display, command, title, tmp_path, end: str, wait: float = WAIT) -> tuple[int, list, str]:
+    """Start a keyboard script, wait for its keys line, leave it `wait` s without a key (it
     must still be waiting), then end it by `end`: 'Up' (held until it exits), 'q' or
     'windowclose'. Its (exit status, stdout lines, stderr)."""
     stdout_path = tmp_path / "stdout"
@@ -272,7 +283,7 @@ def run_live(display, command, title, tmp_path, end: str) -> tuple[int, list, st
     try:
         window = focus_window(display, title, proc, timeout=FOCUS_TIMEOUT)
         wait_for_line(stdout_path, KEYS_LINE, proc, FOCUS_TIMEOUT)
-        time.sleep(WAIT)
+        time.sleep(wait)
         assert proc.poll() is None, "the script ended without a key"
         so_far = stdout_path.read_text()
         assert not re.search(r"^[Ee]pisode ", so_far, re.M), so_far  # still waiting
@@ -341,7 +352,7 @@ def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(xvfb_display, 
     (["shared_autonomy.py", "--scenario", "lanechange"], "Shared autonomy: lanechange", "q"),
 ])
 def test_closing_the_window_while_waiting_ends_cleanly(xvfb_display, tmp_path, command, title, end):
-    status, lines, stderr = run_live(xvfb_display, command, title, tmp_path, end)
+    status, lines, stderr = run_live(xvfb_display, command, title, tmp_path, end, CLOSE_WAIT)
     assert status == 0, stderr[-2000:]
     assert not any(line.lower().startswith("episode") for line in lines), lines
     assert "X Error" not in stderr, stderr[-2000:]

@@ -23,24 +23,26 @@ REPORTS = os.path.join(REPO, "reports")
 @pytest.mark.slow
 def test_quick_learning_curves_write_the_csv_and_the_figure(tmp_path):
     """A process of its own: the bench starts worker processes (one here, the suite's other
-    workers using the other cores)."""
+    workers using the other cores). One goal and two policies: the Gaussian's path and
+    CoIL's command path, on both data sources."""
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
     result = subprocess.run([sys.executable, "-m", "bench.learning_curves", "--quick", "--workers", "1",
-                             "--out", str(tmp_path)], cwd=REPO, env=env, capture_output=True,
-                            text=True, timeout=240)
+                             "--kinds", "ILDIST", "CoIL", "--goals", "left", "--out", str(tmp_path)],
+                            cwd=REPO, env=env, capture_output=True, text=True, timeout=240)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     table = pd.read_csv(tmp_path / "learning_curves.csv")
-    # Every policy, goal and data source has its point; CoIL is scored on every goal.
-    assert len(table) == 2 * 3 * 3
-    assert set(table["kind"]) == {"IL", "ILDIST", "CoIL"} and set(table["source"]) == {"human", "expert"}
-    assert set(table["goal"]) == set(utils.goals["intersection"])
+    # Every policy and data source has its point on the goal asked for.
+    assert len(table) == 2 * 2
+    assert set(zip(table["kind"], table["source"])) == {(kind, source) for kind in ("ILDIST", "CoIL")
+                                                       for source in ("human", "expert")}
+    assert set(table["goal"]) == {"left"}
     for column in ("median", "min", "max"):
         assert table[column].between(0, 1).all()
     assert (table["min"] <= table["median"]).all() and (table["median"] <= table["max"]).all()
     assert (table["drives"] == 10).all() and (table["rows"] > 10 * 50).all()
     assert (tmp_path / "learning_curves.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    # IL and ILDIST once per goal, CoIL once, on each source's first 10 drives.
-    assert "14 training runs" in result.stdout and "wrote" in result.stdout
+    # ILDIST and CoIL once each, on each source's first 10 drives.
+    assert "4 training runs" in result.stdout and "4 runs in" in result.stdout
     # the findings, from the CSV alone; --findings-only writes them again, the same
     written = (tmp_path / "learning_curves.md").read_text()
     assert written == findings.learning_curves_markdown(table)

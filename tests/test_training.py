@@ -1,7 +1,8 @@
 """The three training scripts and the library they train with (hri.fitting, train_args,
 training_data, features, policy_files): each script runs end to end on tiny data in a
-temporary folder, once as a student runs it (a subprocess), and in this process where a
-property is not about the command line (their `main(argv)`, the library's `fit`).
+temporary folder, in this process (their `main(argv)`, the library's `fit`) where a property
+is not about the command line; train_il.py also as a student runs it (a subprocess), and a
+fresh process loads what each saved.
 
 A subprocess costs a TensorFlow import (a few seconds), so the runs are shared between
 tests through a module-scoped fixture.
@@ -111,10 +112,10 @@ def call(model, kind, obs, u=None):
 # ---- shared runs ------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """For each kind: 2 epochs in one run of the script as a subprocess ("full"), and in
-    this process 1 epoch ("first") then 1 restored ("restored") in another folder; and
-    IL's 2 epochs with another seed ("other_seed"), in this process too. The subprocesses
-    run while this process trains."""
+    """For each kind: 2 epochs in one run of the script ("full": IL's as a subprocess, as
+    a student runs it, the others in this process), and in this process 1 epoch ("first")
+    then 1 restored ("restored") in another folder; and IL's 2 epochs with another seed
+    ("other_seed"), in this process too. The subprocess runs while this process trains."""
     root = tmp_path_factory.mktemp("training")
     folders = {}
     for kind in SCRIPTS:
@@ -124,24 +125,22 @@ def runs(tmp_path_factory):
     folders["IL", "other_seed"] = root / "IL" / "other_seed"
     write_intersection_data(folders["IL", "other_seed"] / "data")
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    processes = {}
-    for kind in SCRIPTS:
-        goal_args = [] if kind == "CoIL" else ["--goal", "left"]
-        command = [sys.executable, os.path.join(REPO, SCRIPTS[kind]), "--scenario", "intersection",
-                   *goal_args, "--epochs", "2", "--data-dir", "data", "--policy-dir", "policies"]
-        processes[kind] = subprocess.Popen(command, cwd=folders[kind, "full"], env=env, text=True,
-                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    command = [sys.executable, os.path.join(REPO, SCRIPTS["IL"]), "--scenario", "intersection",
+               "--goal", "left", "--epochs", "2", "--data-dir", "data", "--policy-dir", "policies"]
+    process = subprocess.Popen(command, cwd=folders["IL", "full"], env=env, text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     results = {kind: {} for kind in SCRIPTS}
+    for kind in ("ILDIST", "CoIL"):
+        results[kind]["full"] = (folders[kind, "full"], train_here(kind, folders[kind, "full"]))
     for kind in SCRIPTS:
         results[kind]["first"] = (folders[kind, "split"], train_here(kind, folders[kind, "split"], epochs=1))
         results[kind]["restored"] = (folders[kind, "split"],
                                      train_here(kind, folders[kind, "split"], "--restore", epochs=1))
     results["IL"]["other_seed"] = (folders["IL", "other_seed"],
                                    train_here("IL", folders["IL", "other_seed"], "--seed", 1))
-    for kind, process in processes.items():
-        out, err = process.communicate(timeout=240)
-        results[kind]["full"] = (folders[kind, "full"],
-                                 subprocess.CompletedProcess(process.args, process.returncode, out, err))
+    out, err = process.communicate(timeout=240)
+    results["IL"]["full"] = (folders["IL", "full"],
+                             subprocess.CompletedProcess(process.args, process.returncode, out, err))
     return results
 
 

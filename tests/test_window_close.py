@@ -94,3 +94,36 @@ def test_the_window_ends_the_script_cleanly(script, end, xvfb_display, tmp_path)
     assert "Traceback" not in stderr and "TclError" not in stderr, stderr[-2000:]
     assert "X Error" not in stderr, stderr[-2000:]
     assert any(re.fullmatch(run.summary, line) for line in stdout.splitlines()), stdout
+
+
+DRAW_AFTER_OUTSIDE_DESTRUCTION = """
+import ctypes, ctypes.util
+import carlo
+from carlo.rendering import WorldRenderer
+
+env = carlo.SCENARIOS["intersection"]("all")
+env.reset(seed=0)
+renderer = WorldRenderer(env.world, "human")
+renderer.draw()
+xlib = ctypes.CDLL(ctypes.util.find_library("X11") or "libX11.so.6")
+xlib.XOpenDisplay.restype, xlib.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+xlib.XDestroyWindow.argtypes = [ctypes.c_void_p, ctypes.c_ulong]
+xlib.XSync.argtypes = [ctypes.c_void_p, ctypes.c_int]
+other_client = xlib.XOpenDisplay(None)
+xlib.XDestroyWindow(other_client, int(renderer.figure.canvas.manager.window.wm_frame(), 16))
+xlib.XSync(other_client, 0)
+for _ in range(5):  # draws to the destroyed window before Tk has heard of it
+    renderer.draw()
+print("drew on")
+"""
+
+
+def test_drawing_to_a_window_destroyed_from_outside_does_not_end_the_process(xvfb_display):
+    """Another X client destroys the window's frame; the draws that follow, before Tk reads
+    the news, get X errors (BadDrawable, BadPixmap) that Xlib's default handler would end
+    the process on, with status 1."""
+    env = {**headless_env(), "DISPLAY": xvfb_display, "MPLBACKEND": "TkAgg"}
+    done = subprocess.run([sys.executable, "-c", DRAW_AFTER_OUTSIDE_DESTRUCTION], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and done.stdout == "drew on\n", done.stderr[-2000:]
+    assert "X Error" not in done.stderr, done.stderr[-2000:]
