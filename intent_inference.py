@@ -75,6 +75,7 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
     Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
     """
+    # BEGIN SOLUTION 4(ii) intent_posterior
     actions = np.asarray(actions, dtype=np.float64)
     single = actions.ndim == 1
     if single:
@@ -93,6 +94,7 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
     posterior = np.exp(log_likelihood - log_evidence)
     return posterior[0] if single else posterior
+    # END SOLUTION
 
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times

@@ -73,6 +73,7 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
     Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
     """
+    # BEGIN SOLUTION 4(vi) sa_posterior
     actions = np.asarray(actions, dtype=np.float64)
     single = actions.ndim == 1
     if single:
@@ -91,6 +92,7 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
     posterior = np.exp(log_likelihood - log_evidence)
     return posterior[0] if single else posterior
+    # END SOLUTION
 
 
 def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
@@ -105,6 +107,7 @@ def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
     optimal driver would. It is clipped to |steering| <= steering_limit and |throttle| <=
     throttle_limit (default 0.05 and 0), so the human stays in charge. Returns (N, 2).
     """
+    # BEGIN SOLUTION 4(vi) sa_robot_action
     probabilities = np.asarray(goal_probabilities, dtype=np.float64)
     optimal = np.asarray(optimal_actions, dtype=np.float64)
     expected = np.asarray(expected_human_actions, dtype=np.float64)
@@ -115,6 +118,7 @@ def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
     action = np.einsum("ng,ngk->nk", probabilities, optimal - expected)
     limits = np.array([steering_limit, throttle_limit], dtype=np.float64)
     return np.clip(action, -limits, limits)
+    # END SOLUTION
 
 
 KEYBOARD_EPISODES = 10  # the course

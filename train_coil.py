@@ -23,9 +23,19 @@ import utils
 
 # ---- the network: shared trunk, one head per goal, u selects the head ----
 def build_model(x_train, scenario: str, name: str):
+    """The branched network of Codevilla et al. (2018), Fig. 3b, a keras.Model named `name`:
+    inputs [obs (N, obs_size) float32 raw observations, u (N,) int32 the command, each row's
+    goal index in utils.goals[scenario]], output (N, 2) [steering, throttle]. The observation
+    goes through layers shared by every goal; then one branch per goal, and u picks whose
+    action comes out. x_train (N, obs_size), the training observations, sets the
+    normalization."""
     import keras
     from keras import ops
 
+    # features.observation_features(obs, scenario, x_train) normalizes the observation
+    # inside the model. Initialize the weights with keras.initializers.GlorotUniform()
+    # (Problem 1(ii)); keras.ops has the operations on layers' outputs (one_hot, stack, ...).
+    # BEGIN SOLUTION 3(ii) coil_model
     goal_names = utils.goals[scenario]
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     u = keras.Input(shape=(), dtype="int32", name="u")
@@ -45,25 +55,37 @@ def build_model(x_train, scenario: str, name: str):
     pick = ops.expand_dims(ops.one_hot(u, len(goal_names)), axis=-1)   # (N, goals, 1)
     action = ops.sum(all_actions * pick, axis=1)                       # (N, 2)
     return keras.Model([obs, u], action, name=name)
+    # END SOLUTION
 
 
-# ---- the loss: IL's range-weighted squared error (train_il.py explains the weights) ----
+# ---- the loss: how far the network's actions are from the expert's ----
 def loss_fn(y_true, y_pred):
+    """The loss of a batch, a scalar tensor: y_true (N, 2), the expert's [steering, throttle];
+    y_pred (N, 2), the network's for the commanded goal (features.action_scale() is 1 / each
+    action's range)."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 3(ii) coil_loss
+    # IL's range-weighted squared error (train_il.py explains the weights).
     weighted = (y_pred - y_true) * features.action_scale()  # each error / its action's range
     return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
+    # END SOLUTION
 
 
 # ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
+    """One optimization step on a batch; returns its loss. inputs is the list [obs, u].
+    Computes loss_fn(targets, model(inputs, training=True)) under a tf.GradientTape, its
+    gradients with respect to model.trainable_variables, and applies them with `optimizer`."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 3(ii) coil_step
     with tf.GradientTape() as tape:
         loss = loss_fn(targets, model(inputs, training=True))
     gradients = tape.gradient(loss, model.trainable_variables)
     optimizer.apply_gradients(zip(gradients, model.trainable_variables))
     return loss
+    # END SOLUTION
 
 
 def main(argv=None):

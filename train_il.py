@@ -20,8 +20,15 @@ from hri.policy_files import policy_name
 
 # ---- the network: raw observation -> [steering, throttle] ----
 def build_model(x_train, scenario: str, name: str):
+    """The behavior-cloning network h(o) -> a, a keras.Model named `name`: raw observations
+    (N, obs_size) in, actions (N, 2) [steering, throttle] out. x_train (N, obs_size), the
+    training observations, sets the normalization."""
     import keras
 
+    # features.observation_features(obs, scenario, x_train) normalizes the observation
+    # inside the model. Initialize the weights with keras.initializers.GlorotUniform()
+    # (Problem 1(ii)); use the same network for every goal.
+    # BEGIN SOLUTION 2(ii) il_model
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     h = features.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
@@ -30,30 +37,42 @@ def build_model(x_train, scenario: str, name: str):
     action = keras.layers.Dense(2, kernel_initializer=keras.initializers.GlorotUniform(),
                                 name="action")(h)
     return keras.Model(obs, action, name=name)
+    # END SOLUTION
 
 
-# ---- the loss: squared error, each action dimension divided by its range ----
-# Steering spans 1.0 (-0.5..0.5) and throttle 3.5 (-2..1.5). Unscaled, an error of 10% of
-# the range would cost 12 times more in throttle than in steering, yet steering is what
-# decides the turn and what the car is least tolerant of. Dividing each error by its
-# range weighs steering 3.5^2 = 12.25 times more per unit, so both dimensions count by how
-# far off they are relative to what the car can do.
+# ---- the loss: how far the network's actions are from the expert's ----
 def loss_fn(y_true, y_pred):
+    """The loss of a batch, a scalar tensor: y_true (N, 2), the expert's [steering, throttle];
+    y_pred (N, 2), the network's. Steering spans -0.5..0.5 and throttle -2..1.5
+    (features.action_scale() is 1 / each range): weigh the two as you judge (Problem 2(ii))."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 2(ii) il_loss
+    # Squared error, each action dimension divided by its range. Steering spans 1.0
+    # (-0.5..0.5) and throttle 3.5 (-2..1.5). Unscaled, an error of 10% of the range would
+    # cost 12 times more in throttle than in steering, yet steering is what decides the turn
+    # and what the car is least tolerant of. Dividing each error by its range weighs
+    # steering 3.5^2 = 12.25 times more per unit, so both dimensions count by how far off
+    # they are relative to what the car can do.
     weighted = (y_pred - y_true) * features.action_scale()  # each error / its action's range
     return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))
+    # END SOLUTION
 
 
 # ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
+    """One optimization step on a batch; returns its loss. Computes
+    loss_fn(targets, model(inputs, training=True)) under a tf.GradientTape, its gradients
+    with respect to model.trainable_variables, and applies them with `optimizer`."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 2(ii) il_step
     with tf.GradientTape() as tape:
         loss = loss_fn(targets, model(inputs, training=True))
     gradients = tape.gradient(loss, model.trainable_variables)
     optimizer.apply_gradients(zip(gradients, model.trainable_variables))
     return loss
+    # END SOLUTION
 
 
 def main(argv=None):

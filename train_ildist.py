@@ -38,9 +38,20 @@ KEYBOARD_MIN_STD = 0.03
 
 # ---- the network: raw observation -> mean (2) and covariance (2x2) ----
 def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
+    """The Gaussian policy's network h(o) -> (mean, covariance), a keras.Model named `name`:
+    raw observations (N, obs_size) in, (N, 6) out: the mean [steering, throttle] first, then
+    the 2x2 covariance flattened row-major (S11, S12, S21, S22). The covariance must be
+    positive definite (Problem 2(vi)), with min_std^2 added to its diagonal (min_std: the
+    smallest standard deviation). x_train (N, obs_size), the training observations, sets the
+    normalization."""
     import keras
     from keras import ops
 
+    # features.observation_features(obs, scenario, x_train) normalizes the observation
+    # inside the model. Initialize the weights with keras.initializers.GlorotUniform()
+    # (Problem 1(ii)); keras.ops has the operations on layers' outputs (softplus,
+    # concatenate, ...); use the same network for every goal.
+    # BEGIN SOLUTION 2(viii) ildist_model
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     h = features.observation_features(obs, scenario, x_train)  # normalized inside the model
     for width in (64, 64):
@@ -62,6 +73,7 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     covariance = ops.concatenate([s11, s12, s12, s22], axis=1)  # row-major 2x2
     outputs = ops.concatenate([mean, covariance], axis=1)
     return keras.Model(obs, outputs, name=name)
+    # END SOLUTION
 
 
 # ---- the loss: mean negative log-likelihood of the expert's actions ----
@@ -69,39 +81,52 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
 #   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
 # in closed form for a 2x2 S (gaussian_nll).
 def loss_fn(y_true, y_pred):
+    """The mean negative log-likelihood of a batch, a scalar tensor: y_true (N, 2), the
+    expert's [steering, throttle]; y_pred (N, 6), the network's mean and flattened
+    covariance (build_model's layout)."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 2(viii) ildist_loss
     mean = y_pred[:, :2]
     covariance = tf.reshape(y_pred[:, 2:], (-1, 2, 2))
     return tf.reduce_mean(gaussian_nll(y_true, mean, covariance))
+    # END SOLUTION
 
 
 def gaussian_nll(y, mean, cov):
     """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow
     (`utils.gaussian_log_density` is the NumPy log-density).
 
-    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Closed form of the 2x2 case:
-        -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi),  d = y - mu,
-        det S = S11 S22 - S12 S21,  d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S.
+    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Returns (N,). In closed form for
+    the 2x2 case, with d = y - mu:
+        -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi).
     """
     import tensorflow as tf
 
+    # BEGIN SOLUTION 2(viii) ildist_loss
+    # det S = S11 S22 - S12 S21,  d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S
     d1, d2 = y[:, 0] - mean[:, 0], y[:, 1] - mean[:, 1]
     s11, s12, s21, s22 = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 0], cov[:, 1, 1]
     det = s11 * s22 - s12 * s21
     quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / det
     return 0.5 * (quadratic + tf.math.log(det)) + math.log(2.0 * math.pi)
+    # END SOLUTION
 
 
 # ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
+    """One optimization step on a batch; returns its loss. Computes
+    loss_fn(targets, model(inputs, training=True)) under a tf.GradientTape, its gradients
+    with respect to model.trainable_variables, and applies them with `optimizer`."""
     import tensorflow as tf
 
+    # BEGIN SOLUTION 2(viii) ildist_step
     with tf.GradientTape() as tape:
         loss = loss_fn(targets, model(inputs, training=True))
     gradients = tape.gradient(loss, model.trainable_variables)
     optimizer.apply_gradients(zip(gradients, model.trainable_variables))
     return loss
+    # END SOLUTION
 
 
 def main(argv=None):

@@ -3,12 +3,18 @@ them into what a user sees: `<script>: error: <message>` on stderr and an exit c
 
 The library never ends the process; a script runs its main body under `reported` (or
 calls `exit_on`) so that a problem the user can fix reads as one line, not a traceback.
+In the student's starter, a part not yet written reads as one line too, with exit code 3
+(UNFILLED_PART_CODE).
 """
 from __future__ import annotations
 
 import contextlib
 import os
 import sys
+
+# The exit code of a script that stops at a part of the assignment not yet written: apart
+# from 1 (a run that failed) and 2 (a usage error), so that a caller can tell them apart.
+UNFILLED_PART_CODE = 3
 
 
 class UserError(Exception):
@@ -54,10 +60,30 @@ def fail(message: str, code: int = 2):
     exit_on(UserError(message, code))
 
 
+def unfilled_line(error: BaseException) -> str | None:
+    """What a script says where `error` is the starter's NotImplementedError of a part not
+    yet written (`Problem 2(ii) is not filled in yet: ...`), else None."""
+    from hri.parts import unfilled_part
+
+    found = unfilled_part(error)
+    if found is None:
+        return None
+    part, function = found
+    return (f"Problem {part.number} is not filled in yet: {function} in {part.file} "
+            f"(part {part.id}: write it in the frame \"Your code starts here\")")
+
+
 @contextlib.contextmanager
 def reported():
-    """`with reported(): main()` turns a UserError or Stopped into its line and exit code."""
+    """`with reported(): main()` turns a UserError or Stopped into its line and exit code,
+    and a part of the starter not yet written into its line and UNFILLED_PART_CODE. Any
+    other exception, a NotImplementedError of another origin included, goes on as it is."""
     try:
         yield
     except (UserError, Stopped) as err:
         exit_on(err)
+    except NotImplementedError as err:
+        line = unfilled_line(err)
+        if line is None:
+            raise
+        exit_on(UserError(line, UNFILLED_PART_CODE))
