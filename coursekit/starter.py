@@ -107,9 +107,13 @@ def starter_readme() -> str:
         raise StarterError(f"{README_TEMPLATE} has no {TABLE_PLACEHOLDER!r} for the table of parts")
     rows = ["| part | problem | file | function | what to write |", "|---|---|---|---|---|"]
     rows += [f"| `{part.id}` | {part.number} | `{part.file}` | "
-             f"{', '.join(f'`{name}`' for name in part.functions)} | {part.description} |"
-             for part in PARTS]
+             f"{', '.join(f'`{name}`' for name in part.functions)} | "
+             f"{_table_cell(part.description)} |" for part in PARTS]
     return template.replace(TABLE_PLACEHOLDER, "\n".join(rows))
+
+
+def _table_cell(text: str) -> str:
+    return text.replace("|", "\\|")  # a bare | would end the cell: P(g | o, a)
 
 
 def _copy(source: str, target: str):

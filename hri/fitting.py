@@ -108,7 +108,11 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
             # The rate halves every `lr_half_life` epochs, counted from the first epoch of
             # the policy, so a --restore run continues the same schedule.
             optimizer.learning_rate.assign(args.lr * 0.5 ** (epoch / args.lr_half_life))
-            loss = float(train_epoch(tf.constant(order)))
+            try:
+                loss = float(train_epoch(tf.constant(order)))
+            except BaseException:  # e.g. a part of the starter not yet written, in the first epoch
+                progress.close()  # so that the error's line starts a line of its own
+                raise
             if not math.isfinite(loss):
                 progress.close()
                 raise UserError(f"the loss became {loss} in epoch {epoch + 1}: training diverged. "
