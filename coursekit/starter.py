@@ -159,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     except StarterError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a full disk, a folder it may not write: nothing is left behind
+        print(f"{PROG}: error: cannot write the starter to {args.out}: {err}", file=sys.stderr)
+        return 1
     print(f"wrote the starter to {out}: {len(PARTS)} parts to fill in, in "
           f"{', '.join(ASSIGNMENT_FILES)} (its README.md lists them)")
     return 0

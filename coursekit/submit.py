@@ -7,7 +7,7 @@ starter's raise, and what is missing; the zip is written beside its final name a
 onto it, so an older submission.zip is replaced whole or not at all.
 
 Exit codes: 0 the zip holds everything; 1 written, but a file or policies/ is missing; 2
-nothing to submit (no assignment file and no policy here).
+nothing written (no assignment file and no policy here, or the zip cannot be written).
 """
 from __future__ import annotations
 
@@ -71,7 +71,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: error: nothing to submit in {root}: none of {', '.join(ASSIGNMENT_FILES)} "
               f"and no {POLICY_DIR}/ (run it in the assignment's folder)", file=sys.stderr)
         return 2
-    write_submission(root, out, files)
+    try:
+        write_submission(root, out, files)
+    except OSError as err:  # a file it cannot read, a folder it may not write
+        print(f"{PROG}: error: cannot write {out}: {err}", file=sys.stderr)
+        return 2
 
     assignment = [name for name in files if name in ASSIGNMENT_FILES]
     print(f"wrote {os.path.relpath(out)}: {', '.join(assignment) or 'no assignment file'}"

@@ -16,7 +16,7 @@ from coursekit.markers import (FRAME_END, FRAME_START, MarkerError, find_regions
                                starter_text, unwritten_parts)
 from coursekit.starter import COPIED, StarterError, make_starter
 from hri.errors import UNFILLED_PART_CODE, reported
-from hri.parts import ASSIGNMENT_FILES, PARTS, unfilled_message, unfilled_part
+from hri.parts import ASSIGNMENT_FILES, PARTS, select_parts, unfilled_message, unfilled_part
 
 # What a starter holds at its top, on purpose a copy of coursekit.starter's list: a path
 # added there must be added here, after asking whether a student should have it.
@@ -109,6 +109,14 @@ def test_each_assignment_file_imports_and_its_parts_say_which_they_are(starter):
                 with pytest.raises(NotImplementedError) as raised:
                     functions[name](*[None] * functions[name].__code__.co_argcount)
                 assert unfilled_part(raised.value) == (part, name)
+
+
+def test_a_part_is_chosen_by_its_id_its_problem_or_its_file():
+    assert [p.id for p in select_parts("il_loss")] == ["il_loss"]
+    assert [p.id for p in select_parts("2(ii)")] == ["il_model", "il_loss", "il_step"]
+    assert [p.id for p in select_parts("shared_autonomy.py")] == ["sa_posterior", "sa_robot_action"]
+    with pytest.raises(ValueError, match=r"unknown part 'loss': give a part id \(il_model, "):
+        select_parts("loss")
 
 
 # ---- a script that needs a part stops with one line -----------------------------------
