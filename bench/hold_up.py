@@ -1,5 +1,5 @@
 """What the goals' Gaussian policies make of a driver who only holds Up (the live check of
-tests/test_intent_live.py, without a window).
+tests/test_keyboard_wait.py, without a window).
 
     python -m bench.hold_up [--policy-dir policies] [--episodes 3] [--seed 0]
 

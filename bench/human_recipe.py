@@ -29,7 +29,7 @@ run.
 Gaussian policies, as intent_inference.py does: the simulated keyboard human over
 `--episodes` episodes (seeds 0 ..) under both rules, the scripted expert, the recorded
 drives of --data-dir, and a driver who holds Up from the first step through the crossing
-(HOLD_UP_EPISODES episodes, as tests/test_intent_live.py does at the keyboard): how many of
+(HOLD_UP_EPISODES episodes, as tests/test_keyboard_wait.py does at the keyboard): how many of
 those the course's rule reads as straight.
 """
 from __future__ import annotations

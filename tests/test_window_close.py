@@ -1,6 +1,8 @@
 """Every windowed script ends cleanly when its window goes: closed by the window system
 (`xdotool windowclose`, under Xvfb) or by matplotlib's quit key q. Exit status 0, no
-traceback, and what was done so far is printed.
+traceback, and what was done so far is printed. Every script reads the two ends the same
+way (its renderer turns `closed`), so q is pressed in play.py's window here and in the
+waiting windows of tests/test_keyboard_wait.py.
 
 Where a script's summary is per episode (intent inference, shared autonomy), held keys
 crash the car at once so that the first episode ends; the window is closed in the next.
@@ -85,8 +87,7 @@ def run_and_end(display, run: WindowedRun, end: str, out_dir) -> tuple[int, str,
 
 
 @pytest.mark.slow  # live windows; three of the scripts load TensorFlow first
-@pytest.mark.parametrize("script, end", [(name, "windowclose") for name in RUNS]
-                         + [("play", "q"), ("test_coil", "q")])
+@pytest.mark.parametrize("script, end", [(name, "windowclose") for name in RUNS] + [("play", "q")])
 def test_the_window_ends_the_script_cleanly(script, end, xvfb_display, tmp_path):
     run = RUNS[script]
     status, stdout, stderr = run_and_end(xvfb_display, run, end, tmp_path)
