@@ -64,8 +64,10 @@ def _window_tools_missing() -> str | None:
     return None
 
 
-@pytest.fixture
-def xvfb_display():
+@contextlib.contextmanager
+def xvfb_server():
+    """An Xvfb display of its own (":N") for as long as the block runs; the test is skipped
+    where Xvfb, xdotool or tkinter are missing."""
     reason = _window_tools_missing()
     if reason:
         pytest.skip(reason)
@@ -80,9 +82,17 @@ def xvfb_display():
         server.kill()
         server.wait()
         pytest.skip("Xvfb did not start a display")
-    yield f":{number}"
-    server.terminate()
-    server.wait(timeout=10)
+    try:
+        yield f":{number}"
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+@pytest.fixture
+def xvfb_display():
+    with xvfb_server() as display:
+        yield display
 
 
 # ---- driving a real window (under the xvfb_display fixture) ---------------------------

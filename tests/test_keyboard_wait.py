@@ -8,6 +8,7 @@ in-process and counts env.step calls; under Xvfb each script is opened, left alo
 10 s, then driven by a held Up: its one drive is counted, and it is the drive a held Up
 gives from the start (computed here without a window).
 """
+import contextlib
 import os
 import re
 import subprocess
@@ -21,7 +22,7 @@ import carlo
 from carlo.keyboard import KeyboardController
 from carlo.rendering import WorldRenderer
 from carlo.scenarios.base import KEYBOARD_THROTTLE_LIMIT
-from conftest import ROOT, focus_window, headless_env, wait_for_line, xdotool
+from conftest import ROOT, focus_window, headless_env, wait_for_line, xdotool, xvfb_server
 
 HELD_UP = np.array([0.0, KEYBOARD_THROTTLE_LIMIT])  # Up held, no steering key
 PLAY_SEED = 4  # a held Up reaches the straight target from this start
@@ -270,59 +271,108 @@ CLOSE_WAIT = 1.0  # s without a key before the window is closed: any wait shows 
 EXIT_TIMEOUT = 90
 
 
-def run_live(display, command, title, tmp_path, end: str, wait: float = WAIT) -> tuple[int, list, str]:
-    """Start a keyboard script, wait for its keys line, leave it `wait` s without a key (it
-    must still be waiting), then end it by `end`: 'Up' (held until it exits), 'q' or
-    'windowclose'. Its (exit status, stdout lines, stderr)."""
-    stdout_path = tmp_path / "stdout"
-    env = {**headless_env(), "DISPLAY": display, "MPLBACKEND": "TkAgg",
-           "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}
-    with open(stdout_path, "w") as stdout:
-        proc = subprocess.Popen([sys.executable, *command], stdout=stdout, stderr=subprocess.PIPE,
-                                text=True, env=env, cwd=ROOT)
-    try:
-        window = focus_window(display, title, proc, timeout=FOCUS_TIMEOUT)
-        wait_for_line(stdout_path, KEYS_LINE, proc, FOCUS_TIMEOUT)
-        time.sleep(wait)
-        assert proc.poll() is None, "the script ended without a key"
-        so_far = stdout_path.read_text()
-        assert not re.search(r"^[Ee]pisode ", so_far, re.M), so_far  # still waiting
-        if end == "Up":
-            xdotool(display, "keydown", "Up")
-        elif end == "q":
-            xdotool(display, "key", "q")
+class LiveRun:
+    """A keyboard script in a window on `display`: `ready()` waits for its window and its
+    keys line, `check_waiting()` that it has neither ended nor begun a drive, `end(how)`
+    holds Up (until it exits), presses q or closes the window ('Up', 'q', 'windowclose'),
+    and `finish()` gives its (exit status, stdout lines, stderr)."""
+
+    def __init__(self, display, command, title, folder):
+        self.display, self.title, self.folder = display, title, folder
+        env = {**headless_env(), "DISPLAY": display, "MPLBACKEND": "TkAgg",
+               "PYTHONUNBUFFERED": "1", "TF_CPP_MIN_LOG_LEVEL": "3"}
+        # files, not pipes: several runs go at once, and nobody reads a pipe until the end
+        with open(folder / "stdout", "w") as stdout, open(folder / "stderr", "w") as stderr:
+            self.proc = subprocess.Popen([sys.executable, *command], stdout=stdout, stderr=stderr,
+                                         text=True, env=env, cwd=ROOT)
+        self.window = None
+
+    def stdout(self) -> str:
+        return (self.folder / "stdout").read_text()
+
+    def ready(self):
+        self.window = focus_window(self.display, self.title, self.proc, timeout=FOCUS_TIMEOUT)
+        wait_for_line(self.folder / "stdout", KEYS_LINE, self.proc, FOCUS_TIMEOUT)
+
+    def check_waiting(self):
+        assert self.proc.poll() is None, f"{self.title}: the script ended without a key"
+        assert not re.search(r"^[Ee]pisode ", self.stdout(), re.M), self.stdout()  # still waiting
+
+    def end(self, how: str):
+        if how == "Up":
+            xdotool(self.display, "keydown", "Up")
+        elif how == "q":
+            xdotool(self.display, "key", "q")
         else:
-            xdotool(display, "windowclose", window)
-        _, stderr = proc.communicate(timeout=EXIT_TIMEOUT)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        subprocess.run(["xdotool", "keyup", "Up"], env={**os.environ, "DISPLAY": display},
+            xdotool(self.display, "windowclose", self.window)
+
+    def finish(self) -> tuple[int, list, str]:
+        try:
+            self.proc.wait(timeout=EXIT_TIMEOUT)
+        finally:
+            self.stop()
+        stderr = (self.folder / "stderr").read_text()
+        assert "Traceback" not in stderr and "TclError" not in stderr, stderr[-2000:]
+        return self.proc.returncode, self.stdout().splitlines(), stderr
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        subprocess.run(["xdotool", "keyup", "Up"], env={**os.environ, "DISPLAY": self.display},
                        capture_output=True, timeout=20)
-    assert "Traceback" not in stderr and "TclError" not in stderr, stderr[-2000:]
-    return proc.returncode, stdout_path.read_text().splitlines(), stderr
 
 
-def test_play_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
-    record = tmp_path / "drives"
-    status, lines, stderr = run_live(
-        xvfb_display, ["play.py", "--scenario", "intersection", "--episodes", "1", "--seed",
-                       str(PLAY_SEED), "--record", str(record)],
-        "CARLO: intersection", tmp_path, "Up")
+LIVE_DRIVES = {  # each script's command (given a folder for its files) and window title
+    "play": (lambda folder: ["play.py", "--scenario", "intersection", "--episodes", "1", "--seed",
+                             str(PLAY_SEED), "--record", str(folder / "drives")], "CARLO: intersection"),
+    "intent_inference": (lambda folder: ["intent_inference.py", "--scenario", "intersection",
+                                         "--episodes", "1"], "Intent inference: intersection"),
+    "shared_autonomy": (lambda folder: ["shared_autonomy.py", "--scenario", "lanechange",
+                                        "--episodes", "1"], "Shared autonomy: lanechange"),
+}
+
+
+@pytest.fixture(scope="module")
+def live_drives(tmp_path_factory):
+    """The three keyboard scripts at once, each in a window on a display of its own: each is
+    opened, left WAIT s without a key, then driven by a held Up until it exits. Per script,
+    its (exit status, stdout lines, stderr) and its folder."""
+    with contextlib.ExitStack() as stack:
+        runs = {}
+        for name, (command, title) in LIVE_DRIVES.items():
+            display = stack.enter_context(xvfb_server())
+            folder = tmp_path_factory.mktemp(name)
+            runs[name] = LiveRun(display, command(folder), title, folder)
+            stack.callback(runs[name].stop)
+        for run in runs.values():
+            run.ready()
+        time.sleep(WAIT)  # after the last is ready: each has waited at least WAIT s
+        for run in runs.values():
+            run.check_waiting()
+        for run in runs.values():
+            run.end("Up")
+        return {name: (*run.finish(), run.folder) for name, run in runs.items()}
+
+
+# The three tests below share the fixture's one run: one worker runs them (xdist_group).
+@pytest.mark.slow
+@pytest.mark.xdist_group("live_drives")
+def test_play_live_counts_the_first_drive_after_a_wait(live_drives):
+    status, lines, stderr, folder = live_drives["play"]
     assert status == 0, stderr[-2000:]
     expected = held_up_rows(PLAY_SEED)
     assert lines[2] == f"episode 1: success (straight) after {len(expected)} steps " \
                        f"({len(expected) / 10:.1f} s)", lines
     assert lines[-1] == "That was the only drive."
     # the drive a held Up gives from the start: no row of the 10 s of waiting
-    np.testing.assert_array_equal(np.load(record / "intersection_straight.npy"), expected)
+    np.testing.assert_array_equal(np.load(folder / "drives" / "intersection_straight.npy"), expected)
 
 
-def test_intent_inference_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
-    status, lines, stderr = run_live(
-        xvfb_display, ["intent_inference.py", "--scenario", "intersection", "--episodes", "1"],
-        "Intent inference: intersection", tmp_path, "Up")
+@pytest.mark.slow
+@pytest.mark.xdist_group("live_drives")
+def test_intent_inference_live_counts_the_first_drive_after_a_wait(live_drives):
+    status, lines, stderr, _ = live_drives["intent_inference"]
     assert status == 0, stderr[-2000:]
     prediction, went = held_up_intent(0)
     right = int(prediction == went)
@@ -332,10 +382,10 @@ def test_intent_inference_live_counts_the_first_drive_after_a_wait(xvfb_display,
     assert lines[-1] == f"Accuracy = {float(right)} ({right} of 1 episodes that reached a goal)"
 
 
-def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(xvfb_display, tmp_path):
-    status, lines, stderr = run_live(
-        xvfb_display, ["shared_autonomy.py", "--scenario", "lanechange", "--episodes", "1"],
-        "Shared autonomy: lanechange", tmp_path, "Up")  # Up steers nothing: it only starts
+@pytest.mark.slow
+@pytest.mark.xdist_group("live_drives")
+def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(live_drives):
+    status, lines, stderr, _ = live_drives["shared_autonomy"]  # Up steers nothing: it only starts
     assert status == 0, stderr[-2000:]
     outcome = held_up_assisted("lanechange", 0)
     successes = int(outcome == "success")
@@ -345,6 +395,7 @@ def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(xvfb_display, 
                          f"({successes} of 1 episodes finished)"], lines
 
 
+@pytest.mark.slow  # live windows; two of the scripts load TensorFlow first
 @pytest.mark.parametrize("command, title, end", [
     (["play.py", "--scenario", "intersection"], "CARLO: intersection", "q"),
     (["intent_inference.py", "--scenario", "intersection"], "Intent inference: intersection",
@@ -352,7 +403,15 @@ def test_shared_autonomy_live_counts_the_first_drive_after_a_wait(xvfb_display, 
     (["shared_autonomy.py", "--scenario", "lanechange"], "Shared autonomy: lanechange", "q"),
 ])
 def test_closing_the_window_while_waiting_ends_cleanly(xvfb_display, tmp_path, command, title, end):
-    status, lines, stderr = run_live(xvfb_display, command, title, tmp_path, end, CLOSE_WAIT)
+    run = LiveRun(xvfb_display, command, title, tmp_path)
+    try:
+        run.ready()
+        time.sleep(CLOSE_WAIT)
+        run.check_waiting()
+        run.end(end)
+        status, lines, stderr = run.finish()
+    finally:
+        run.stop()
     assert status == 0, stderr[-2000:]
     assert not any(line.lower().startswith("episode") for line in lines), lines
     assert "X Error" not in stderr, stderr[-2000:]
