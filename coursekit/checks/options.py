@@ -1,0 +1,77 @@
+"""The options and fixtures that the visible and the hidden checks share (each folder's
+conftest.py takes them from here, so either folder runs on its own or both together)."""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+
+import pytest
+
+from coursekit.sandbox import CALL_TIMEOUT, Sandbox
+
+
+def add_options(parser):
+    try:
+        parser.addoption("--submission", default=None, metavar="PATH",
+                         help="the submission to check: a folder or a .zip with the five "
+                              "assignment files and policies/ (default: this tree)")
+    except ValueError:  # the other folder's conftest added them already
+        return
+    parser.addoption("--staged", action="store_true",
+                     help="--submission is a staged tree already (a starter with the "
+                          "submission's files on it), as `python -m coursekit grade` makes")
+    parser.addoption("--call-timeout", type=float, default=CALL_TIMEOUT, metavar="S",
+                     help=f"seconds one call of the submission may take (default {CALL_TIMEOUT:g})")
+    parser.addoption("--sandbox-base", default=None, metavar="DIR",
+                     help="where the sandbox's own folders go (reachable by the sandbox user)")
+
+
+def add_marker(config):
+    config.addinivalue_line("markers", "graded(points, part, number): a check's points, its part "
+                                       "(hri.parts) and the handout's problem")
+
+
+@pytest.fixture(scope="session")
+def sandbox_base(request):
+    given = request.config.getoption("--sandbox-base")
+    if given:
+        yield given
+        return
+    base = tempfile.mkdtemp(prefix="coursekit-")
+    os.chmod(base, 0o711)  # the sandbox user may pass through to its own folder, not list
+    yield base
+    shutil.rmtree(base, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def staged_tree(request, sandbox_base):
+    """The tree the sandbox runs: the submission's files on a fresh starter."""
+    from coursekit.grade import ROOT, SubmissionError, stage_submission
+
+    path = request.config.getoption("--submission")
+    if request.config.getoption("--staged"):
+        return os.path.abspath(path)
+    try:
+        return stage_submission(path or ROOT, os.path.join(sandbox_base, "tree")).tree
+    except SubmissionError as err:
+        pytest.exit(f"--submission: {err}", returncode=2)
+
+
+def _sandbox(request, tree, base, tensorflow: bool):
+    box = Sandbox(tree, tensorflow=tensorflow, base=base,
+                  call_timeout=request.config.getoption("--call-timeout"))
+    request.addfinalizer(box.close)
+    return box
+
+
+@pytest.fixture(scope="session")
+def sandbox(request, staged_tree, sandbox_base):
+    """A worker with TensorFlow, for the networks, losses, training steps and policies."""
+    return _sandbox(request, staged_tree, sandbox_base, tensorflow=True)
+
+
+@pytest.fixture(scope="session")
+def numpy_sandbox(request, staged_tree, sandbox_base):
+    """A worker without TensorFlow (it starts in a fraction of the time), for the NumPy parts."""
+    return _sandbox(request, staged_tree, sandbox_base, tensorflow=False)

@@ -1,0 +1,108 @@
+"""The checks of Problem 4's parts, written once: the goal posterior (intent_inference.py and
+shared_autonomy.py both hold one) and the robot's action. The worked examples are small
+enough to redo by hand; tests/test_coursekit_grade.py holds their expected answers to the
+reference."""
+from __future__ import annotations
+
+import numpy as np
+
+from coursekit.checks import support
+from coursekit.checks.support import require
+from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
+
+# ---- worked examples --------------------------------------------------------------------
+# Three goals, two observations: actions (2, 2), means (2, 3, 2), covariances (2, 3, 2, 2).
+POSTERIOR_THREE_GOALS = (
+    [[0.1, 0.6], [-0.2, 0.4]],
+    [[[0.3, 0.5], [0.0, 0.8], [-0.3, 0.5]],
+     [[0.25, 0.3], [0.05, 0.6], [-0.25, 0.2]]],
+    [[[[0.04, 0.01], [0.01, 0.09]], [[0.01, 0.0], [0.0, 0.25]], [[0.04, -0.01], [-0.01, 0.09]]],
+     [[[0.02, 0.0], [0.0, 0.1]], [[0.05, 0.02], [0.02, 0.2]], [[0.03, 0.0], [0.0, 0.05]]]],
+)
+POSTERIOR_THREE_GOALS_EXPECTED = [[0.4091650433, 0.5082259592, 0.0826089975],
+                                  [0.006103507, 0.241293468, 0.752603025]]
+# Two goals, one observation, the steering of lanechange.
+POSTERIOR_TWO_GOALS = (
+    [[0.02, 0.0]],
+    [[[0.05, 0.0], [-0.04, 0.0]]],
+    [[[[0.0025, 0.0], [0.0, 0.01]], [[0.0016, 0.0005], [0.0005, 0.01]]]],
+)
+POSTERIOR_TWO_GOALS_EXPECTED = [[0.6752087893, 0.3247912107]]
+# The robot: P_g (4, 2), m(g, o) (4, 2, 2), E[a_H | o, g] (4, 2, 2). Before the clip the
+# sums are [0, 0.2], [0.071, -0.1], [-0.058, 0], [-0.03, 0.1].
+ROBOT = (
+    [[0.5, 0.5], [0.9, 0.1], [0.2, 0.8], [1.0, 0.0]],
+    [[[0.02, 0.5], [-0.02, 0.5]], [[0.1, 0.4], [0.0, 0.4]], [[0.03, 0.6], [-0.08, 0.6]],
+     [[-0.01, 0.3], [0.2, 0.3]]],
+    [[[0.0, 0.3], [0.0, 0.3]], [[0.02, 0.5], [0.01, 0.5]], [[0.0, 0.6], [0.0, 0.6]],
+     [[0.02, 0.2], [0.0, 0.2]]],
+)
+ROBOT_EXPECTED = [[0.0, 0.0], [0.05, 0.0], [-0.05, 0.0], [-0.03, 0.0]]
+
+
+# ---- the goal posterior -------------------------------------------------------------------
+def posterior(sandbox, script: str, actions, means, covariances) -> np.ndarray:
+    return support.call_function(sandbox, script, "goal_posterior", [actions, means, covariances])
+
+
+def posterior_worked(sandbox, script: str):
+    """P(g | o, a) on the worked examples: Bayes' rule with a uniform prior."""
+    for example, expected, what in ((POSTERIOR_THREE_GOALS, POSTERIOR_THREE_GOALS_EXPECTED, "three goals"),
+                                    (POSTERIOR_TWO_GOALS, POSTERIOR_TWO_GOALS_EXPECTED, "two goals")):
+        got = posterior(sandbox, script, *example)
+        support.require_distributions(got, np.shape(expected), f"the worked example with {what}")
+        support.require_close(got, expected, f"the worked example with {what}")
+
+
+def gaussian_draws(seed: int, rows: int, num_goals: int, spread: float = 1.5):
+    """Actions drawn from one goal's Gaussian (`spread` times wider) among `num_goals`."""
+    rng = np.random.default_rng(seed)
+    means, covariances = support.random_gaussians(rng, rows, num_goals)
+    goal = rng.integers(num_goals, size=rows)
+    cholesky = np.linalg.cholesky(covariances[np.arange(rows), goal])
+    actions = means[np.arange(rows), goal] + spread * np.einsum("nij,nj->ni", cholesky,
+                                                                rng.normal(size=(rows, 2)))
+    return actions, means, covariances
+
+
+def posterior_distributions(sandbox, script: str, seed: int = 0):
+    """Every row is a distribution over the goals, for 2 and 3 goals and any batch size."""
+    for rows, num_goals in ((50, 3), (1, 2), (7, 2)):
+        actions, means, covariances = gaussian_draws(seed + rows, rows, num_goals)
+        got = posterior(sandbox, script, actions, means, covariances)
+        support.require_distributions(got, (rows, num_goals), f"{rows} observations, {num_goals} goals")
+
+
+# ---- the robot's action --------------------------------------------------------------------
+def robot(sandbox, P, optimal, expected, **limits) -> np.ndarray:
+    return support.call_function(sandbox, "shared_autonomy.py", "robot_action", [P, optimal, expected],
+                                 **limits)
+
+
+def robot_worked(sandbox):
+    """a_R = sum_g P_g (m(g, o) - E[a_H | o, g]), clipped to the robot's limits."""
+    got = robot(sandbox, *ROBOT)
+    support.require_close(got, ROBOT_EXPECTED, "the worked example (rows 0-2 reach a limit)")
+
+
+def robot_draws(seed: int, rows: int, num_goals: int, size: float = 1.0):
+    rng = np.random.default_rng(seed)
+    P = rng.dirichlet(np.ones(num_goals), size=rows)
+    optimal = rng.normal(size=(rows, num_goals, 2)) * [0.1 * size, 0.5 * size]
+    expected = rng.normal(size=(rows, num_goals, 2)) * [0.1 * size, 0.5 * size]
+    return P, optimal, expected
+
+
+def robot_within_limits(sandbox, seed: int = 0):
+    """The robot's action never passes its limits: |steering| <= 0.05 and no throttle."""
+    P, optimal, expected = robot_draws(seed, 200, 2, size=3.0)
+    got = robot(sandbox, P, optimal, expected)
+    require(got.shape == (200, 2), f"robot_action returned shape {got.shape} for 200 rows; expected (200, 2)")
+    require(np.all(np.isfinite(got)), "robot_action returned values that are not finite")
+    steering, throttle = np.abs(got[:, 0]).max(), np.abs(got[:, 1]).max()
+    require(steering <= ROBOT_STEERING_LIMIT + 1e-12,
+            f"the robot steers by up to {steering:.4g}; its limit is {ROBOT_STEERING_LIMIT} "
+            "(clip a_R: Problem 4(v))")
+    require(throttle <= ROBOT_THROTTLE_LIMIT + 1e-12,
+            f"the robot throttles by up to {throttle:.4g}; its limit is {ROBOT_THROTTLE_LIMIT} "
+            "(clip a_R: Problem 4(v))")

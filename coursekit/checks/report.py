@@ -1,0 +1,126 @@
+"""A pytest plugin that writes each graded check's outcome to a JSON file, for the grader.
+
+    python -m pytest ... -p coursekit.checks.report --report-json OUT.json
+
+OUT.json maps each check's node id to {"passed": bool, "output": what the student reads}:
+a failed check's message (no traceback), or the note a passed check recorded with
+`record_property("note", ...)`. `collect(paths)` lists the graded checks without running
+them, with their points, part, problem and name.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from carlo.files import write_atomically
+
+OUTPUT_LIMIT = 1500  # characters of a check's output
+
+
+def pytest_addoption(parser):
+    parser.addoption("--report-json", default=None, metavar="PATH",
+                     help="write each check's outcome to PATH (JSON)")
+    parser.addoption("--select", default=None, metavar="P,Q",
+                     help="run only the checks of these parts (ids) or problems (2(iv)); "
+                          "'policies' names every policy's check")
+
+
+def selected(mark, chosen: set[str]) -> bool:
+    part, number = mark.kwargs.get("part"), mark.kwargs.get("number")
+    return part in chosen or number in chosen or (part is None and "policies" in chosen)
+
+
+def pytest_collection_modifyitems(config, items):
+    value = config.getoption("--select")
+    if not value:
+        return
+    chosen = set(value.split(","))
+    keep = [item for item in items if item.get_closest_marker("graded") is not None
+            and selected(item.get_closest_marker("graded"), chosen)]
+    dropped = [item for item in items if item not in keep]
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = keep
+
+
+def output_of(excinfo) -> str:
+    """What a failed check says: its message, without a traceback."""
+    from coursekit.checks.support import CheckFailed
+    from coursekit.sandbox import SandboxError
+
+    err = excinfo.value
+    if isinstance(err, (CheckFailed, SandboxError)):
+        text = str(err)
+    elif isinstance(err, AssertionError):
+        text = str(err).split("\nassert ")[0]
+    elif excinfo.errisinstance(pytest.skip.Exception):
+        text = f"skipped: {err}"
+    else:  # the check itself broke: say so rather than blame the submission
+        text = f"the check could not run ({type(err).__name__}: {err})"
+    return text.strip()[:OUTPUT_LIMIT]
+
+
+class Recorder:
+    def __init__(self, path: str):
+        self.path = path
+        self.outcomes: dict[str, dict] = {}
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_makereport(self, item, call):
+        outcome = yield
+        report = outcome.get_result()
+        entry = self.outcomes.setdefault(item.nodeid, {"passed": False, "output": ""})
+        if report.when == "call" and report.passed:
+            entry["passed"] = True
+            notes = [value for key, value in report.user_properties if key == "note"]
+            entry["output"] = "; ".join(map(str, notes))[:OUTPUT_LIMIT]
+        elif report.failed or report.skipped:
+            entry["passed"] = False
+            if call.excinfo is not None and not entry["output"]:
+                entry["output"] = output_of(call.excinfo)
+        self._write()  # after every check: a part killed at its limit keeps what it did
+
+    def _write(self):
+        def write(path):
+            with open(path, "w", encoding="utf-8") as file:
+                json.dump(self.outcomes, file, indent=1)
+        write_atomically(self.path, write, ".json")
+
+
+def pytest_configure(config):
+    path = config.getoption("--report-json")
+    if path:
+        config.pluginmanager.register(Recorder(os.path.abspath(path)), "coursekit-report")
+
+
+# ---- the list of graded checks -------------------------------------------------------------
+class Collector:
+    def __init__(self):
+        self.checks = []
+
+    def pytest_collection_modifyitems(self, items):
+        for item in items:
+            mark = item.get_closest_marker("graded")
+            if mark is None:
+                continue
+            doc = (item.obj.__doc__ or item.name).strip().splitlines()[0]
+            params = getattr(getattr(item, "callspec", None), "params", {})
+            self.checks.append({"nodeid": item.nodeid, "points": float(mark.kwargs["points"]),
+                                "part": mark.kwargs.get("part"), "number": mark.kwargs.get("number"),
+                                "name": doc.format(**params), "path": str(item.path)})
+
+
+def collect(paths, rootdir: str) -> list[dict]:
+    """The graded checks in `paths` (files or folders), in their order, without running any."""
+    import contextlib
+    import io
+
+    collector = Collector()
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = pytest.main(["--collect-only", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
+                            "-o", "addopts=", "--rootdir", rootdir, *paths], plugins=[collector])
+    if code not in (0, pytest.ExitCode.NO_TESTS_COLLECTED):
+        raise RuntimeError(f"the checks in {', '.join(paths)} could not be collected (pytest exit {code})")
+    return collector.checks

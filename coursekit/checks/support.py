@@ -1,0 +1,314 @@
+"""What the checks share: the `graded` mark, failures without tracebacks, the grader's
+inputs, and the calls that run a submission's function in the sandbox.
+
+Everything here runs in the grader's process; only what goes through `Sandbox.call` runs
+the submission. The grader's inputs come from the grader's own tree (its data/), never
+from the submission.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from hri.parts import part_named
+from utils import goals, load_data, obs_sizes
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+TRAIN_FILES = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py"}
+FLOAT32_TOLERANCE = dict(rtol=1e-4, atol=1e-5)  # a float32 computation against float64
+POSTERIOR_TOLERANCE = dict(rtol=1e-6, atol=1e-9)  # NumPy in float64 on both sides
+
+
+def graded(points: float, part: str | None = None, number: str | None = None):
+    """Mark a check worth `points`, of the part `part` (an id of hri.parts.PARTS) or, for a
+    check of no part (the policies), of the handout's problem `number`. The check's
+    docstring's first line is its name in the results."""
+    if part is not None:
+        number = number or part_named(part).number
+    return pytest.mark.graded(points=points, part=part, number=number)
+
+
+class CheckFailed(AssertionError):
+    """A check's verdict: its message is what the student reads."""
+
+
+def require(condition, message: str):
+    if not condition:
+        raise CheckFailed(message)
+
+
+@dataclass
+class Outcome:
+    """What a shared computation gave (several checks judge one sandbox call): its value,
+    or the error that each of those checks then reports."""
+    value: object = None
+    error: BaseException | None = None
+
+    def get(self):
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+
+def attempt(compute) -> Outcome:
+    try:
+        return Outcome(compute())
+    except AssertionError as err:
+        return Outcome(error=err)
+    except Exception as err:  # a SandboxError, mostly: the same message for every check
+        return Outcome(error=err)
+
+
+# ---- the grader's inputs --------------------------------------------------------------------
+def demonstrations(scenario: str, rows: int, seed: int, goal: str = "all"):
+    """`rows` rows drawn (seeded) from the grader's demonstrations: observations (rows,
+    obs_size) float32, actions (rows, 2) float32 and, for goal 'all', each row's goal."""
+    data = load_data(scenario, goal, os.path.join(ROOT, "data"))
+    pick = np.random.default_rng(seed).choice(len(data["x_train"]), size=rows, replace=False)
+    commands = data["u_train"][pick] if goal == "all" else None
+    return data["x_train"][pick], data["y_train"][pick], commands
+
+
+def far_observations(obs: np.ndarray, seed: int, spread: float = 4.0) -> np.ndarray:
+    """Observations `spread` standard deviations away from `obs` in random directions:
+    places no demonstration went, where a network still has to give a valid answer."""
+    rng = np.random.default_rng(seed)
+    scale = obs.std(axis=0) + 1e-3
+    return (obs + spread * scale * rng.choice([-1.0, 1.0], size=obs.shape)).astype(np.float32)
+
+
+def action_errors(rows: int, seed: int) -> np.ndarray:
+    """(rows, 2) prediction errors of a typical size for each action: steering ~0.1, throttle ~0.3."""
+    rng = np.random.default_rng(seed)
+    return (rng.normal(size=(rows, 2)) * [0.1, 0.3]).astype(np.float32)
+
+
+def random_gaussians(rng, rows: int, num_goals: int):
+    """Means (rows, G, 2) and positive definite covariances (rows, G, 2, 2) of the sizes
+    the ILDIST networks give: standard deviations 0.01-0.5, correlations up to +-0.9."""
+    means = rng.normal(size=(rows, num_goals, 2)) * [0.2, 0.6]
+    std = np.exp(rng.uniform(np.log(0.01), np.log(0.5), size=(rows, num_goals, 2)))
+    rho = rng.uniform(-0.9, 0.9, size=(rows, num_goals))
+    covariances = np.empty((rows, num_goals, 2, 2))
+    covariances[..., 0, 0] = std[..., 0] ** 2
+    covariances[..., 1, 1] = std[..., 1] ** 2
+    covariances[..., 0, 1] = covariances[..., 1, 0] = rho * std[..., 0] * std[..., 1]
+    return means, covariances
+
+
+# ---- build_model ----------------------------------------------------------------------------
+def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0):
+    """Build `kind`'s network in the sandbox (build_model(x_train, scenario, name), Keras
+    seeded by `seed`) and run it on each batch: a batch is (obs,) or, for CoIL, (obs, u).
+    Returns (the model's input shapes, its output shapes, [outputs of each batch])."""
+    arrays = [np.asarray(x_train, np.float32)]
+    for batch in batches:
+        arrays.append(np.asarray(batch[0], np.float32))
+        if kind == "CoIL":
+            arrays.append(np.asarray(batch[1], np.int32))
+    goal = "all" if kind == "CoIL" else goals[scenario][0]
+    info, outputs = sandbox.call("network", arrays, script=TRAIN_FILES[kind], function="build_model",
+                                 scenario=scenario, seed=seed, name=f"{scenario}_{goal}_{kind}")
+    require(len(outputs) == len(batches), "build_model's network gave no output for some batches")
+    return info.get("inputs", []), info.get("outputs", []), outputs
+
+
+def require_inputs(kind: str, scenario: str, inputs):
+    obs_size = obs_sizes[scenario]
+    if kind == "CoIL":
+        require(len(inputs) == 2 and inputs[0][-1:] == [obs_size],
+                f"the network takes inputs {inputs}; CoIL's takes [obs (N, {obs_size}), u (N,)]: "
+                "the observation and the command")
+    else:
+        require(len(inputs) == 1 and inputs[0][-1:] == [obs_size],
+                f"the network takes inputs {inputs}; it should take observations (N, {obs_size})")
+
+
+def require_actions(outputs, rows: int, columns: int, what: str):
+    require(outputs.shape == (rows, columns),
+            f"{what}: the network gave an array of shape {outputs.shape} for {rows} "
+            f"observations; expected ({rows}, {columns})")
+    require(np.all(np.isfinite(outputs)), f"{what}: the network gave values that are not finite")
+
+
+def require_covariances(outputs, what: str):
+    """Columns 2..5 of ILDIST outputs, the covariance row-major: symmetric, positive definite."""
+    s11, s12, s21, s22 = (outputs[:, k] for k in range(2, 6))
+    asymmetric = np.abs(s12 - s21) > 1e-5 * (1 + np.abs(s12))
+    if asymmetric.any():
+        raise CheckFailed(f"{what}: the covariance [[S11, S12], [S21, S22]] (columns 2..5) is not "
+                          f"symmetric: S12 = {s12[asymmetric][0]:.6g}, S21 = {s21[asymmetric][0]:.6g}")
+    determinant = s11 * s22 - s12 * s21
+    bad = (s11 <= 0) | (s22 <= 0) | (determinant <= 0)
+    if bad.any():
+        raise CheckFailed(f"{what}: {int(bad.sum())} of {len(bad)} covariances are not positive "
+                          f"definite (need S11 > 0 and det > 0; for example S = "
+                          f"{np.round(outputs[bad][0, 2:6], 6).tolist()}): build it as A A^T, plus "
+                          "a small floor on the diagonal")
+
+
+def require_depends_on_observation(outputs, what: str):
+    spread = np.ptp(outputs[:, :2], axis=0)
+    require(np.all(spread > 1e-6),
+            f"{what}: the action is the same for every observation (its spread over 64 "
+            f"observations is {spread.tolist()}): does the network read its input?")
+
+
+def require_rows_alone(batch_outputs, single_outputs, what: str):
+    require(np.allclose(batch_outputs[:len(single_outputs)], single_outputs, rtol=1e-4, atol=1e-5),
+            f"{what}: the first rows' outputs change with the rest of the batch: each "
+            "observation's action should depend on that observation only")
+
+
+# ---- loss_fn --------------------------------------------------------------------------------
+def loss_values(sandbox, kind: str, pairs):
+    """loss_fn(y_true, y_pred) of each (y_true, y_pred) pair, run as training runs it (in a
+    tf.function): [(value, gradient with respect to y_pred)]."""
+    arrays = []
+    for y_true, y_pred in pairs:
+        arrays += [np.asarray(y_true, np.float32), np.asarray(y_pred, np.float32)]
+    _, results = sandbox.call("loss", arrays, script=TRAIN_FILES[kind], function="loss_fn")
+    require(len(results) == 2 * len(pairs), "loss_fn gave no value for some batches")
+    return list(zip(results[0::2], results[1::2]))
+
+
+def scalar(value, what: str = "loss_fn") -> float:
+    require(value.size == 1, f"{what} returned an array of shape {value.shape}; it should return "
+                             "one number, the batch's loss (is a mean over the wrong axis?)")
+    number = float(value.reshape(-1)[0])
+    require(np.isfinite(number), f"{what} returned {number}")
+    return number
+
+
+# ---- train_step -----------------------------------------------------------------------------
+HIDDEN_UNITS = 16
+
+
+def reference_weights(obs_size: int, command: bool, seed: int):
+    """The initial weights (W1, b1, W2, b2) of coursekit.sandbox.reference_network."""
+    rng = np.random.default_rng(seed)
+    inputs = obs_size + (3 if command else 0)
+    limit1, limit2 = np.sqrt(6 / (inputs + HIDDEN_UNITS)), np.sqrt(6 / (HIDDEN_UNITS + 2))
+    return [rng.uniform(-limit1, limit1, (inputs, HIDDEN_UNITS)), np.zeros(HIDDEN_UNITS),
+            rng.uniform(-limit2, limit2, (HIDDEN_UNITS, 2)), np.zeros(2)]
+
+
+def reference_loss(weights, obs, u, targets) -> float:
+    """coursekit.sandbox.reference_loss of reference_network(weights) on a batch, in NumPy."""
+    features = obs if u is None else np.concatenate([obs, np.eye(3)[u]], axis=1)
+    hidden = np.maximum(features @ weights[0] + weights[1], 0.0)
+    predicted = hidden @ weights[2] + weights[3]
+    return float(np.mean(np.sum((predicted - targets) ** 2, axis=1)))
+
+
+@dataclass
+class StepRun:
+    initial: list
+    final: list
+    losses: np.ndarray
+    batch: tuple  # (obs, u or None, targets)
+    lr: float
+
+
+def train_steps(sandbox, kind: str, steps: int, lr: float, seed: int) -> StepRun:
+    """`steps` calls of the submission's train_step(model, optimizer, loss_fn, inputs,
+    targets) on the grader's network (coursekit.sandbox.reference_network), its loss and
+    Adam at `lr`, on one fixed batch of standardized observations, compiled in a
+    tf.function as fit compiles its epochs."""
+    scenario, command = "intersection", kind == "CoIL"
+    obs, targets, u = demonstrations(scenario, 256, seed, "all")
+    obs = ((obs - obs.mean(axis=0)) / (obs.std(axis=0) + 1e-6)).astype(np.float32)
+    weights = reference_weights(obs.shape[1], command, seed)
+    arrays = [w.astype(np.float32) for w in weights] + [obs] + ([u] if command else []) + [targets]
+    _, results = sandbox.call("train", arrays, script=TRAIN_FILES[kind], function="train_step",
+                              steps=steps, lr=lr, command=command)
+    require(len(results) == 5 and [r.shape for r in results[1:]] == [w.shape for w in weights],
+            "train_step left the network with weights of other shapes")
+    return StepRun(weights, results[1:], results[0],
+                   (obs.astype(np.float64), u if command else None, targets.astype(np.float64)), lr)
+
+
+def loss_at(run: StepRun, weights) -> float:
+    obs, u, targets = run.batch
+    return reference_loss(weights, obs, u, targets)
+
+
+# ---- goal_posterior and robot_action ----------------------------------------------------------
+def call_function(sandbox, script: str, function: str, arrays, **keywords) -> np.ndarray:
+    _, results = sandbox.call("function", [np.asarray(a, np.float64) for a in arrays],
+                              script=script, function=function, keywords=keywords)
+    return results[0]
+
+
+def require_distributions(posterior, shape, what: str):
+    require(posterior.shape == shape,
+            f"{what}: goal_posterior returned shape {posterior.shape}; expected {shape} "
+            "(one probability per observation and goal)")
+    require(np.all(np.isfinite(posterior)), f"{what}: goal_posterior returned values that are not finite")
+    outside = (posterior < -1e-12) | (posterior > 1 + 1e-9)
+    if outside.any():
+        raise CheckFailed(f"{what}: goal_posterior returned values outside [0, 1], e.g. "
+                          f"{posterior[outside][0]:.6g}")
+    sums = posterior.sum(axis=-1)
+    require(np.allclose(sums, 1.0, atol=1e-9),
+            f"{what}: the rows do not sum to 1 (one sums to {sums[np.argmax(np.abs(sums - 1))]:.6g}): "
+            "normalize over the goals (divide by the sum over g' of P(a | o, g'))")
+
+
+def require_close(got, expected, what: str, **tolerance):
+    tolerance = tolerance or POSTERIOR_TOLERANCE
+    got, expected = np.asarray(got, np.float64), np.asarray(expected, np.float64)
+    require(got.shape == expected.shape, f"{what}: shape {got.shape}, expected {expected.shape}")
+    close = np.isclose(got, expected, **tolerance)
+    if not close.all():
+        index = tuple(np.argwhere(~close)[0])
+        row = index[0]
+        raise CheckFailed(f"{what}: {int((~close).sum())} of {close.size} values differ; row {row} "
+                          f"is {np.round(got[row], 6).tolist()}, expected "
+                          f"{np.round(expected[row], 6).tolist()}")
+
+
+# ---- submitted policies ---------------------------------------------------------------------
+def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None = None):
+    """The submitted policies/<name>.keras, loaded in the sandbox (Keras' safe mode) and
+    checked against the scenario, as an `act` for hri.evaluation.rollout."""
+    from hri.evaluation import POLICY_OUTPUTS
+
+    info, _ = sandbox.call("policy", [], function=name, name=name)
+    inputs, outputs = info.get("inputs", []), info.get("outputs", [])
+    obs_size, columns = obs_sizes[scenario], POLICY_OUTPUTS[kind]
+    expected = f"[obs (N, {obs_size}), u (N,)]" if kind == "CoIL" else f"obs (N, {obs_size})"
+    require(len(inputs) == (2 if kind == "CoIL" else 1) and inputs[0][-1:] == [obs_size]
+            and len(outputs) == 1 and outputs[0][-1:] == [columns],
+            f"policies/{name}.keras takes {inputs} and gives {outputs}; a {kind} policy for "
+            f"{scenario} takes {expected} and gives (N, {columns})")
+
+    def act(obs):
+        arrays = [np.asarray(obs, np.float32)]
+        if command is not None:
+            arrays.append(np.full(len(obs), command, dtype=np.int32))
+        _, (result,) = sandbox.call("policy", arrays, function=name, name=name)
+        require(result.shape == (len(obs), columns),
+                f"policies/{name}.keras gave shape {result.shape} for {len(obs)} observations")
+        return result[:, :2]  # a Gaussian policy drives with its mean, as test_ildist.py does
+
+    return act
+
+
+def success_line(result, bar: float) -> str:
+    from hri.evaluation import wilson_interval
+
+    low, high = wilson_interval(result.successes, result.episodes)
+    return (f"succeeded in {result.successes} of {result.episodes} episodes (95% interval "
+            f"[{low:.3f}, {high:.3f}]; the bar: {bar:.2f})")
+
+
+def meets(result, bar: float) -> bool:
+    """Whether a success rate may be at the bar: the 95% Wilson interval reaches it, so that
+    a policy fails only where the episodes show it falls short."""
+    from hri.evaluation import wilson_interval
+
+    return wilson_interval(result.successes, result.episodes)[1] >= bar

@@ -1,0 +1,402 @@
+"""`python -m coursekit grade SUBMISSION --out results.json`: grade a submission part by part.
+
+SUBMISSION is a folder or a .zip (the course's submission.zip, or Gradescope's
+/autograder/submission). Only the five assignment files and policies/ are read from it;
+they are copied onto a fresh starter made from this solution (coursekit.starter), so a
+conftest.py, tests/, utils.py or anything else it holds changes nothing. The checks
+(coursekit/checks, visible; coursekit/hidden, shown after the due date) then run one group
+of parts per process (coursekit.checks.GROUPS), two at a time, each within a time limit,
+and their outcomes become Gradescope's results.json, written atomically every time: a part
+that crashes, hangs or exits early scores 0 and the others are graded.
+
+The submission's code runs only in the sandbox (coursekit.sandbox). When the grader is
+root, as Gradescope's is, the sandbox runs as `nobody`, and this grader's own tree is made
+its owner's alone (its folder and coursekit/hidden lose their group and other
+permissions), so that the submission cannot read the solution, the hidden checks or the
+results.
+
+Points (the handout gives none; the checks' `graded` marks set them): 69 for the code, 31
+for the policies; coursekit/README.md says why.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import json
+import os
+import shutil
+import signal
+import stat
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from dataclasses import dataclass, field
+
+from carlo.files import write_atomically
+from coursekit.checks import GROUPS
+from coursekit.sandbox import CALL_TIMEOUT
+from hri.parts import ASSIGNMENT_FILES, PART_IDS, select_parts
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CHECKS = os.path.join(ROOT, "coursekit", "checks")
+HIDDEN = os.path.join(ROOT, "coursekit", "hidden")
+PROG = "python -m coursekit grade"
+PART_TIMEOUT = 150.0  # s: one group's process, TensorFlow's imports included
+JOBS = 2  # groups graded at once: two cores
+POLICIES_FOLDER = "policies"
+# What a submission may hold, at most: the five files are short scripts; policies/ holds a
+# dozen small networks and their logs.
+SCRIPT_BYTES = 2 * 2 ** 20
+POLICY_BYTES = 200 * 2 ** 20
+POLICY_FILES = 500
+POLICY_DEPTH = 3  # policies/a/b/file
+VISIBLE, HIDDEN_VISIBILITY = "visible", "after_due_date"
+
+
+class SubmissionError(ValueError):
+    """A submission that cannot be read; one line."""
+
+
+# ---- reading a submission -----------------------------------------------------------------
+def _safe_parts(name: str) -> list[str] | None:
+    """The components of a relative path, or None where it could leave its folder."""
+    parts = [p for p in name.replace("\\", "/").split("/") if p not in ("", ".")]
+    if name.startswith(("/", "\\")) or any(p == ".." for p in parts) or not parts:
+        return None
+    return parts
+
+
+def _base(paths: list[list[str]]) -> tuple[str, ...]:
+    """The folder (as components) holding the assignment files: the shallowest that holds
+    any, the one with the most of them on a tie; () when none does."""
+    holders: dict[tuple[str, ...], int] = {}
+    for parts in paths:
+        if parts[-1] in ASSIGNMENT_FILES and "__MACOSX" not in parts:
+            holders[tuple(parts[:-1])] = holders.get(tuple(parts[:-1]), 0) + 1
+    if not holders:
+        return ()
+    return min(holders, key=lambda folder: (len(folder), -holders[folder], folder))
+
+
+def _wanted(parts: list[str], base: tuple[str, ...]) -> str | None:
+    """The path in the staged tree of a submitted file, or None where it is not read."""
+    if tuple(parts[:len(base)]) != base:
+        return None
+    rest = parts[len(base):]
+    if len(rest) == 1 and rest[0] in ASSIGNMENT_FILES:
+        return rest[0]
+    if len(rest) >= 2 and rest[0] == POLICIES_FOLDER and len(rest) <= POLICY_DEPTH + 1:
+        if all(p.replace("_", "").replace("-", "").replace(".", "").isalnum() and not p.startswith(".")
+               for p in rest[1:]):
+            return "/".join(rest)
+    return None
+
+
+def read_submission(path: str) -> dict[str, bytes]:
+    """{path in the tree: bytes} of the five files and policies/ of a folder or a zip.
+    Links, special files and anything outside those are left out."""
+    if os.path.isdir(path):
+        found = []
+        for folder, dirs, files in os.walk(path):  # links to folders are not followed
+            depth = os.path.relpath(folder, path).count(os.sep)
+            if depth > 6:
+                dirs[:] = []
+            for name in files:
+                full = os.path.join(folder, name)
+                if stat.S_ISREG(os.lstat(full).st_mode):  # no links, no devices
+                    found.append((os.path.relpath(full, path).split(os.sep), full))
+        base = _base([parts for parts, _ in found])
+        entries = [(parts, full, os.lstat(full).st_size) for parts, full in found]
+        opener = lambda full: open(full, "rb")  # noqa: E731
+    elif zipfile.is_zipfile(path):
+        try:
+            archive = zipfile.ZipFile(path)
+        except (zipfile.BadZipFile, OSError) as err:
+            raise SubmissionError(f"{path} is not a readable zip ({err})") from None
+        entries = []
+        for info in archive.infolist():
+            kind = (info.external_attr >> 16) & 0o170000
+            parts = _safe_parts(info.filename)
+            if info.is_dir() or parts is None or kind not in (0, stat.S_IFREG):
+                continue  # folders, paths that would leave the tree, links
+            entries.append((parts, info, info.file_size))
+        base = _base([parts for parts, _, _ in entries])
+        opener = archive.open
+    else:
+        raise SubmissionError(f"{path} is neither a folder nor a zip")
+    files, policy_bytes, policy_count = {}, 0, 0
+    for parts, handle, size in entries:
+        target = _wanted(parts, base)
+        if target is None:
+            continue
+        if target in ASSIGNMENT_FILES:
+            if size > SCRIPT_BYTES:
+                raise SubmissionError(f"{target} holds {size} bytes, more than {SCRIPT_BYTES}")
+        else:
+            policy_bytes, policy_count = policy_bytes + size, policy_count + 1
+            if policy_bytes > POLICY_BYTES or policy_count > POLICY_FILES:
+                raise SubmissionError(f"policies/ holds more than {POLICY_BYTES // 2 ** 20} MB "
+                                      f"or {POLICY_FILES} files")
+        try:
+            with opener(handle) as file:
+                data = file.read(size + 1)
+        except (OSError, zipfile.BadZipFile, RuntimeError) as err:  # RuntimeError: encrypted
+            raise SubmissionError(f"cannot read {'/'.join(parts)} from {path} ({err})") from None
+        if len(data) > size:
+            raise SubmissionError(f"{'/'.join(parts)} in {path} is larger than it says")
+        files[target] = data
+    return files
+
+
+@dataclass
+class Staged:
+    tree: str
+    submitted: list[str] = field(default_factory=list)  # the assignment files it held
+    missing: list[str] = field(default_factory=list)  # those it did not hold
+    policy_files: int = 0
+
+
+def is_solution(root: str = ROOT) -> bool:
+    """Whether `root` is the solution's tree (it holds the hidden checks), not a student's."""
+    return os.path.isdir(os.path.join(root, "coursekit", "hidden"))
+
+
+def stage_submission(submission: str, out_dir: str, root: str = ROOT) -> Staged:
+    """The tree the sandbox runs: a fresh starter made from the solution at `root` (in a
+    student's tree, which has no solution, a copy of its library), with the submission's
+    five files and policies/ on it; readable by every user, writable by its owner."""
+    if not os.path.exists(submission):
+        raise SubmissionError(f"no submission at {submission}: give a folder or a .zip")
+    files = read_submission(submission)
+    if is_solution(root):
+        from coursekit.starter import StarterError, make_starter
+
+        try:
+            make_starter(out_dir, root=root)
+        except StarterError as err:
+            raise SubmissionError(f"cannot make the starter to grade on: {err}") from None
+    else:  # a student's tree: its library as it is (its own five files come with the submission)
+        os.makedirs(out_dir)
+        for name in ("carlo", "hri", "coursekit", "utils.py"):
+            source = os.path.join(root, name)
+            if os.path.isdir(source):
+                shutil.copytree(source, os.path.join(out_dir, name),
+                                ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            else:
+                shutil.copy2(source, os.path.join(out_dir, name))
+    shutil.rmtree(os.path.join(out_dir, POLICIES_FOLDER), ignore_errors=True)
+    for target, data in sorted(files.items()):
+        path = os.path.join(out_dir, *target.split("/"))
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        if os.path.lexists(path):
+            os.remove(path)
+        with open(path, "wb") as file:
+            file.write(data)
+    for folder, dirs, names in os.walk(out_dir):
+        os.chmod(folder, 0o755)
+        for name in names:
+            path = os.path.join(folder, name)
+            if not os.path.islink(path):
+                os.chmod(path, 0o644)
+    submitted = [name for name in ASSIGNMENT_FILES if name in files]
+    return Staged(out_dir, submitted, [n for n in ASSIGNMENT_FILES if n not in files],
+                  sum(1 for name in files if name.startswith(POLICIES_FOLDER + "/")))
+
+
+# ---- the checks, group by group -----------------------------------------------------------
+def group_files(module: str, hidden: bool = True) -> list[str]:
+    paths = [os.path.join(CHECKS, module)]
+    if hidden and os.path.isfile(os.path.join(HIDDEN, module)):
+        paths.append(os.path.join(HIDDEN, module))
+    return paths
+
+
+def selected_groups(selectors: list[str] | None):
+    """The groups (coursekit.checks.GROUPS) and part ids that `selectors` name: part ids,
+    problems (2(ii)), files (train_il.py) or `policies`; all when None."""
+    if not selectors:
+        return list(GROUPS), None
+    modules, chosen = [], set()
+    for selector in selectors:
+        if selector == "policies" or selector in {"2(iv)", "2(x)", "3(iii)", "4(iv)"}:
+            chosen.add(selector)
+            modules.append("test_policies.py")
+            continue
+        parts = select_parts(selector)  # a ValueError names the valid ones
+        chosen.update(part.id for part in parts)
+        modules += [module for number, _, module in GROUPS if number in {p.number for p in parts}]
+    return [group for group in GROUPS if group[2] in modules], chosen
+
+
+def run_group(files: list[str], tree: str, report: str, area: str, part_timeout: float,
+              call_timeout: float, select: set[str] | None, log: str):
+    """Run one group's checks in a process of its own; returns (outcomes by node id, a line
+    saying why some did not run, or "")."""
+    command = [sys.executable, "-m", "pytest", *files, "-q", "--no-header", "-p", "no:cacheprovider",
+               "-p", "no:xdist", "-p", "coursekit.checks.report", "-o", "addopts=",
+               "--rootdir", ROOT, "--report-json", report, "--submission", tree, "--staged",
+               "--sandbox-base", area, "--call-timeout", f"{call_timeout:g}"]
+    if select:
+        command += ["--select", ",".join(sorted(select))]
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
+    why = ""
+    with open(log, "wb") as output:
+        process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                                   stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            process.wait(timeout=part_timeout)
+        except subprocess.TimeoutExpired:
+            why = f"not graded: this part's checks took longer than {part_timeout:g} s (stopped)"
+        finally:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)  # the checks' process and its sandboxes
+            except ProcessLookupError:
+                pass
+            process.wait()
+    outcomes = {}
+    if os.path.exists(report):
+        with open(report, encoding="utf-8") as file:
+            outcomes = json.load(file)
+    if not why and not outcomes:
+        why = f"not graded: the checks' process ended with code {process.returncode} before any check ran"
+    return outcomes, why
+
+
+def protect_grader_tree():
+    """As root, take the group's and others' permissions off this tree's folder and the
+    hidden checks, so that the sandbox user reads neither the solution nor the checks."""
+    if os.geteuid() != 0:
+        return
+    for path in (ROOT, HIDDEN):
+        if os.path.isdir(path):
+            mode = stat.S_IMODE(os.stat(path).st_mode)
+            if mode & 0o077:
+                os.chmod(path, mode & 0o700)
+
+
+@dataclass
+class Grade:
+    results: dict
+    lines: list[str]
+
+
+def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: float = CALL_TIMEOUT,
+          jobs: int = JOBS, selectors: list[str] | None = None, hidden: bool = True) -> Grade:
+    """Grade `submission` (a folder or a zip); the results and a summary to print. A
+    submission that cannot be read scores 0 on every check, with the reason."""
+    from coursekit.checks.report import collect
+
+    start = time.monotonic()
+    groups, select = selected_groups(selectors)
+    if hidden:
+        protect_grader_tree()
+    with tempfile.TemporaryDirectory(prefix="coursekit-grade-") as private, \
+            tempfile.TemporaryDirectory(prefix="coursekit-sandbox-") as area:
+        os.chmod(private, 0o700)  # the outcomes and logs: the grader's alone
+        os.chmod(area, 0o711)  # the sandbox user passes through to the tree and its folder
+        catalog = collect([path for _, _, module in groups for path in group_files(module, hidden)],
+                          ROOT)
+        if select:
+            catalog = [c for c in catalog if c["part"] in select or c["number"] in select
+                       or (c["part"] is None and "policies" in select)]
+        notes, failure, outcomes = [], "", {}
+        try:
+            staged = stage_submission(submission, os.path.join(area, "tree"))
+        except SubmissionError as err:
+            failure = f"not graded: {err}"
+            staged = None
+        if staged is not None:
+            if staged.missing:
+                notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
+            if not staged.policy_files:
+                notes.append("the submission holds no policies/ folder")
+            tasks = []
+            with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+                for number, _, module in groups:
+                    tag = module.removesuffix(".py")
+                    tasks.append(pool.submit(run_group, group_files(module, hidden), staged.tree,
+                                             os.path.join(private, tag + ".json"), area,
+                                             part_timeout, call_timeout, select,
+                                             os.path.join(private, tag + ".log")))
+                for (number, _, module), task in zip(groups, tasks):
+                    group_outcomes, why = task.result()
+                    for check in catalog:
+                        if os.path.basename(check["path"]) == module:
+                            outcomes[check["nodeid"]] = group_outcomes.get(
+                                check["nodeid"], {"passed": False, "output": why or "not run"})
+        tests = []
+        for check in catalog:
+            outcome = outcomes.get(check["nodeid"], {"passed": False, "output": failure})
+            passed = bool(outcome.get("passed"))
+            hidden_check = os.path.dirname(check["path"]) == HIDDEN
+            tests.append({"name": (f"{check['part']}: " if check["part"] else "") + check["name"],
+                          "number": check["number"], "score": check["points"] if passed else 0.0,
+                          "max_score": check["points"], "status": "passed" if passed else "failed",
+                          "output": str(outcome.get("output", ""))[:2000],
+                          "visibility": HIDDEN_VISIBILITY if hidden_check else VISIBLE})
+    score = sum(test["score"] for test in tests)
+    total = sum(test["max_score"] for test in tests)
+    lines = summary_lines(tests) + notes + ([failure] if failure else [])
+    results = {"score": round(score, 4), "execution_time": round(time.monotonic() - start, 1),
+               "output": "\n".join([f"Score {score:g} of {total:g}."] + lines),
+               "stdout_visibility": "hidden", "tests": tests}
+    return Grade(results, [f"score {score:g} of {total:g}"] + lines)
+
+
+def summary_lines(tests: list[dict]) -> list[str]:
+    """One line per part (or problem, for the policies): its points and the checks it failed."""
+    rows: dict[str, list] = {}
+    for test in tests:
+        key = test["name"].split(":")[0] if test["name"].split(":")[0] in PART_IDS else test["number"]
+        rows.setdefault(key, [0.0, 0.0, 0])
+        rows[key][0] += test["score"]
+        rows[key][1] += test["max_score"]
+        rows[key][2] += test["status"] == "failed"
+    width = max((len(key) for key in rows), default=0)
+    return [f"{key:<{width}}  {got:g} of {most:g}" + (f" ({failed} check{'s' * (failed > 1)} failed)"
+                                                       if failed else "")
+            for key, (got, most, failed) in rows.items()]
+
+
+def write_results(path: str, results: dict) -> str:
+    def write(temporary):
+        with open(temporary, "w", encoding="utf-8") as file:
+            json.dump(results, file, indent=1)
+            file.write("\n")
+    return write_atomically(path, write, ".json")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    parser.add_argument("submission", metavar="SUBMISSION", help="a folder or a .zip")
+    parser.add_argument("--out", default="results.json", help="where results.json goes (default: here)")
+    parser.add_argument("--part-timeout", type=float, default=PART_TIMEOUT, metavar="S",
+                        help=f"seconds one group of parts may take (default {PART_TIMEOUT:g})")
+    parser.add_argument("--call-timeout", type=float, default=CALL_TIMEOUT, metavar="S",
+                        help=f"seconds one call of the submission may take (default {CALL_TIMEOUT:g})")
+    parser.add_argument("--jobs", type=int, default=JOBS, help=f"groups graded at once (default {JOBS})")
+    parser.add_argument("--parts", default=None, metavar="P,Q",
+                        help="grade only these parts: ids, problems (2(ii)), files or 'policies'")
+    args = parser.parse_args(argv)
+    if not os.path.exists(args.submission):
+        print(f"{PROG}: error: no submission at {args.submission}: give a folder or a .zip",
+              file=sys.stderr)
+        return 2
+    try:
+        selectors = args.parts.split(",") if args.parts else None
+        selected_groups(selectors)
+    except ValueError as err:
+        print(f"{PROG}: error: --parts: {err}", file=sys.stderr)
+        return 2
+    result = grade(args.submission, part_timeout=args.part_timeout, call_timeout=args.call_timeout,
+                   jobs=args.jobs, selectors=selectors, hidden=is_solution())
+    write_results(args.out, result.results)
+    print("\n".join(result.lines))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
