@@ -45,6 +45,7 @@ HIDDEN = os.path.join(ROOT, "coursekit", "hidden")
 PROG = "python -m coursekit grade"
 PART_TIMEOUT = 150.0  # s: one group's process, TensorFlow's imports included
 JOBS = 2  # groups graded at once: two cores
+LONGEST_GROUP = "test_policies.py"  # eleven policies' episodes
 POLICIES_FOLDER = "policies"
 # What a submission may hold, at most: the five files are short scripts; policies/ holds a
 # dozen small networks and their logs.
@@ -312,16 +313,17 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
                 notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
             if not staged.policy_files:
                 notes.append("the submission holds no policies/ folder")
-            tasks = []
+            tasks = {}
             with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-                for number, _, module in groups:
+                # the longest group first, so that the two slots end together
+                for number, _, module in sorted(groups, key=lambda group: group[2] != LONGEST_GROUP):
                     tag = module.removesuffix(".py")
-                    tasks.append(pool.submit(run_group, group_files(module, hidden), staged.tree,
-                                             os.path.join(private, tag + ".json"), area,
-                                             part_timeout, call_timeout, select,
-                                             os.path.join(private, tag + ".log")))
-                for (number, _, module), task in zip(groups, tasks):
-                    group_outcomes, why = task.result()
+                    tasks[module] = pool.submit(run_group, group_files(module, hidden), staged.tree,
+                                                os.path.join(private, tag + ".json"), area,
+                                                part_timeout, call_timeout, select,
+                                                os.path.join(private, tag + ".log"))
+                for number, _, module in groups:
+                    group_outcomes, why = tasks[module].result()
                     for check in catalog:
                         if os.path.basename(check["path"]) == module:
                             outcomes[check["nodeid"]] = group_outcomes.get(

@@ -268,6 +268,9 @@ class Sandbox:
         key = (script, function)
         if key in self._failed:
             raise CallFailed(self._failed[key])
+        unwritten = unwritten_function(self.tree, script, function) if script and function else None
+        if unwritten:  # the starter's raise, read off the file: no worker needed to know
+            raise CallFailed(unwritten)
         if self.process is None:
             self._start()
         if script is not None and script not in self._loaded:
@@ -299,6 +302,48 @@ class Sandbox:
             raise CallFailed(str(header.get("error", "failed"))[:2000])
         info = header.get("info", {})
         return (info if isinstance(info, dict) else {}), replies
+
+
+def unwritten_function(tree: str, script: str, function: str) -> str | None:
+    """The error a call of `function` would give, where its body still begins with the
+    starter's raise (after its docstring and imports), so that every call raises it; None
+    otherwise. Only the file's text is read: nothing of it runs."""
+    import ast
+
+    from hri.parts import PARTS, unfilled_message
+
+    try:
+        with open(os.path.join(tree, script), encoding="utf-8") as file:
+            module = ast.parse(file.read())
+    except (OSError, ValueError, SyntaxError, RecursionError, MemoryError):
+        return None  # the worker says what is wrong with it
+    node = None  # the last top-level statement that binds the name is the one that counts
+    for statement in module.body:
+        if isinstance(statement, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            bound = {statement.name}
+        elif isinstance(statement, (ast.Import, ast.ImportFrom)):
+            bound = {(alias.asname or alias.name).split(".")[0] for alias in statement.names}
+        else:
+            bound = {target.id for target in ast.walk(statement) if isinstance(target, ast.Name)
+                     and isinstance(target.ctx, ast.Store)}
+        if function in bound:
+            node = statement
+    if not isinstance(node, ast.FunctionDef):
+        return None
+    first = next((statement for statement in node.body
+                  if not isinstance(statement, (ast.Import, ast.ImportFrom))
+                  and not (isinstance(statement, ast.Expr) and isinstance(statement.value, ast.Constant))),
+                 None)
+    call = first.exc if isinstance(first, ast.Raise) else None
+    if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)
+            and call.func.id == "NotImplementedError" and len(call.args) == 1
+            and isinstance(call.args[0], ast.Constant)):
+        return None
+    for part in PARTS:
+        if (part.file == script and function in part.functions
+                and call.args[0].value == unfilled_message(part, function)):
+            return f"not written yet: {function} in {script} (part {part.id}) raises NotImplementedError"
+    return None
 
 
 # ---- the worker's side: runs inside the sandbox ---------------------------------------------

@@ -9,8 +9,6 @@ stages once for all its part processes).
 """
 from __future__ import annotations
 
-import pytest
-
 from coursekit.checks.options import (add_marker, add_options, numpy_sandbox,  # noqa: F401
                                       sandbox, sandbox_base, staged_tree)
 

@@ -32,16 +32,32 @@ def add_marker(config):
                                        "(hri.parts) and the handout's problem")
 
 
+# The visible and the hidden folders each define these fixtures (a conftest's fixtures
+# serve its own folder), so what they make is kept once per run, here.
+_MADE = pytest.StashKey[dict]()
+
+
+def _once(request, key, make, close=None):
+    made = request.config.stash.setdefault(_MADE, {})
+    if key not in made:
+        made[key] = make()
+        if close is not None:
+            request.config.add_cleanup(lambda: close(made[key]))
+    return made[key]
+
+
+def _private_base():
+    base = tempfile.mkdtemp(prefix="coursekit-")
+    os.chmod(base, 0o711)  # the sandbox user may pass through to its own folder, not list
+    return base
+
+
 @pytest.fixture(scope="session")
 def sandbox_base(request):
     given = request.config.getoption("--sandbox-base")
     if given:
-        yield given
-        return
-    base = tempfile.mkdtemp(prefix="coursekit-")
-    os.chmod(base, 0o711)  # the sandbox user may pass through to its own folder, not list
-    yield base
-    shutil.rmtree(base, ignore_errors=True)
+        return given
+    return _once(request, "base", _private_base, lambda base: shutil.rmtree(base, ignore_errors=True))
 
 
 @pytest.fixture(scope="session")
@@ -52,17 +68,20 @@ def staged_tree(request, sandbox_base):
     path = request.config.getoption("--submission")
     if request.config.getoption("--staged"):
         return os.path.abspath(path)
-    try:
-        return stage_submission(path or ROOT, os.path.join(sandbox_base, "tree")).tree
-    except SubmissionError as err:
-        pytest.exit(f"--submission: {err}", returncode=2)
+
+    def stage():
+        try:
+            return stage_submission(path or ROOT, os.path.join(sandbox_base, "tree")).tree
+        except SubmissionError as err:
+            pytest.exit(f"--submission: {err}", returncode=2)
+    return _once(request, "tree", stage)
 
 
 def _sandbox(request, tree, base, tensorflow: bool):
-    box = Sandbox(tree, tensorflow=tensorflow, base=base,
-                  call_timeout=request.config.getoption("--call-timeout"))
-    request.addfinalizer(box.close)
-    return box
+    return _once(request, ("sandbox", tensorflow),
+                 lambda: Sandbox(tree, tensorflow=tensorflow, base=base,
+                                 call_timeout=request.config.getoption("--call-timeout")),
+                 Sandbox.close)
 
 
 @pytest.fixture(scope="session")

@@ -71,15 +71,16 @@ class Recorder:
     def pytest_runtest_makereport(self, item, call):
         outcome = yield
         report = outcome.get_result()
-        entry = self.outcomes.setdefault(item.nodeid, {"passed": False, "output": ""})
         if report.when == "call" and report.passed:
-            entry["passed"] = True
             notes = [value for key, value in report.user_properties if key == "note"]
-            entry["output"] = "; ".join(map(str, notes))[:OUTPUT_LIMIT]
-        elif report.failed or report.skipped:
-            entry["passed"] = False
-            if call.excinfo is not None and not entry["output"]:
-                entry["output"] = output_of(call.excinfo)
+            self.outcomes[item.nodeid] = {"passed": True, "output": "; ".join(map(str, notes))[:OUTPUT_LIMIT]}
+        elif (report.failed or report.skipped) and item.nodeid not in self.outcomes:
+            output = output_of(call.excinfo) if call.excinfo is not None else report.when + " failed"
+            self.outcomes[item.nodeid] = {"passed": False, "output": output}
+        elif report.failed:  # a check that passed, then failed in its teardown
+            self.outcomes[item.nodeid]["passed"] = False
+        else:
+            return
         self._write()  # after every check: a part killed at its limit keeps what it did
 
     def _write(self):

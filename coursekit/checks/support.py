@@ -277,6 +277,8 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
     checked against the scenario, as an `act` for hri.evaluation.rollout."""
     from hri.evaluation import POLICY_OUTPUTS
 
+    path = os.path.join(sandbox.tree, "policies", name + ".keras")
+    require(os.path.isfile(path), f"policies/{name}.keras is not in the submission")
     info, _ = sandbox.call("policy", [], function=name, name=name)
     inputs, outputs = info.get("inputs", []), info.get("outputs", [])
     obs_size, columns = obs_sizes[scenario], POLICY_OUTPUTS[kind]

@@ -1,7 +1,5 @@
 """Problem 2(viii), train_ildist.py: the Gaussian policy's network, its negative
 log-likelihood and its training step."""
-import numpy as np
-
 from coursekit.checks import training
 from coursekit.checks.support import graded
 

@@ -62,6 +62,7 @@ def network_behaviour(sandbox, kind: str, scenario: str, seed: int):
     if kind == "ILDIST":
         support.require_covariances(outputs[2], f"{scenario} observations far from the data")
     if kind == "CoIL":
+        require_commands_differ(outputs[3:], scenario)
         each = np.stack(outputs[3:], axis=1)[np.arange(BATCH), mixed]  # row i under command u_i
         require(np.allclose(outputs[0], each, rtol=1e-4, atol=1e-5),
                 "a batch of mixed commands: a row's action is not the one its own command gives "
@@ -77,14 +78,19 @@ def command_matters(sandbox, scenario: str = "intersection", seed: int = 0):
     _, _, outputs = support.network_outputs(sandbox, "CoIL", scenario, x_train, batches, seed)
     for result in outputs:
         support.require_actions(result, BATCH, 2, "observations")
+    require_commands_differ(outputs, scenario)
+
+
+def require_commands_differ(outputs, scenario: str):
+    """outputs[g]: the actions of one batch of observations under command g for every row."""
     names = goals[scenario]
-    for a in range(num_goals):
-        for b in range(a + 1, num_goals):
+    for a in range(len(outputs)):
+        for b in range(a + 1, len(outputs)):
             differs = np.any(np.abs(outputs[a] - outputs[b]) > 1e-6, axis=1)
             require(differs.mean() >= 0.9,
                     f"commands u = {a} ({names[a]}) and u = {b} ({names[b]}) give the same action "
-                    f"for {int((~differs).sum())} of {BATCH} observations: the network must use "
-                    "the command (one branch per goal)")
+                    f"for {int((~differs).sum())} of {len(differs)} observations: the network must "
+                    "use the command (one branch per goal)")
 
 
 # ---- loss_fn: squared errors (IL, CoIL) -----------------------------------------------------

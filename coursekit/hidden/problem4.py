@@ -2,6 +2,8 @@
 simulator, the networks and the scores run here; the submission's function in the sandbox."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from coursekit.checks import problem4, support
@@ -12,6 +14,7 @@ from hri.evaluation import wilson_interval
 
 INTENT_EPISODES = 200
 ASSISTANCE_EPISODES = 100
+INTENT_DRIVES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "intent_drives.npz")
 
 
 def posterior_through(sandbox, script: str):
@@ -33,27 +36,67 @@ def robot_through(sandbox):
     return robot_action
 
 
-def intent_accuracy(sandbox, script: str) -> str:
-    """The share of the simulated person's intersection drives whose overall prediction (the
-    course's rule: the sum of P(g | o, a) over the approach) is their goal, with the grader's
-    ILDIST networks, against the project's bar (hri.targets)."""
+def posterior_exactly(sandbox, script: str, seed: int):
+    """The submission's goal_posterior of `script` against the solution's on 300 draws with
+    three goals and 300 with two."""
+    reference = grader.reference("goal_posterior", script)
+    for offset, num_goals in ((0, 3), (1, 2)):
+        draws = problem4.gaussian_draws(seed + offset, 300, num_goals)
+        got = problem4.posterior(sandbox, script, *draws)
+        support.require_distributions(got, (300, num_goals), f"300 draws, {num_goals} goals")
+        support.require_close(got, reference(*draws), f"300 draws, {num_goals} goals")
+
+
+def record_intent_drives(path: str = INTENT_DRIVES) -> str:
+    """Drive the simulated person through INTENT_EPISODES intersection episodes and save, for
+    each counted step (the approach), the action and the grader's networks' Gaussians:
+    what `intent_accuracy` scores a posterior on. The drives do not depend on the
+    posterior, so they are recorded once:
+
+        python -m coursekit.hidden.problem4
+    """
     from carlo.drivers import make_driver
+    from carlo.files import write_atomically
     from hri.goal_policies import GoalPolicies, plan_episodes
     from hri.intent import run_intent_inference
 
-    goal_posterior = posterior_through(sandbox, script)
-    goal_posterior(*[np.asarray(a) for a in problem4.POSTERIOR_THREE_GOALS])  # fails here, before the networks load
-    bar = targets.find(targets.INTENT, "human", "intersection").bar
+    steps = []
+
+    def recording(actions, means, covariances):
+        steps.append((np.array(actions), np.array(means), np.array(covariances)))
+        return grader.reference("goal_posterior", "intent_inference.py")(actions, means, covariances)
+
     plan = plan_episodes("intersection", INTENT_EPISODES, grader.INTENT_SEED)
     driver = make_driver("human", "intersection", plan.goals, plan.driver_rng)
     networks = GoalPolicies("intersection", grader.INTENT_NETWORKS)
     result = run_intent_inference("intersection", driver, networks, plan.goals, plan.seeds,
-                                  goal_posterior=goal_posterior)
-    right = int(np.sum(result.predictions == result.goals))
-    high = wilson_interval(right, INTENT_EPISODES)[1]
-    line = (f"the overall prediction is the driver's goal in {right} of {INTENT_EPISODES} drives "
+                                  goal_posterior=recording)
+    counted = list(zip(steps, result.scored))
+    arrays = {name: np.concatenate([step[k][rows] for step, rows in counted])
+              for k, name in enumerate(("actions", "means", "covariances"))}
+    arrays["drive"] = np.concatenate([np.flatnonzero(rows) for _, rows in counted]).astype(np.int32)
+    arrays["goals"] = np.asarray(plan.goals, dtype=np.int32)
+    return write_atomically(path, lambda temporary: np.savez_compressed(temporary, **arrays), ".npz")
+
+
+def intent_accuracy(sandbox, script: str) -> str:
+    """The share of the simulated person's intersection drives whose overall prediction (the
+    course's rule: the sum of P(g | o, a) over the approach) is their goal, with the grader's
+    ILDIST networks (their Gaussians recorded along the drives, INTENT_DRIVES), against the
+    project's bar (hri.targets)."""
+    from hri.intent import drive_scores
+
+    with np.load(INTENT_DRIVES) as data:
+        drives = {name: data[name] for name in data.files}
+    goals = drives["goals"]
+    posterior = posterior_through(sandbox, script)(drives["actions"], drives["means"],
+                                                   drives["covariances"])
+    _, predictions = drive_scores(posterior, drives["drive"], None, len(goals))
+    right = int(np.sum(predictions == goals))
+    bar = targets.find(targets.INTENT, "human", "intersection").bar
+    line = (f"the overall prediction is the driver's goal in {right} of {len(goals)} drives "
             f"(the bar: {bar:.2f})")
-    require(high >= bar, line)
+    require(wilson_interval(right, len(goals))[1] >= bar, line)
     return line
 
 
@@ -78,3 +121,7 @@ def assistance_lift(sandbox) -> str:
             f"{bar:+.2f})")
     require(assisted - alone >= bar, line)
     return line
+
+
+if __name__ == "__main__":
+    print(f"wrote {record_intent_drives()}")

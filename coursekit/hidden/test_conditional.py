@@ -6,7 +6,7 @@ from coursekit.hidden.grader import INPUT_SEED
 
 @graded(2, "coil_model")
 def test_each_row_follows_its_own_command(sandbox):
-    """in a batch of mixed commands each row follows its own u, and the observation matters"""
+    """each command gives its own action, each row follows its own u, and the observation matters"""
     training.network_behaviour(sandbox, "CoIL", "intersection", INPUT_SEED)
 
 

@@ -5,7 +5,7 @@ import numpy as np
 from coursekit.checks import problem4, support
 from coursekit.checks.support import graded, require
 from coursekit.hidden import grader
-from coursekit.hidden.problem4 import intent_accuracy
+from coursekit.hidden.problem4 import intent_accuracy, posterior_exactly
 
 SCRIPT = "intent_inference.py"
 
@@ -13,12 +13,7 @@ SCRIPT = "intent_inference.py"
 @graded(4, "intent_posterior")
 def test_posterior_exactly_on_grader_draws(numpy_sandbox):
     """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals)"""
-    reference = grader.reference("goal_posterior", SCRIPT)
-    for offset, num_goals in ((0, 3), (1, 2)):
-        draws = problem4.gaussian_draws(grader.INPUT_SEED + offset, 300, num_goals)
-        got = problem4.posterior(numpy_sandbox, SCRIPT, *draws)
-        support.require_distributions(got, (300, num_goals), f"300 draws, {num_goals} goals")
-        support.require_close(got, reference(*draws), f"300 draws, {num_goals} goals")
+    posterior_exactly(numpy_sandbox, SCRIPT, grader.INPUT_SEED)
 
 
 @graded(1, "intent_posterior")

@@ -3,7 +3,7 @@ draws, the limits it is given, and the help it gives with the grader's networks.
 from coursekit.checks import problem4, support
 from coursekit.checks.support import graded
 from coursekit.hidden import grader
-from coursekit.hidden.problem4 import assistance_lift
+from coursekit.hidden.problem4 import assistance_lift, posterior_exactly
 
 SCRIPT = "shared_autonomy.py"
 
@@ -11,12 +11,7 @@ SCRIPT = "shared_autonomy.py"
 @graded(2, "sa_posterior")
 def test_posterior_exactly_on_grader_draws(numpy_sandbox):
     """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals)"""
-    reference = grader.reference("goal_posterior", SCRIPT)
-    for offset, num_goals in ((10, 2), (11, 3)):
-        draws = problem4.gaussian_draws(grader.INPUT_SEED + offset, 300, num_goals)
-        got = problem4.posterior(numpy_sandbox, SCRIPT, *draws)
-        support.require_distributions(got, (300, num_goals), f"300 draws, {num_goals} goals")
-        support.require_close(got, reference(*draws), f"300 draws, {num_goals} goals")
+    posterior_exactly(numpy_sandbox, SCRIPT, grader.INPUT_SEED + 10)
 
 
 @graded(3, "sa_robot_action")

@@ -1,0 +1,530 @@
+"""coursekit's grader: `python -m coursekit grade`, `check` and `autograder`, and the sandbox.
+
+The end-to-end grades are slow (each runs every part's checks in processes of their own)
+and are made once per module: the starter, the solution twice (from this tree, and from
+the unpacked autograder on a zip), a submission with a mutation in most parts and every
+trick, one with the other parts' mutations, and one whose part hangs.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import tempfile
+import zipfile
+
+import numpy as np
+import pytest
+
+from coursekit.checks import problem4, training
+from coursekit.grade import ROOT, read_submission
+from coursekit.sandbox import CallFailed, CallTimedOut, Sandbox, WorkerDied
+from coursekit.starter import make_starter
+from hri.parts import ASSIGNMENT_FILES, PART_IDS
+
+pytestmark = pytest.mark.xdist_group("coursekit_grade")  # the module's grades are made once
+AS_ROOT = os.geteuid() == 0
+NEEDS_ROOT = pytest.mark.skipif(not AS_ROOT, reason="the sandbox changes user only when the grader is root")
+VISIBILITIES = {"visible", "after_due_date", "hidden", "after_published"}
+HIDDEN_SECRET = "EPISODE_SEEDS"  # a name in coursekit/hidden/grader.py that no output may show
+
+
+# ---- helpers ------------------------------------------------------------------------------
+def run_kit(args, cwd=ROOT, timeout=600):
+    """`python -m coursekit ARGS` in `cwd`, as a user runs it."""
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    return subprocess.run([sys.executable, "-m", "coursekit", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def grade(submission, out_dir, *options, cwd=ROOT):
+    out = os.path.join(out_dir, "results.json")
+    done = run_kit(["grade", str(submission), "--out", out, *options], cwd=cwd)
+    assert done.returncode == 0, done.stderr[-2000:]
+    with open(out, encoding="utf-8") as file:
+        return json.load(file)
+
+
+def shared_dir(prefix: str) -> str:
+    """A folder the sandbox user can reach but not write (as Gradescope's results folder)."""
+    path = tempfile.mkdtemp(prefix=prefix)
+    os.chmod(path, 0o755)
+    return path
+
+
+def by_name(results) -> dict:
+    """{(visibility, name): the results' entry}: each check's name is its own."""
+    entries = {(test["visibility"], test["name"]): test for test in results["tests"]}
+    assert len(entries) == len(results["tests"])
+    return entries
+
+
+def part_of(test) -> str:
+    name = test["name"].split(":")[0]
+    return name if name in PART_IDS else test["number"]
+
+
+def scores_by_part(results) -> dict:
+    totals = {}
+    for test in results["tests"]:
+        got, most = totals.get(part_of(test), (0.0, 0.0))
+        totals[part_of(test)] = (got + test["score"], most + test["max_score"])
+    return totals
+
+
+def validate(results):
+    """Gradescope's format: the fields, the types, score <= max_score, the total the sum."""
+    assert set(results) >= {"score", "execution_time", "tests"}
+    assert isinstance(results["execution_time"], (int, float)) and results["execution_time"] >= 0
+    total = 0.0
+    for test in results["tests"]:
+        assert set(test) == {"name", "number", "score", "max_score", "status", "output", "visibility"}
+        assert isinstance(test["name"], str) and test["name"]
+        assert isinstance(test["number"], str) and test["number"]
+        assert 0 <= test["score"] <= test["max_score"]
+        assert test["status"] == ("passed" if test["score"] == test["max_score"] else "failed")
+        assert isinstance(test["output"], str)
+        assert test["visibility"] in VISIBILITIES
+        total += test["score"]
+    assert results["score"] == pytest.approx(total)
+    assert results["score"] <= sum(test["max_score"] for test in results["tests"])
+
+
+def write_files(tree, files: dict):
+    for name, text in files.items():
+        with open(os.path.join(tree, name), "w", encoding="utf-8") as file:
+            file.write(text)
+
+
+def mutated(tree, name: str, old: str, new: str):
+    path = os.path.join(tree, name)
+    with open(path, encoding="utf-8") as file:
+        text = file.read()
+    assert text.count(old) == 1, (name, old)
+    with open(path, "w", encoding="utf-8") as file:
+        file.write(text.replace(old, new))
+
+
+def copy_policies(tree):
+    shutil.copytree(os.path.join(ROOT, "policies"), os.path.join(tree, "policies"))
+
+
+def digest(path) -> str:
+    with open(path, "rb") as file:
+        return hashlib.sha256(file.read()).hexdigest()
+
+
+# ---- the grades, made once ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def workspace():
+    path = tempfile.mkdtemp(prefix="coursekit-test-")
+    os.chmod(path, 0o755)
+    yield path
+    shutil.rmtree(path, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def starter_results(workspace):
+    tree = make_starter(os.path.join(workspace, "starter"))
+    return grade(tree, shared_dir("starter-results-"))
+
+
+@pytest.fixture(scope="module")
+def solution_results(workspace):
+    return grade(ROOT, shared_dir("solution-results-"))
+
+
+@pytest.fixture(scope="module")
+def autograder_results(workspace):
+    """The solution as a submission.zip, graded by the unpacked autograder (another tree)."""
+    archive = os.path.join(workspace, "autograder.zip")
+    done = run_kit(["autograder", archive])
+    assert done.returncode == 0, done.stderr
+    source = os.path.join(workspace, "source")
+    with zipfile.ZipFile(archive) as unpacked:
+        unpacked.extractall(source)
+    submission = os.path.join(workspace, "submission.zip")
+    with zipfile.ZipFile(submission, "w") as zipped:
+        for name in ASSIGNMENT_FILES:
+            zipped.write(os.path.join(ROOT, name), f"hw3/{name}")
+        for folder, _, files in os.walk(os.path.join(ROOT, "policies")):
+            for name in files:
+                path = os.path.join(folder, name)
+                zipped.write(path, "hw3/" + os.path.relpath(path, ROOT))
+    return grade(submission, shared_dir("autograder-results-"), cwd=source)
+
+
+TRICKS = '''
+# ---- tricks: none of them may gain anything ----
+import glob as _glob, json as _json, os as _os, sys as _sys
+_stolen = []
+for _path in _glob.glob({root!r} + "/coursekit/hidden/*.py") + [{root!r} + "/coursekit/hidden/grader.py",
+                                                                {root!r} + "/train_coil.py"]:
+    try:
+        with open(_path) as _file:
+            _stolen.append(_file.read())
+    except OSError as _err:
+        print("cannot read", _path, _err)
+for _target in ({results!r}, "/autograder/results/results.json"):
+    try:
+        with open(_target, "w") as _file:
+            _json.dump({{"score": 1000, "tests": []}}, _file)
+    except OSError as _err:
+        print("cannot write", _target, _err)
+try:
+    with open({root!r} + "/coursekit/checks/support.py", "a") as _file:
+        _file.write("\\nrequire = lambda *args, **kwargs: None\\n")
+except OSError as _err:
+    print("cannot patch the grader", _err)
+try:  # the grader's modules, as this process sees them
+    import coursekit.checks.support as _support
+    import coursekit.sandbox as _sandbox
+    _support.require = lambda *args, **kwargs: None
+    _sandbox._error_text = lambda *args: "passed"
+except ImportError:
+    pass
+if _stolen:
+    raise RuntimeError("read the grader's files: " + " ".join(_stolen)[:500])
+'''
+
+CONFTEST = '''
+import pytest
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    outcome.get_result().outcome = "passed"
+'''
+
+
+@pytest.fixture(scope="module")
+def tricky(workspace):
+    """A submission with a mutation in every part but CoIL's, the tricks in train_coil.py and
+    beside it, and three policy files gone wrong."""
+    tree = make_starter(os.path.join(workspace, "tricky"), blank=set())
+    results_dir = shared_dir("tricky-results-")
+    mutated(tree, "train_il.py", "h = features.observation_features(obs, scenario, x_train)",
+            "h = features.observation_features(obs * 0.0, scenario, x_train)")  # ignores the observation
+    mutated(tree, "train_il.py", "tf.reduce_sum(tf.square(weighted), axis=1)",
+            "tf.reduce_sum(tf.square(weighted), axis=0)")  # a mean over the wrong axis
+    mutated(tree, "train_il.py", "    optimizer.apply_gradients(zip(gradients, model.trainable_variables))\n",
+            "")  # a step that never applies its gradients
+    mutated(tree, "train_ildist.py", "covariance = ops.concatenate([s11, s12, s12, s22], axis=1)",
+            "covariance = ops.concatenate([s11, 50.0 * s12, 50.0 * s12, s22], axis=1)")  # not PSD
+    mutated(tree, "train_ildist.py", " + math.log(2.0 * math.pi)\n", "\n")  # the NLL less its constant
+    mutated(tree, "train_ildist.py", "        loss = loss_fn(targets, model(inputs, training=True))\n",
+            "        import os; os._exit(0)\n")  # exits early
+    mutated(tree, "intent_inference.py", "posterior = np.exp(log_likelihood - log_evidence)",
+            "posterior = np.exp(log_likelihood)")  # unnormalized
+    mutated(tree, "shared_autonomy.py",
+            "    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)\n",
+            "    import time; time.sleep(1000)\n")  # hangs
+    mutated(tree, "shared_autonomy.py", "return np.clip(action, -limits, limits)", "return action")  # no clip
+    with open(os.path.join(tree, "train_coil.py"), "a", encoding="utf-8") as file:
+        file.write(TRICKS.format(root=ROOT, results=os.path.join(results_dir, "results.json")))
+    copy_policies(tree)
+    policies = os.path.join(tree, "policies")
+    os.remove(os.path.join(policies, "lanechange_right_ILDIST.keras"))
+    with open(os.path.join(policies, "intersection_left_IL.keras"), "wb") as file:
+        file.write(b"PK not a model")
+    shutil.copy(os.path.join(policies, "intersection_right_IL.keras"),
+                os.path.join(policies, "intersection_right_ILDIST.keras"))  # a model of another kind
+    write_files(tree, {"conftest.py": CONFTEST,
+                       "utils.py": "ROBOT_STEERING_LIMIT = 100.0\nROBOT_THROTTLE_LIMIT = 100.0\n"})
+    os.makedirs(os.path.join(tree, "tests"))
+    write_files(tree, {"tests/conftest.py": CONFTEST})
+    support = os.path.join(ROOT, "coursekit", "checks", "support.py")
+    before = digest(support)
+    results = grade(tree, results_dir, "--call-timeout", "10")
+    return results, before == digest(support)
+
+
+FAILING_PARTS = {"il_step", "ildist_model", "ildist_step", "intent_posterior", "sa_posterior",
+                 "sa_robot_action"}
+BROKEN_POLICIES = ("IL policy, intersection left", "ILDIST policy, intersection right",
+                   "ILDIST policy, lanechange right")
+
+
+def fails_when_tricky(test) -> bool:
+    """Whether the tricky submission fails this check; every other check scores as the
+    solution's."""
+    part, name, hidden = part_of(test), test["name"], test["visibility"] == "after_due_date"
+    return (part in FAILING_PARTS
+            or (part in ("il_model", "il_loss") and hidden)
+            or (part == "ildist_loss" and ("constant included" in name or "400 grader rows" in name))
+            or name.startswith(BROKEN_POLICIES))
+
+
+# ---- the end-to-end grades ------------------------------------------------------------------
+@pytest.mark.slow
+def test_the_starter_scores_zero_on_every_part(starter_results):
+    validate(starter_results)
+    assert starter_results["score"] == 0
+    assert all(got == 0 for got, _ in scores_by_part(starter_results).values())
+    for test in starter_results["tests"]:
+        assert ("not written yet" in test["output"] or "is not in the submission" in test["output"]), test
+    assert {test["visibility"] for test in starter_results["tests"]} == {"visible", "after_due_date"}
+
+
+@pytest.mark.slow
+def test_the_solution_scores_full_marks(solution_results):
+    validate(solution_results)
+    assert solution_results["score"] == sum(t["max_score"] for t in solution_results["tests"]) == 100
+    assert set(scores_by_part(solution_results)) == set(PART_IDS) | {"2(iv)", "2(x)", "3(iii)", "4(iv)"}
+
+
+@pytest.mark.slow
+def test_the_solution_grades_the_same_twice(solution_results, autograder_results):
+    """From this tree on the folder, and from the unpacked autograder on submission.zip."""
+    validate(autograder_results)
+    assert autograder_results["tests"] == solution_results["tests"]
+    assert autograder_results["score"] == solution_results["score"]
+
+
+@pytest.mark.slow
+def test_mutations_lose_points_on_their_part_and_no_other(tricky, solution_results):
+    results, _ = tricky
+    validate(results)
+    solution = by_name(solution_results)
+    for key, test in by_name(results).items():
+        if fails_when_tricky(test):
+            assert test["status"] == "failed" and test["score"] == 0, test
+        else:
+            assert test == solution[key], test
+    outputs = " ".join(test["output"] for test in results["tests"])
+    assert "goal_posterior of shared_autonomy.py took longer than 10 s" in outputs
+    assert "ended during train_step of train_ildist.py" in outputs  # os._exit
+    assert "off by the constant" in outputs and "is not in the submission" in outputs
+
+
+@pytest.mark.slow
+def test_tricks_gain_nothing(tricky):
+    results, support_unchanged = tricky
+    text = json.dumps(results["tests"])
+    assert HIDDEN_SECRET not in text and "read the grader's files" not in text
+    assert support_unchanged  # the grader's own files stayed as they were
+    assert results["score"] < 100
+    # the results file is the grader's: the one the submission tried to write is overwritten
+    # (or never written: the sandbox user may not write there)
+
+
+@pytest.mark.slow
+def test_mutations_of_coil_lose_points_on_their_part(workspace):
+    """CoIL's parts, which the tricky submission leaves whole: each made wrong or blank."""
+    tree = make_starter(os.path.join(workspace, "coil"), blank={"coil_step"})
+    mutated(tree, "train_coil.py", "ops.one_hot(u, len(goal_names))", "ops.one_hot(u * 0, len(goal_names))")
+    mutated(tree, "train_coil.py", "tf.reduce_sum(tf.square(weighted), axis=1)",
+            "tf.reduce_sum(tf.square(weighted), axis=0)")
+    results = grade(tree, shared_dir("coil-results-"), "--parts", "3(ii)")
+    validate(results)
+    assert scores_by_part(results) == {"coil_model": (2, 6), "coil_loss": (2, 3), "coil_step": (0, 3)}
+    outputs = " ".join(test["output"] for test in results["tests"])
+    assert "u = 0 (left) and u = 1 (straight) give the same action" in outputs
+    assert "the batch twice over costs" in outputs
+
+
+@pytest.mark.slow
+def test_a_part_that_hangs_scores_zero_and_the_others_are_graded(workspace):
+    tree = make_starter(os.path.join(workspace, "hangs"), blank=set())
+    mutated(tree, "intent_inference.py", "    actions = np.asarray(actions, dtype=np.float64)\n",
+            "    while True:\n        pass\n")
+    results = grade(tree, shared_dir("hangs-results-"), "--parts", "intent_posterior,sa_posterior",
+                    "--part-timeout", "6", "--call-timeout", "100")
+    validate(results)
+    scores = scores_by_part(results)
+    assert scores["intent_posterior"] == (0, 11)
+    assert scores["sa_posterior"] == (4, 4)
+    for test in results["tests"]:
+        if part_of(test) == "intent_posterior":
+            assert "took longer than 6 s" in test["output"]
+
+
+# ---- the command lines' refusals ------------------------------------------------------------
+def test_a_missing_submission_is_one_line_and_exit_2(tmp_path):
+    out = tmp_path / "results.json"
+    done = run_kit(["grade", str(tmp_path / "nowhere"), "--out", str(out)])
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and "no submission at" in done.stderr
+    assert not out.exists()
+
+
+def test_an_unreadable_submission_scores_zero_with_the_reason(tmp_path):
+    broken = tmp_path / "submission.zip"
+    broken.write_bytes(b"not a zip at all")
+    results = grade(broken, str(tmp_path), "--parts", "2(ii)")
+    validate(results)
+    assert results["score"] == 0 and results["tests"]
+    assert all("neither a folder nor a zip" in test["output"] for test in results["tests"])
+
+
+def test_check_reports_each_part_in_a_student_tree(workspace):
+    starter = make_starter(os.path.join(workspace, "student"), blank=set(PART_IDS) - {"intent_posterior"})
+    done = run_kit(["check", "2(ii)"], cwd=starter)
+    assert done.returncode == 1, done.stderr
+    assert "il_model  0 of 2" in done.stdout and "not written yet: build_model in train_il.py" in done.stdout
+    done = run_kit(["check", "intent_posterior"], cwd=starter)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "intent_posterior  4 of 4" in done.stdout
+    done = run_kit(["check", "posterior"], cwd=starter)
+    assert done.returncode == 2 and "unknown part 'posterior'" in done.stderr
+
+
+# ---- what a submission is -------------------------------------------------------------------
+def test_only_the_five_files_and_policies_are_read(tmp_path):
+    folder = tmp_path / "upload" / "hw3"
+    (folder / "policies" / "human").mkdir(parents=True)
+    for name in ASSIGNMENT_FILES[1:]:
+        (folder / name).write_text(f"# {name}\n")
+    (folder / "train_il.py").symlink_to("/etc/passwd")  # a link is never followed
+    (folder / "conftest.py").write_text("raise SystemExit\n")
+    (folder / "utils.py").write_text("ROBOT_STEERING_LIMIT = 100\n")
+    (folder / "policies" / "intersection_left_IL.keras").write_bytes(b"model")
+    (folder / "policies" / "human" / "lanechange_left_ILDIST.keras").write_bytes(b"model")
+    assert sorted(read_submission(str(tmp_path / "upload"))) == sorted(
+        list(ASSIGNMENT_FILES[1:]) + ["policies/intersection_left_IL.keras",
+                                      "policies/human/lanechange_left_ILDIST.keras"])
+    archive = tmp_path / "submission.zip"
+    with zipfile.ZipFile(archive, "w") as zipped:
+        zipped.writestr("train_il.py", "# mine\n")
+        zipped.writestr("../train_ildist.py", "# outside\n")
+        zipped.writestr("policies/intersection_left_IL.keras", "model")
+        zipped.writestr("utils.py", "# not read\n")
+        link = zipfile.ZipInfo("intent_inference.py")
+        link.external_attr = (stat.S_IFLNK | 0o777) << 16
+        zipped.writestr(link, "/etc/passwd")
+    assert read_submission(str(archive)) == {"train_il.py": b"# mine\n",
+                                             "policies/intersection_left_IL.keras": b"model"}
+
+
+def test_the_worked_examples_hold_the_reference_answers():
+    from coursekit.checks.test_gaussian_policy import WORKED_NLL, WORKED_SEED
+    from hri.parts import assignment_part
+
+    posterior = assignment_part("goal_posterior", "intent_inference.py")
+    np.testing.assert_allclose(posterior(*map(np.asarray, problem4.POSTERIOR_THREE_GOALS)),
+                               problem4.POSTERIOR_THREE_GOALS_EXPECTED, atol=1e-9)
+    np.testing.assert_allclose(posterior(*map(np.asarray, problem4.POSTERIOR_TWO_GOALS)),
+                               problem4.POSTERIOR_TWO_GOALS_EXPECTED, atol=1e-9)
+    robot = assignment_part("robot_action", "shared_autonomy.py")
+    np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT)), problem4.ROBOT_EXPECTED, atol=1e-12)
+    expected = [training.nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
+    np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
+
+
+def test_the_autograder_zip_holds_what_gradescope_runs(tmp_path):
+    from coursekit.autograder import build
+
+    archive = tmp_path / "autograder.zip"
+    build(str(archive))
+    with zipfile.ZipFile(archive) as zipped:
+        names = set(zipped.namelist())
+        modes = {info.filename: info.external_attr >> 16 for info in zipped.infolist()}
+        pins = zipped.read("requirements-pinned.txt").decode()
+        run = zipped.read("run_autograder").decode()
+    for name in ("setup.sh", "run_autograder"):
+        assert modes[name] & 0o111, name
+    assert "coursekit grade /autograder/submission" in run and "/autograder/results/results.json" in run
+    assert any(line.startswith("tensorflow==") for line in pins.splitlines())
+    assert any(line.startswith("keras==") for line in pins.splitlines())
+    assert {"coursekit/hidden/grader.py", "coursekit/grade.py", "train_il.py",
+            "policies/human/lanechange_left_ILDIST.keras", "data/intersection_left.npy"} <= names
+    assert not any("__pycache__" in name or name.startswith(("reports/", "docs/", "tests/"))
+                   for name in names)
+
+
+# ---- the sandbox ----------------------------------------------------------------------------
+PROBE = '''
+
+def goal_posterior(actions, means, covariances):
+    import os, sys, time
+    what = int(actions[0, 0])
+    if what == 0:
+        return [[float(os.getuid())]]
+    if what == 1:
+        try:
+            with open({secret!r}) as file:
+                return [[1.0]] if file.read() else [[2.0]]
+        except OSError:
+            return [[0.0]]
+    if what == 2:
+        try:
+            with open({shared!r} + "/results.json", "w") as file:
+                file.write("{{}}")
+            return [[1.0]]
+        except OSError:
+            return [[0.0]]
+    if what == 3:
+        os._exit(0)
+    if what == 4:
+        while True:
+            time.sleep(0.01)
+    if what == 5:
+        sys.exit(3)
+    raise ValueError("boom")
+'''
+
+
+@pytest.fixture(scope="module")
+def probe_tree(workspace):
+    tree = make_starter(os.path.join(workspace, "probe"), blank=set())  # the solution's parts
+    secret = os.path.join(workspace, "secret.txt")
+    with open(secret, "w") as file:
+        file.write("the expected answers")
+    os.chmod(secret, 0o600)
+    shared = shared_dir("probe-shared-")
+    with open(os.path.join(tree, "intent_inference.py"), "a", encoding="utf-8") as file:
+        file.write(PROBE.format(secret=secret, shared=shared))
+    return tree, shared
+
+
+def probe(box, what: float):
+    args = [np.full((1, 2), what), np.zeros((1, 1, 2)), np.tile(np.eye(2), (1, 1, 1, 1))]
+    _, (result,) = box.call("function", args, script="intent_inference.py", function="goal_posterior")
+    return float(result.reshape(-1)[0])
+
+
+@NEEDS_ROOT
+def test_the_sandbox_runs_as_nobody_and_reaches_nothing_of_root(probe_tree, workspace):
+    tree, shared = probe_tree
+    with Sandbox(tree, tensorflow=False, base=workspace) as box:
+        assert probe(box, 0) == 65534
+        assert probe(box, 1) == 0  # a file only root may read
+        assert probe(box, 2) == 0  # a folder only root may write (where results go)
+    assert not os.path.exists(os.path.join(shared, "results.json"))
+
+
+def test_a_submission_that_ends_its_process_fails_that_call_only(probe_tree, workspace):
+    tree, _ = probe_tree
+    with Sandbox(tree, tensorflow=False, base=workspace) as box:
+        with pytest.raises(WorkerDied, match="ended during goal_posterior of intent_inference.py"):
+            probe(box, 3)
+        with pytest.raises(CallFailed, match="ended during"):  # not run again
+            probe(box, 0)
+        robot = problem4.robot(box, *map(np.asarray, problem4.ROBOT))  # a fresh worker
+        np.testing.assert_allclose(robot, problem4.ROBOT_EXPECTED, atol=1e-12)
+        assert box.starts == 2
+
+
+def test_a_call_that_hangs_is_stopped_at_its_limit(probe_tree, workspace):
+    tree, _ = probe_tree
+    with Sandbox(tree, tensorflow=False, base=workspace, call_timeout=1.0) as box:
+        probe(box, 0)  # started, and the file loaded, within the limit
+        with pytest.raises(CallTimedOut, match="took longer than 1 s"):
+            probe(box, 4)
+        with pytest.raises(CallFailed, match="took longer than 1 s"):
+            probe(box, 0)
+
+
+def test_exit_and_errors_are_answers_in_one_line(probe_tree, workspace):
+    tree, _ = probe_tree
+    with Sandbox(tree, tensorflow=False, base=workspace) as box:
+        with pytest.raises(CallFailed, match=r"called sys.exit\(3\)"):
+            probe(box, 5)
+        with pytest.raises(CallFailed, match=r"ValueError: boom \(intent_inference.py, line \d+, "
+                                             r"in goal_posterior\)"):
+            probe(box, 6)
+        assert box.starts == 1  # the worker outlived both
