@@ -15,8 +15,7 @@ its owner's alone (its folder and coursekit/hidden lose their group and other
 permissions), so that the submission cannot read the solution, the hidden checks or the
 results.
 
-Points (the handout gives none; the checks' `graded` marks set them): 69 for the code, 31
-for the policies; coursekit/README.md says why.
+Points: the checks' `graded` marks; coursekit/checks/__init__.py says why they are what they are.
 """
 from __future__ import annotations
 

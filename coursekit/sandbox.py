@@ -50,6 +50,7 @@ MAX_FRAME = 64 * 2 ** 20  # bytes: the largest header or array either side accep
 MAX_ARRAYS = 64
 LOG_LINES = 3  # lines of the worker's own output quoted when it ends during a call
 FILE_SIZE_LIMIT = 256 * 2 ** 20  # bytes: the largest file the worker may write
+MEMORY_HEADROOM = 3 * 2 ** 30  # bytes of address space the submission may add to the libraries
 PROCESS_LIMIT = 512  # processes and threads of the sandbox user (a fork bomb stops there)
 ARRAY_KINDS = "biuf"  # bool, int, unsigned, float: nothing else crosses the pipe
 ASSIGNMENT_FILES = ("train_il.py", "train_ildist.py", "train_coil.py", "intent_inference.py",
@@ -174,19 +175,23 @@ class Sandbox:
         self.user = sandbox_user()
         self.process = None
         self.work = None
+        self._log = None
         self.starts = 0
         self._failed: dict[tuple, str] = {}  # (script, function) that hung or ended the worker
         self._loaded: set[str] = set()
 
     # -- the worker's lifetime --
     def _start(self):
-        base = self.base or tempfile.gettempdir()
-        self.work = tempfile.mkdtemp(prefix="sandbox-", dir=base)
+        self._remove_work()
+        self.work = tempfile.mkdtemp(prefix="sandbox-", dir=self.base or tempfile.gettempdir())
         if self.user is not None:
             os.chown(self.work, *self.user)
         request_read, request_write = os.pipe()
         reply_read, reply_write = os.pipe()
         log = open(os.path.join(self.work, "output.log"), "wb")
+        # Read back through this descriptor, never by the name: the worker owns the folder
+        # and could put a link to a root-only file in the log's place.
+        self._log = os.open(log.name, os.O_RDONLY)
         env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": self.work, "TMPDIR": self.work,
                "LANG": "C.UTF-8", "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1",
                "PYTHONNOUSERSITE": "1", "TF_CPP_MIN_LOG_LEVEL": "3", "CUDA_VISIBLE_DEVICES": "",
@@ -220,21 +225,32 @@ class Sandbox:
             raise WorkerDied(f"the submission's process did not start: {header.get('error', '?')}")
 
     def _ended(self, when: str) -> str:
-        code = self.process.wait() if self.process else None
+        code = None
+        if self.process is not None:
+            try:
+                code = self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:  # it closed its pipe but runs on: stopped
+                pass
         self._stop()
         last = self._log_tail()
         return (f"the submission's process ended {when} (exit code {code}: sys.exit, os._exit or "
                 f"a crash)" + (f"; its last output: {last}" if last else ""))
 
     def _log_tail(self) -> str:
-        try:
-            with open(os.path.join(self.work, "output.log"), "rb") as file:
-                file.seek(0, os.SEEK_END)
-                file.seek(max(0, file.tell() - 4096))
-                lines = [line.strip() for line in file.read().decode("utf-8", "replace").splitlines()]
-        except OSError:
+        if self._log is None:
             return ""
-        return " | ".join([line for line in lines if line][-LOG_LINES:])[-300:]
+        size = os.fstat(self._log).st_size
+        text = os.pread(self._log, 4096, max(0, size - 4096)).decode("utf-8", "replace")
+        lines = [line.strip() for line in text.splitlines() if line.strip()]
+        return " | ".join(lines[-LOG_LINES:])[-300:]
+
+    def _remove_work(self):
+        if self._log is not None:
+            os.close(self._log)
+            self._log = None
+        if self.work:
+            shutil.rmtree(self.work, ignore_errors=True)
+            self.work = None
 
     def _stop(self):
         if self.process is not None:
@@ -248,9 +264,7 @@ class Sandbox:
     def close(self):
         """Stop the worker and remove its folder."""
         self._stop()
-        if self.work:
-            shutil.rmtree(self.work, ignore_errors=True)
-            self.work = None
+        self._remove_work()
 
     def __enter__(self):
         return self
@@ -266,8 +280,9 @@ class Sandbox:
         `script` and `function` name what of the submission the op runs, for the messages
         and so that a function which hung or ended the worker is not run again."""
         key = (script, function)
-        if key in self._failed:
-            raise CallFailed(self._failed[key])
+        for failed in (key, (script, None)):  # the function, or loading its file, hung or ended the worker
+            if failed in self._failed:
+                raise CallFailed(self._failed[failed])
         unwritten = unwritten_function(self.tree, script, function) if script and function else None
         if unwritten:  # the starter's raise, read off the file: no worker needed to know
             raise CallFailed(unwritten)
@@ -354,6 +369,7 @@ def serve(argv: list[str]):
     try:
         _limit_resources()
         _load_libraries(preload == "tensorflow")
+        _limit_memory()
         if int(uid) >= 0:
             _become(int(uid), int(gid))
     except Exception as err:  # say why, then end: nothing of the submission has run
@@ -383,6 +399,16 @@ def _limit_resources():
         ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
         pass
+
+
+def _limit_memory():
+    """Cap the address space at what the libraries took plus MEMORY_HEADROOM: a submission
+    that allocates without end gets a MemoryError (a failed call), not the machine's memory."""
+    import resource
+
+    with open("/proc/self/status", encoding="ascii") as status:
+        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    resource.setrlimit(resource.RLIMIT_AS, (size + MEMORY_HEADROOM, size + MEMORY_HEADROOM))
 
 
 def _load_libraries(tensorflow: bool):

@@ -373,6 +373,30 @@ def test_check_reports_each_part_in_a_student_tree(workspace):
     assert done.returncode == 2 and "unknown part 'posterior'" in done.stderr
 
 
+def test_graders_run_the_checks_with_pytest():
+    """`python -m pytest coursekit/checks coursekit/hidden --submission DIR`, as in CI."""
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
+                           "coursekit/checks/test_intent.py", "coursekit/hidden/test_intent.py",
+                           "--submission", ROOT], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:]
+    assert "5 passed" in done.stdout
+
+
+@pytest.mark.slow
+def test_the_recorded_intent_drives_are_the_grader_networks(tmp_path):
+    """coursekit/hidden/intent_drives.npz is what the grader's networks give now (else remake
+    it: python -m coursekit.hidden.problem4)."""
+    from coursekit.hidden.problem4 import INTENT_DRIVES, record_intent_drives
+
+    fresh = record_intent_drives(str(tmp_path / "drives.npz"))
+    with np.load(INTENT_DRIVES) as stored, np.load(fresh) as remade:
+        assert stored.files == remade.files
+        for name in stored.files:
+            np.testing.assert_allclose(stored[name], remade[name], rtol=1e-6, atol=1e-9, err_msg=name)
+
+
 # ---- what a submission is -------------------------------------------------------------------
 def test_only_the_five_files_and_policies_are_read(tmp_path):
     folder = tmp_path / "upload" / "hw3"
@@ -464,6 +488,12 @@ def goal_posterior(actions, means, covariances):
             time.sleep(0.01)
     if what == 5:
         sys.exit(3)
+    if what == 6:
+        return [[float(len(bytearray(8 * 2 ** 30)))]]  # more memory than the sandbox may take
+    if what == 8:  # its log (read back in the results) made a link to the secret, then an exit
+        os.remove("output.log")
+        os.symlink({secret!r}, "output.log")
+        os._exit(1)
     raise ValueError("boom")
 '''
 
@@ -494,6 +524,9 @@ def test_the_sandbox_runs_as_nobody_and_reaches_nothing_of_root(probe_tree, work
         assert probe(box, 0) == 65534
         assert probe(box, 1) == 0  # a file only root may read
         assert probe(box, 2) == 0  # a folder only root may write (where results go)
+        with pytest.raises(WorkerDied) as ended:
+            probe(box, 8)
+        assert "expected answers" not in str(ended.value)
     assert not os.path.exists(os.path.join(shared, "results.json"))
 
 
@@ -519,12 +552,14 @@ def test_a_call_that_hangs_is_stopped_at_its_limit(probe_tree, workspace):
             probe(box, 0)
 
 
-def test_exit_and_errors_are_answers_in_one_line(probe_tree, workspace):
+def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, workspace):
     tree, _ = probe_tree
     with Sandbox(tree, tensorflow=False, base=workspace) as box:
         with pytest.raises(CallFailed, match=r"called sys.exit\(3\)"):
             probe(box, 5)
+        with pytest.raises(CallFailed, match="MemoryError"):
+            probe(box, 6)
         with pytest.raises(CallFailed, match=r"ValueError: boom \(intent_inference.py, line \d+, "
                                              r"in goal_posterior\)"):
-            probe(box, 6)
-        assert box.starts == 1  # the worker outlived both
+            probe(box, 7)
+        assert box.starts == 1  # the worker outlived them all

@@ -8,6 +8,21 @@ Each check module holds one group of parts, graded in a process of its own by
 starter) add to the same groups. A check never imports the submission: it asks the
 sandbox (coursekit.sandbox) to run the submission's function on the grader's inputs and
 judges the answer here.
+
+The points (the handout gives none), 100 in all:
+- the code, 69: what the handout teaches. The Gaussian policy weighs most (18: a network
+  whose covariance is positive definite by construction, and the likelihood, the heart of
+  Problem 2); behavior cloning and CoIL 12 each, CoIL's share on the branching (its loss
+  and step repeat behavior cloning's); the goal posterior 11 (Bayes' rule, computed so
+  that it survives underflow); shared autonomy 16, mostly the robot's action with its
+  clip (Problem 4(v)), its posterior 4 as it repeats intent inference's.
+- the policies, 31: the success rates the handout asks students to report (2(iv), 2(x),
+  3(iii), 4(iv)); 1 point each for driving at all (about half of 50 episodes) and 2 for
+  the project's bar on the grader's seeds (1 in lanechange, whose networks serve shared
+  autonomy more than driving). They reward tuning time as much as understanding, so they
+  weigh less than the code.
+- The visible checks carry 44 of the points: a student who passes them has each part's
+  idea; the hidden ones test it on more inputs and the policies on the grader's seeds.
 """
 
 # Each group: its name, what it covers, and the module that holds its checks (in
