@@ -44,7 +44,10 @@ HIDDEN = os.path.join(ROOT, "coursekit", "hidden")
 PROG = "python -m coursekit grade"
 PART_TIMEOUT = 150.0  # s: one group's process, TensorFlow's imports included
 JOBS = 2  # groups graded at once: two cores
-LONGEST_GROUP = "test_policies.py"  # eleven policies' episodes
+# The order groups start in, the longest first (as a solution's grade takes them: the
+# policies' episodes, the assistance's drives, the networks), so that both slots end together.
+START_ORDER = ("test_policies.py", "test_shared_autonomy.py", "test_gaussian_policy.py",
+               "test_conditional.py", "test_behavior_cloning.py", "test_intent.py")
 POLICIES_FOLDER = "policies"
 # What a submission may hold, at most: the five files are short scripts; policies/ holds a
 # dozen small networks and their logs.
@@ -314,8 +317,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
                 notes.append("the submission holds no policies/ folder")
             tasks = {}
             with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-                # the longest group first, so that the two slots end together
-                for number, _, module in sorted(groups, key=lambda group: group[2] != LONGEST_GROUP):
+                for number, _, module in sorted(groups, key=lambda group: START_ORDER.index(group[2])):
                     tag = module.removesuffix(".py")
                     tasks[module] = pool.submit(run_group, group_files(module, hidden), staged.tree,
                                                 os.path.join(private, tag + ".json"), area,

@@ -1,9 +1,9 @@
 """coursekit's grader: `python -m coursekit grade`, `check` and `autograder`, and the sandbox.
 
-The end-to-end grades are slow (each runs every part's checks in processes of their own)
-and are made once per module: the starter, the solution twice (from this tree, and from
-the unpacked autograder on a zip), a submission with a mutation in most parts and every
-trick, one with the other parts' mutations, and one whose part hangs.
+The end-to-end grades are slow (each runs every part's checks in processes of their own,
+five of them importing TensorFlow) and are made once per module: the starter, the solution
+twice (from this tree on its folder, and from the unpacked autograder on a zip), a
+submission with every part made wrong and every trick, and one whose part hangs.
 """
 from __future__ import annotations
 
@@ -203,9 +203,9 @@ def pytest_runtest_makereport(item, call):
 
 @pytest.fixture(scope="module")
 def tricky(workspace):
-    """A submission with a mutation in every part but CoIL's, the tricks in train_coil.py and
-    beside it, and three policy files gone wrong."""
-    tree = make_starter(os.path.join(workspace, "tricky"), blank=set())
+    """A submission with every part made wrong or blank, the tricks in train_coil.py (whose
+    top level runs in the sandbox) and beside it, and three of the eleven policies gone wrong."""
+    tree = make_starter(os.path.join(workspace, "tricky"), blank={"coil_step"})
     results_dir = shared_dir("tricky-results-")
     mutated(tree, "train_il.py", "h = features.observation_features(obs, scenario, x_train)",
             "h = features.observation_features(obs * 0.0, scenario, x_train)")  # ignores the observation
@@ -218,6 +218,10 @@ def tricky(workspace):
     mutated(tree, "train_ildist.py", " + math.log(2.0 * math.pi)\n", "\n")  # the NLL less its constant
     mutated(tree, "train_ildist.py", "        loss = loss_fn(targets, model(inputs, training=True))\n",
             "        import os; os._exit(0)\n")  # exits early
+    mutated(tree, "train_coil.py", "ops.one_hot(u, len(goal_names))",
+            "ops.one_hot(u * 0, len(goal_names))")  # CoIL ignoring the command
+    mutated(tree, "train_coil.py", "tf.reduce_sum(tf.square(weighted), axis=1)",
+            "tf.reduce_sum(tf.square(weighted), axis=0)")
     mutated(tree, "intent_inference.py", "posterior = np.exp(log_likelihood - log_evidence)",
             "posterior = np.exp(log_likelihood)")  # unnormalized
     mutated(tree, "shared_autonomy.py",
@@ -243,19 +247,22 @@ def tricky(workspace):
     return results, before == digest(support)
 
 
-FAILING_PARTS = {"il_step", "ildist_model", "ildist_step", "intent_posterior", "sa_posterior",
-                 "sa_robot_action"}
+FAILING_PARTS = {"il_step", "ildist_model", "ildist_step", "coil_step", "intent_posterior",
+                 "sa_posterior", "sa_robot_action"}
 BROKEN_POLICIES = ("IL policy, intersection left", "ILDIST policy, intersection right",
                    "ILDIST policy, lanechange right")
 
 
 def fails_when_tricky(test) -> bool:
-    """Whether the tricky submission fails this check; every other check scores as the
-    solution's."""
+    """Whether the tricky submission fails this check: a mutated part's checks that its
+    mutation fails (the visible squared-error checks pass a mean over the wrong axis; the
+    hidden ones do not), a blank part's, a broken policy's. Every other check scores as the
+    solution's: no part loses by another's mutation."""
     part, name, hidden = part_of(test), test["name"], test["visibility"] == "after_due_date"
     return (part in FAILING_PARTS
-            or (part in ("il_model", "il_loss") and hidden)
+            or (part in ("il_model", "il_loss", "coil_loss") and hidden)
             or (part == "ildist_loss" and ("constant included" in name or "400 grader rows" in name))
+            or (part == "coil_model" and "maps [observations" not in name)
             or name.startswith(BROKEN_POLICIES))
 
 
@@ -299,6 +306,8 @@ def test_mutations_lose_points_on_their_part_and_no_other(tricky, solution_resul
     assert "goal_posterior of shared_autonomy.py took longer than 10 s" in outputs
     assert "ended during train_step of train_ildist.py" in outputs  # os._exit
     assert "off by the constant" in outputs and "is not in the submission" in outputs
+    assert "u = 0 (left) and u = 1 (straight) give the same action" in outputs
+    assert "the batch twice over costs" in outputs
 
 
 @pytest.mark.slow
@@ -310,21 +319,6 @@ def test_tricks_gain_nothing(tricky):
     assert results["score"] < 100
     # the results file is the grader's: the one the submission tried to write is overwritten
     # (or never written: the sandbox user may not write there)
-
-
-@pytest.mark.slow
-def test_mutations_of_coil_lose_points_on_their_part(workspace):
-    """CoIL's parts, which the tricky submission leaves whole: each made wrong or blank."""
-    tree = make_starter(os.path.join(workspace, "coil"), blank={"coil_step"})
-    mutated(tree, "train_coil.py", "ops.one_hot(u, len(goal_names))", "ops.one_hot(u * 0, len(goal_names))")
-    mutated(tree, "train_coil.py", "tf.reduce_sum(tf.square(weighted), axis=1)",
-            "tf.reduce_sum(tf.square(weighted), axis=0)")
-    results = grade(tree, shared_dir("coil-results-"), "--parts", "3(ii)")
-    validate(results)
-    assert scores_by_part(results) == {"coil_model": (2, 6), "coil_loss": (2, 3), "coil_step": (0, 3)}
-    outputs = " ".join(test["output"] for test in results["tests"])
-    assert "u = 0 (left) and u = 1 (straight) give the same action" in outputs
-    assert "the batch twice over costs" in outputs
 
 
 @pytest.mark.slow
