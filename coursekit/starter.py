@@ -107,9 +107,13 @@ def starter_readme() -> str:
         raise StarterError(f"{README_TEMPLATE} has no {TABLE_PLACEHOLDER!r} for the table of parts")
     rows = ["| part | problem | file | function | what to write |", "|---|---|---|---|---|"]
     rows += [f"| `{part.id}` | {part.number} | `{part.file}` | "
-             f"{', '.join(f'`{name}`' for name in part.functions)} | {part.description} |"
-             for part in PARTS]
+             f"{', '.join(f'`{name}`' for name in part.functions)} | "
+             f"{_table_cell(part.description)} |" for part in PARTS]
     return template.replace(TABLE_PLACEHOLDER, "\n".join(rows))
+
+
+def _table_cell(text: str) -> str:
+    return text.replace("|", "\\|")  # a bare | would end the cell: P(g | o, a)
 
 
 def _copy(source: str, target: str):
@@ -155,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     except StarterError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a full disk, a folder it may not write: nothing is left behind
+        print(f"{PROG}: error: cannot write the starter to {args.out}: {err}", file=sys.stderr)
+        return 1
     print(f"wrote the starter to {out}: {len(PARTS)} parts to fill in, in "
           f"{', '.join(ASSIGNMENT_FILES)} (its README.md lists them)")
     return 0
