@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from coursekit.grade import CALL_TIMEOUT, PART_TIMEOUT, ROOT, grade, selected_groups
+from coursekit.grade import CALL_TIMEOUT, PART_TIMEOUT, ROOT, grade, part_label, selected_groups
 
 PROG = "python -m coursekit check"
 
@@ -23,27 +23,19 @@ def report_lines(tests: list[dict]) -> list[str]:
     """Each part's points, then each failed check of it with what it found."""
     parts: dict[str, list] = {}
     for test in tests:
-        label = test["name"].split(":")[0] if test["name"].split(":")[0] in _part_ids() else test["number"]
-        parts.setdefault(label, []).append(test)
-    lines = []
+        parts.setdefault(part_label(test), []).append(test)
     width = max((len(label) for label in parts), default=0)
+    lines = []
     for label, checks in parts.items():
         got = sum(check["score"] for check in checks)
         most = sum(check["max_score"] for check in checks)
         lines.append(f"{label:<{width}}  {got:g} of {most:g}")
         for check in checks:
             if check["status"] != "passed":
-                name = check["name"].split(": ", 1)[-1] if label in _part_ids() else check["name"]
-                lines.append(f"    failed: {name}")
+                lines.append(f"    failed: {check['name'].removeprefix(label + ': ')}")
                 if check["output"]:
                     lines.append(f"        {check['output']}")
     return lines
-
-
-def _part_ids():
-    from hri.parts import PART_IDS
-
-    return PART_IDS
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -222,12 +222,18 @@ def selected_groups(selectors: list[str] | None):
     if not selectors:
         return list(GROUPS), None
     modules, chosen = [], set()
+    from coursekit.checks.policies import POLICIES
+
     for selector in selectors:
-        if selector == "policies" or selector in {"2(iv)", "2(x)", "3(iii)", "4(iv)"}:
+        if selector == "policies" or selector in {number for *_, number in POLICIES}:
             chosen.add(selector)
             modules.append("test_policies.py")
             continue
-        parts = select_parts(selector)  # a ValueError names the valid ones
+        try:
+            parts = select_parts(selector)
+        except ValueError as err:
+            raise ValueError(f"{err}, or the policies: 'policies' or their problems "
+                             f"({', '.join(dict.fromkeys(number for *_, number in POLICIES))})") from None
         chosen.update(part.id for part in parts)
         modules += [module for number, _, module in GROUPS if number in {p.number for p in parts}]
     return [group for group in GROUPS if group[2] in modules], chosen
@@ -289,10 +295,10 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
           jobs: int = JOBS, selectors: list[str] | None = None, hidden: bool = True) -> Grade:
     """Grade `submission` (a folder or a zip); the results and a summary to print. A
     submission that cannot be read scores 0 on every check, with the reason."""
-    from coursekit.checks.report import collect
+    from coursekit.checks.report import chosen, collect
 
     start = time.monotonic()
-    groups, select = selected_groups(selectors)
+    groups, selection = selected_groups(selectors)
     if hidden:
         protect_grader_tree()
     with tempfile.TemporaryDirectory(prefix="coursekit-grade-") as private, \
@@ -301,62 +307,74 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
         os.chmod(area, 0o711)  # the sandbox user passes through to the tree and its folder
         catalog = collect([path for _, _, module in groups for path in group_files(module, hidden)],
                           ROOT)
-        if select:
-            catalog = [c for c in catalog if c["part"] in select or c["number"] in select
-                       or (c["part"] is None and "policies" in select)]
-        notes, failure, outcomes = [], "", {}
+        if selection:
+            catalog = [c for c in catalog if chosen(c["part"], c["number"], selection)]
+        notes, outcomes = [], {}
         try:
             staged = stage_submission(submission, os.path.join(area, "tree"))
         except SubmissionError as err:
-            failure = f"not graded: {err}"
-            staged = None
-        if staged is not None:
+            notes.append(f"not graded: {err}")
+            outcomes = {c["nodeid"]: {"passed": False, "output": notes[-1]} for c in catalog}
+        else:
             if staged.missing:
                 notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
             if not staged.policy_files:
                 notes.append("the submission holds no policies/ folder")
-            tasks = {}
-            with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-                for number, _, module in sorted(groups, key=lambda group: START_ORDER.index(group[2])):
-                    tag = module.removesuffix(".py")
-                    tasks[module] = pool.submit(run_group, group_files(module, hidden), staged.tree,
-                                                os.path.join(private, tag + ".json"), area,
-                                                part_timeout, call_timeout, select,
-                                                os.path.join(private, tag + ".log"))
-                for number, _, module in groups:
-                    group_outcomes, why = tasks[module].result()
-                    for check in catalog:
-                        if os.path.basename(check["path"]) == module:
-                            outcomes[check["nodeid"]] = group_outcomes.get(
-                                check["nodeid"], {"passed": False, "output": why or "not run"})
-        tests = []
-        for check in catalog:
-            outcome = outcomes.get(check["nodeid"], {"passed": False, "output": failure})
-            passed = bool(outcome.get("passed"))
-            hidden_check = os.path.dirname(check["path"]) == HIDDEN
-            tests.append({"name": (f"{check['part']}: " if check["part"] else "") + check["name"],
-                          "number": check["number"], "score": check["points"] if passed else 0.0,
-                          "max_score": check["points"], "status": "passed" if passed else "failed",
-                          "output": str(outcome.get("output", ""))[:2000],
-                          "visibility": HIDDEN_VISIBILITY if hidden_check else VISIBLE})
+            outcomes = run_groups(groups, catalog, staged.tree, private, area, part_timeout,
+                                  call_timeout, selection, jobs, hidden)
+    tests = [result_entry(check, outcomes[check["nodeid"]]) for check in catalog]
     score = sum(test["score"] for test in tests)
     total = sum(test["max_score"] for test in tests)
-    lines = summary_lines(tests) + notes + ([failure] if failure else [])
+    lines = [f"score {score:g} of {total:g}"] + summary_lines(tests) + notes
     results = {"score": round(score, 4), "execution_time": round(time.monotonic() - start, 1),
-               "output": "\n".join([f"Score {score:g} of {total:g}."] + lines),
-               "stdout_visibility": "hidden", "tests": tests}
-    return Grade(results, [f"score {score:g} of {total:g}"] + lines)
+               "output": "\n".join(lines), "stdout_visibility": "hidden", "tests": tests}
+    return Grade(results, lines)
+
+
+def run_groups(groups, catalog, tree, private, area, part_timeout, call_timeout, selection, jobs,
+               hidden) -> dict:
+    """Every group's checks, `jobs` groups at a time: {node id: outcome} for each check of
+    `catalog`, a check that did not run with why."""
+    tasks, outcomes = {}, {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for _, _, module in sorted(groups, key=lambda group: START_ORDER.index(group[2])):
+            tag = module.removesuffix(".py")
+            tasks[module] = pool.submit(run_group, group_files(module, hidden), tree,
+                                        os.path.join(private, tag + ".json"), area, part_timeout,
+                                        call_timeout, selection, os.path.join(private, tag + ".log"))
+        for module, task in tasks.items():
+            group_outcomes, why = task.result()
+            for check in catalog:
+                if os.path.basename(check["path"]) == module:
+                    outcomes[check["nodeid"]] = group_outcomes.get(
+                        check["nodeid"], {"passed": False, "output": why or "not run"})
+    return outcomes
+
+
+def result_entry(check: dict, outcome: dict) -> dict:
+    """A check's entry in Gradescope's tests[]."""
+    passed = bool(outcome.get("passed"))
+    return {"name": (f"{check['part']}: " if check["part"] else "") + check["name"],
+            "number": check["number"], "score": check["points"] if passed else 0.0,
+            "max_score": check["points"], "status": "passed" if passed else "failed",
+            "output": str(outcome.get("output", ""))[:2000],
+            "visibility": HIDDEN_VISIBILITY if os.path.dirname(check["path"]) == HIDDEN else VISIBLE}
+
+
+def part_label(test: dict) -> str:
+    """The part id a results entry belongs to, or for a policy's check its problem."""
+    head = test["name"].split(":")[0]
+    return head if head in PART_IDS else test["number"]
 
 
 def summary_lines(tests: list[dict]) -> list[str]:
     """One line per part (or problem, for the policies): its points and the checks it failed."""
     rows: dict[str, list] = {}
     for test in tests:
-        key = test["name"].split(":")[0] if test["name"].split(":")[0] in PART_IDS else test["number"]
-        rows.setdefault(key, [0.0, 0.0, 0])
-        rows[key][0] += test["score"]
-        rows[key][1] += test["max_score"]
-        rows[key][2] += test["status"] == "failed"
+        row = rows.setdefault(part_label(test), [0.0, 0.0, 0])
+        row[0] += test["score"]
+        row[1] += test["max_score"]
+        row[2] += test["status"] == "failed"
     width = max((len(key) for key in rows), default=0)
     return [f"{key:<{width}}  {got:g} of {most:g}" + (f" ({failed} check{'s' * (failed > 1)} failed)"
                                                        if failed else "")

@@ -27,18 +27,20 @@ def pytest_addoption(parser):
                           "'policies' names every policy's check")
 
 
-def selected(mark, chosen: set[str]) -> bool:
-    part, number = mark.kwargs.get("part"), mark.kwargs.get("number")
-    return part in chosen or number in chosen or (part is None and "policies" in chosen)
+def chosen(part: str | None, number: str, selection: set[str]) -> bool:
+    """Whether a check of `part` (None: a policy's) and problem `number` is in `selection`
+    (part ids, problems, 'policies')."""
+    return part in selection or number in selection or (part is None and "policies" in selection)
 
 
 def pytest_collection_modifyitems(config, items):
     value = config.getoption("--select")
     if not value:
         return
-    chosen = set(value.split(","))
-    keep = [item for item in items if item.get_closest_marker("graded") is not None
-            and selected(item.get_closest_marker("graded"), chosen)]
+    selection = set(value.split(","))
+    marks = [item.get_closest_marker("graded") for item in items]
+    keep = [item for item, mark in zip(items, marks) if mark is not None
+            and chosen(mark.kwargs.get("part"), mark.kwargs.get("number"), selection)]
     dropped = [item for item in items if item not in keep]
     if dropped:
         config.hook.pytest_deselected(items=dropped)
