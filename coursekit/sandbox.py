@@ -17,7 +17,8 @@ that come back in their own process. The worker:
   .npy frame (np.save / np.load with allow_pickle=False both ways), so neither side
   unpickles what the other sends; what the submission prints goes to a log file, never
   into the replies;
-- dies with the grader (PR_SET_PDEATHSIG) and has no core dumps and a cap on file size.
+- dies with the grader (PR_SET_PDEATHSIG); has no core dumps, and caps on its memory, the
+  size of the files it writes and the processes it may start.
 
 Each call has a time limit. A call that raises is a `CallFailed` (the submission's error in
 a line); one that overruns is a `CallTimedOut` and kills the worker; one during which the
@@ -453,7 +454,7 @@ def _error_text(err: BaseException, tree: str) -> str:
         if os.path.basename(frame.filename) in ASSIGNMENT_FILES:
             where = f" ({os.path.basename(frame.filename)}, line {frame.lineno}, in {frame.name})"
             break
-    message = str(err).strip().splitlines()
+    message = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
     return f"{type(err).__name__}: {message[0] if message else ''}{where}"[:1000]
 
 
@@ -590,7 +591,11 @@ class _Worker:
             path = os.path.join(self.tree, "policies", name + ".keras")
             if not os.path.isfile(path):
                 raise FileNotFoundError(f"policies/{name}.keras is not in the submission")
-            model = keras.models.load_model(path, compile=False, safe_mode=True)
+            try:
+                model = keras.models.load_model(path, compile=False, safe_mode=True)
+            except Exception as err:
+                raise ValueError(f"policies/{name}.keras does not load as the test scripts load it "
+                                 f"(keras.models.load_model, safe mode): {type(err).__name__}") from None
             self.policies[name] = (model, None)
         model, forward = self.policies[name]
         info = {"inputs": [list(t.shape) for t in model.inputs],

@@ -221,7 +221,8 @@ def train_steps(sandbox, kind: str, steps: int, lr: float, seed: int) -> StepRun
     scenario, command = "intersection", kind == "CoIL"
     obs, targets, u = demonstrations(scenario, 256, seed, "all")
     obs = ((obs - obs.mean(axis=0)) / (obs.std(axis=0) + 1e-6)).astype(np.float32)
-    weights = reference_weights(obs.shape[1], command, seed)
+    # float32, as the network holds them, so that an unmoved weight compares equal
+    weights = [w.astype(np.float32).astype(np.float64) for w in reference_weights(obs.shape[1], command, seed)]
     arrays = [w.astype(np.float32) for w in weights] + [obs] + ([u] if command else []) + [targets]
     _, results = sandbox.call("train", arrays, script=TRAIN_FILES[kind], function="train_step",
                               steps=steps, lr=lr, command=command)
@@ -251,7 +252,7 @@ def require_distributions(posterior, shape, what: str):
     outside = (posterior < -1e-12) | (posterior > 1 + 1e-9)
     if outside.any():
         raise CheckFailed(f"{what}: goal_posterior returned values outside [0, 1], e.g. "
-                          f"{posterior[outside][0]:.6g}")
+                          f"{posterior[outside][0]:.6g}: a probability (normalize over the goals)")
     sums = posterior.sum(axis=-1)
     require(np.allclose(sums, 1.0, atol=1e-9),
             f"{what}: the rows do not sum to 1 (one sums to {sums[np.argmax(np.abs(sums - 1))]:.6g}): "
@@ -285,8 +286,8 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
     expected = f"[obs (N, {obs_size}), u (N,)]" if kind == "CoIL" else f"obs (N, {obs_size})"
     require(len(inputs) == (2 if kind == "CoIL" else 1) and inputs[0][-1:] == [obs_size]
             and len(outputs) == 1 and outputs[0][-1:] == [columns],
-            f"policies/{name}.keras takes {inputs} and gives {outputs}; a {kind} policy for "
-            f"{scenario} takes {expected} and gives (N, {columns})")
+            f"policies/{name}.keras takes {inputs} and gives {outputs}; a{'n' * kind.startswith('I')} "
+            f"{kind} policy for {scenario} takes {expected} and gives (N, {columns})")
 
     def act(obs):
         arrays = [np.asarray(obs, np.float32)]
