@@ -55,6 +55,7 @@ SCRIPT_BYTES = 2 * 2 ** 20
 POLICY_BYTES = 200 * 2 ** 20
 POLICY_FILES = 500
 POLICY_DEPTH = 3  # policies/a/b/file
+CODE_SUFFIXES = (".py", ".pyc", ".so", ".pth")  # policies/ holds networks and logs, never code
 VISIBLE, HIDDEN_VISIBILITY = "visible", "after_due_date"
 
 
@@ -91,8 +92,8 @@ def _wanted(parts: list[str], base: tuple[str, ...]) -> str | None:
     if len(rest) == 1 and rest[0] in ASSIGNMENT_FILES:
         return rest[0]
     if len(rest) >= 2 and rest[0] == POLICIES_FOLDER and len(rest) <= POLICY_DEPTH + 1:
-        if all(p.replace("_", "").replace("-", "").replace(".", "").isalnum() and not p.startswith(".")
-               for p in rest[1:]):
+        if (all(p.replace("_", "").replace("-", "").replace(".", "").isalnum() and not p.startswith(".")
+                for p in rest[1:]) and not rest[-1].endswith(CODE_SUFFIXES)):
             return "/".join(rest)
     return None
 

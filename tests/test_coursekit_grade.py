@@ -402,6 +402,7 @@ def test_only_the_five_files_and_policies_are_read(tmp_path):
     (folder / "utils.py").write_text("ROBOT_STEERING_LIMIT = 100\n")
     (folder / "policies" / "intersection_left_IL.keras").write_bytes(b"model")
     (folder / "policies" / "human" / "lanechange_left_ILDIST.keras").write_bytes(b"model")
+    (folder / "policies" / "__init__.py").write_text("import os\n")  # no code from policies/
     assert sorted(read_submission(str(tmp_path / "upload"))) == sorted(
         list(ASSIGNMENT_FILES[1:]) + ["policies/intersection_left_IL.keras",
                                       "policies/human/lanechange_left_ILDIST.keras"])
