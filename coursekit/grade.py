@@ -414,7 +414,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     result = grade(args.submission, part_timeout=args.part_timeout, call_timeout=args.call_timeout,
                    jobs=args.jobs, selectors=selectors, hidden=is_solution())
-    write_results(args.out, result.results)
+    try:
+        write_results(args.out, result.results)
+    except OSError as err:
+        print(f"{PROG}: error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
+        return 2
     print("\n".join(result.lines))
     print(f"wrote {args.out}")
     return 0
