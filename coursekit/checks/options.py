@@ -33,7 +33,8 @@ def add_marker(config):
 
 
 # The visible and the hidden folders each define these fixtures (a conftest's fixtures
-# serve its own folder), so what they make is kept once per run, here.
+# serve its own folder), so what they make is kept once per run, here: each is scoped to
+# its package, and both packages get the same sandbox and tree.
 _MADE = pytest.StashKey[dict]()
 
 
@@ -52,7 +53,7 @@ def _private_base():
     return base
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def sandbox_base(request):
     given = request.config.getoption("--sandbox-base")
     if given:
@@ -60,7 +61,7 @@ def sandbox_base(request):
     return _once(request, "base", _private_base, lambda base: shutil.rmtree(base, ignore_errors=True))
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def staged_tree(request, sandbox_base):
     """The tree the sandbox runs: the submission's files on a fresh starter."""
     from coursekit.grade import ROOT, SubmissionError, stage_submission
@@ -84,13 +85,13 @@ def _sandbox(request, tree, base, tensorflow: bool):
                  Sandbox.close)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def sandbox(request, staged_tree, sandbox_base):
     """A worker with TensorFlow, for the networks, losses, training steps and policies."""
     return _sandbox(request, staged_tree, sandbox_base, tensorflow=True)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def numpy_sandbox(request, staged_tree, sandbox_base):
     """A worker without TensorFlow (it starts in a fraction of the time), for the NumPy parts."""
     return _sandbox(request, staged_tree, sandbox_base, tensorflow=False)
