@@ -21,10 +21,8 @@ from hri.policy_files import policy_name
 # Keras and TensorFlow are imported inside the functions, after the arguments are checked:
 # a mistyped flag is said at once, not after the seconds TensorFlow takes to load.
 
-# The covariance is L L^T + min_std^2 I. Without a floor the likelihood of actions the
-# network can predict almost exactly has no upper bound (Problem 2(vii)): a variance
-# shrinking towards 0 drives the loss towards -infinity, which is where training turns
-# unstable. A standard deviation of 0.01 lies below the scripted experts' noise.
+# The smallest standard deviation the network gives an action (build_model's min_std):
+# 0.01 lies below the scripted experts' noise.
 MIN_STD = 0.01
 # A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
 # and by 0.019-0.034 on a turning one (../shared/course-human-data.md). The floor sits at
@@ -66,6 +64,9 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     l11 = ops.softplus(factor[:, 0:1])
     l21 = factor[:, 1:2]
     l22 = ops.softplus(factor[:, 2:3])
+    # Sigma = L L^T + min_std^2 I. Without the floor the likelihood of actions the network
+    # can predict almost exactly has no upper bound (Problem 2(vii)): a variance shrinking
+    # towards 0 drives the loss towards -infinity, which is where training turns unstable.
     floor = min_std * min_std
     s11 = l11 * l11 + floor
     s12 = l11 * l21
