@@ -410,15 +410,10 @@ class WorldRenderer:
         been closed."""
         if self.closed:
             return False
-        if self.mode != "human":
-            self._render()
-            return True
-        canvas = self.figure.canvas
         self._render()
-        canvas.blit(self.figure.bbox)
-        canvas.flush_events()
-        self._wait_for_next_frame()
-        return not self.closed
+        if self.mode == "human":
+            self.figure.canvas.blit(self.figure.bbox)
+        return self._answer_events()
 
     def idle(self) -> bool:
         """One frame of a picture that has not changed: process the window's events and
@@ -427,6 +422,10 @@ class WorldRenderer:
         closed."""
         if self.closed:
             return False
+        return self._answer_events()
+
+    def _answer_events(self) -> bool:
+        """In a window, process its events and wait out the frame; False once it closed."""
         if self.mode == "human":
             self.figure.canvas.flush_events()
             self._wait_for_next_frame()
