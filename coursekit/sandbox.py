@@ -31,7 +31,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import re
 import select
 import shutil
 import signal
@@ -40,7 +39,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import traceback
 
 import numpy as np
 
@@ -49,14 +47,12 @@ CALL_TIMEOUT = 30.0  # s: one call (a network built and run, a few training step
 START_TIMEOUT = 120.0  # s: a worker's start, TensorFlow's import included, on a busy machine
 MAX_FRAME = 64 * 2 ** 20  # bytes: the largest header or array either side accepts
 MAX_ARRAYS = 64
+MAX_REPLY = 32 * 2 ** 20  # bytes: all the arrays of one reply (the largest honest one is a few MB)
 LOG_LINES = 3  # lines of the worker's own output quoted when it ends during a call
 FILE_SIZE_LIMIT = 256 * 2 ** 20  # bytes: the largest file the worker may write
 MEMORY_HEADROOM = 3 * 2 ** 30  # bytes of address space the submission may add to the libraries
 PROCESS_LIMIT = 512  # processes and threads of the sandbox user (a fork bomb stops there)
 ARRAY_KINDS = "biuf"  # bool, int, unsigned, float: nothing else crosses the pipe
-ASSIGNMENT_FILES = ("train_il.py", "train_ildist.py", "train_coil.py", "intent_inference.py",
-                    "shared_autonomy.py")
-POLICY_NAME = re.compile(r"[a-z]+_[a-z]+_(IL|ILDIST|CoIL)")
 # The library modules the five files import, loaded before the worker gives up root: the
 # interpreter may be installed where the sandbox user cannot read (a root-only home).
 PRELOAD = ("runpy", "pkgutil", "numpy", "utils", "carlo", "carlo.drivers", "carlo.experts", "hri.errors",
@@ -118,20 +114,43 @@ class _Reader:
             raise ValueError(f"a frame of {size} bytes, more than the {MAX_FRAME} accepted")
         return self.exact(size, deadline)
 
-    def message(self, deadline: float | None = None):
+    def message(self, deadline: float | None = None, expected: int | None = None,
+                budget: int | None = None):
+        """A header and its arrays. `expected`: the number of arrays the message must hold;
+        `budget`: the most bytes its arrays may take together. Both are checked before the
+        arrays are read, so a reply too large is refused without being held."""
         header = json.loads(self.frame(deadline))
         if not isinstance(header, dict):
             raise ValueError("a header that is not a JSON object")
         count = header.get("arrays", 0)
         if not isinstance(count, int) or not 0 <= count <= MAX_ARRAYS:
             raise ValueError(f"a message announcing {count!r} arrays")
-        arrays = []
+        if expected is not None and header.get("ok", True) and count != expected:
+            raise ValueError(f"{count} arrays where {expected} {'was' if expected == 1 else 'were'} expected")
+        arrays, left = [], MAX_FRAME * MAX_ARRAYS if budget is None else budget
         for _ in range(count):
-            array = np.load(io.BytesIO(self.frame(deadline)), allow_pickle=False)
-            if array.dtype.kind not in ARRAY_KINDS:
-                raise ValueError(f"an array of dtype {array.dtype}, not numbers")
-            arrays.append(array)
+            size, = struct.unpack(">Q", self.exact(8, deadline))
+            if size > min(left, MAX_FRAME):
+                raise ValueError(f"arrays of more than {min(left, MAX_FRAME) // 2 ** 20} MB in all "
+                                 f"(one of {size / 2 ** 20:.0f} MB), more than the grader accepts")
+            left -= size
+            arrays.append(_array(self.exact(size, deadline)))
         return header, arrays
+
+
+def _array(frame: bytes) -> np.ndarray:
+    """An .npy frame as an array of numbers, its header checked before its data is read."""
+    buffer = io.BytesIO(frame)
+    version = np.lib.format.read_magic(buffer)
+    read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                   else np.lib.format.read_array_header_2_0)
+    shape, _, dtype = read_header(buffer)
+    if dtype.kind not in ARRAY_KINDS or dtype.hasobject:
+        raise ValueError(f"an array of dtype {dtype}, not numbers")
+    if len(frame) - buffer.tell() != int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
+        raise ValueError(f"an array of shape {shape} whose data is not that size")
+    buffer.seek(0)
+    return np.load(buffer, allow_pickle=False)
 
 
 def _write_all(fd: int, data: bytes, deadline: float | None):
@@ -275,11 +294,12 @@ class Sandbox:
 
     # -- calls --
     def call(self, op: str, arrays=(), *, script: str | None = None, function: str | None = None,
-             timeout: float | None = None, **params):
+             timeout: float | None = None, replies: int | None = None, **params):
         """Run `op` in the worker on `arrays` (and JSON-able `params`); returns (info, arrays).
 
         `script` and `function` name what of the submission the op runs, for the messages
-        and so that a function which hung or ended the worker is not run again."""
+        and so that a function which hung or ended the worker is not run again. `replies`:
+        the number of arrays the answer must hold (else it is the submission's failure)."""
         key = (script, function)
         for failed in (key, (script, None)):  # the function, or loading its file, hung or ended the worker
             if failed in self._failed:
@@ -291,17 +311,17 @@ class Sandbox:
             self._start()
         if script is not None and script not in self._loaded:
             self._exchange("load", (), {"script": script}, (script, None), f"loading {script}",
-                           self.call_timeout)
+                           self.call_timeout, 0)
             self._loaded.add(script)
         what = f"{function} of {script}" if function and script else (function or op)
         return self._exchange(op, arrays, dict(params, script=script, function=function), key,
-                              what, timeout or self.call_timeout)
+                              what, timeout or self.call_timeout, replies)
 
-    def _exchange(self, op, arrays, params, key, what, timeout):
+    def _exchange(self, op, arrays, params, key, what, timeout, expected=None):
         deadline = time.monotonic() + timeout
         try:
             _write_all(self._requests, _encode({"op": op, "params": params}, arrays), deadline)
-            header, replies = self._replies.message(deadline)
+            header, replies = self._replies.message(deadline, expected, MAX_REPLY)
         except TimeoutError:
             self._stop()
             message = f"{what} took longer than {timeout:g} s (stopped)"
@@ -311,9 +331,11 @@ class Sandbox:
             message = self._ended(f"during {what}")
             self._failed[key] = message
             raise WorkerDied(message) from None
-        except ValueError as err:  # a garbled reply: the submission wrote on the pipe
+        except ValueError as err:  # a garbled or oversized reply: the submission's doing
             self._stop()
-            raise CallFailed(f"{what} gave an unreadable answer ({err})") from None
+            message = f"{what} gave an answer the grader refuses: {err}"
+            self._failed[key] = message
+            raise CallFailed(message) from None
         if not header.get("ok"):
             raise CallFailed(str(header.get("error", "failed"))[:2000])
         info = header.get("info", {})
@@ -377,14 +399,20 @@ def serve(argv: list[str]):
         _write_all(reply_fd, _encode({"ready": False, "error": f"{type(err).__name__}: {err}"}), None)
         return
     _write_all(reply_fd, _encode({"ready": True, "uid": os.getuid()}), None)
-    worker = _Worker(tree)
+    from coursekit.worker import Worker
+
+    worker = Worker(tree)
     while True:
         try:
             header, arrays = requests.message()
         except EOFError:
             return
-        reply = worker.handle(header.get("op"), header.get("params") or {}, arrays)
-        _write_all(reply_fd, reply, None)
+        reply, results = worker.handle(header.get("op"), header.get("params") or {}, arrays)
+        try:
+            encoded = _encode(reply, results)
+        except BaseException:  # noqa: B036 -- an answer that cannot be encoded is an error
+            encoded = _encode({"ok": False, "error": "the answer could not be sent (not numbers)"})
+        _write_all(reply_fd, encoded, None)
 
 
 def _limit_resources():
@@ -437,205 +465,3 @@ def _become(uid: int, gid: int):
     except PermissionError:
         return
     raise RuntimeError("root could be regained")
-
-
-def _error_text(err: BaseException, tree: str) -> str:
-    """The submission's error in a line: what and where in the assignment's files."""
-    from hri.parts import unfilled_part
-
-    unfilled = unfilled_part(err) if isinstance(err, Exception) else None
-    if unfilled is not None:
-        part, function = unfilled
-        return f"not written yet: {function} in {part.file} (part {part.id}) raises NotImplementedError"
-    if isinstance(err, SystemExit):
-        return f"called sys.exit({err.code!r})"
-    where = ""
-    for frame in reversed(traceback.extract_tb(err.__traceback__)):
-        if os.path.basename(frame.filename) in ASSIGNMENT_FILES:
-            where = f" ({os.path.basename(frame.filename)}, line {frame.lineno}, in {frame.name})"
-            break
-    message = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
-    return f"{type(err).__name__}: {message[0] if message else ''}{where}"[:1000]
-
-
-class _Worker:
-    """The operations the checks ask for; every one runs submission code."""
-
-    def __init__(self, tree: str):
-        self.tree = tree
-        self.policies = {}
-
-    def handle(self, op, params, arrays) -> bytes:
-        try:
-            method = getattr(self, f"op_{op}", None)
-            if method is None:
-                raise ValueError(f"unknown operation {op!r}")
-            info, results = method(params, arrays)
-            return _encode({"ok": True, "info": info}, results)
-        except BaseException as err:  # noqa: B036 -- sys.exit in the submission is an answer too
-            if isinstance(err, KeyboardInterrupt):
-                raise
-            try:
-                return _encode({"ok": False, "error": _error_text(err, self.tree)})
-            except BaseException:  # noqa: B036 -- an error whose text itself fails
-                return _encode({"ok": False, "error": type(err).__name__})
-
-    def part(self, params):
-        from hri.parts import assignment_part
-
-        return assignment_part(params["function"], params["script"], root=self.tree)
-
-    # -- loading a file runs its top level --
-    def op_load(self, params, arrays):
-        from hri.parts import PART_FILES, assignment_part
-
-        script = params["script"]
-        if script not in ASSIGNMENT_FILES:
-            raise ValueError(f"{script} is not an assignment file")
-        name = next(name for name, files in PART_FILES.items() if script in files)
-        assignment_part(name, script, root=self.tree)
-        return {}, []
-
-    # -- build_model: built once, run on each batch --
-    def op_network(self, params, arrays):
-        import keras
-
-        keras.utils.set_random_seed(int(params["seed"]))
-        x_train, batches = arrays[0], arrays[1:]
-        model = self.part(dict(params, function="build_model"))(x_train, params["scenario"],
-                                                                params["name"])
-        if not isinstance(model, keras.Model):
-            raise TypeError(f"build_model returned a {type(model).__name__}, not a keras.Model")
-        inputs = len(model.inputs)
-        if inputs not in (1, 2) or len(batches) % inputs:
-            raise ValueError(f"the model takes {inputs} inputs")
-        outputs = []
-        for k in range(0, len(batches), inputs):
-            batch = batches[k:k + inputs]
-            result = model(batch[0] if inputs == 1 else list(batch), training=False)
-            if isinstance(result, (list, tuple, dict)):
-                raise TypeError("the model returns several outputs; it should return one array")
-            outputs.append(np.asarray(result, dtype=np.float64))
-        info = {"inputs": [list(t.shape) for t in model.inputs],
-                "outputs": [list(t.shape) for t in model.outputs]}
-        return info, outputs
-
-    # -- loss_fn, as training runs it: inside a tf.function, with its gradient --
-    def op_loss(self, params, arrays):
-        import tensorflow as tf
-
-        loss_fn = self.part(dict(params, function="loss_fn"))
-
-        @tf.function
-        def value_and_gradient(y_true, y_pred):
-            with tf.GradientTape() as tape:
-                tape.watch(y_pred)
-                value = loss_fn(y_true, y_pred)
-            gradient = tape.gradient(value, y_pred)
-            if gradient is None:  # the loss does not depend on the prediction
-                gradient = tf.fill(tf.shape(y_pred), float("nan"))
-            return tf.convert_to_tensor(value), gradient
-
-        results = []
-        for y_true, y_pred in zip(arrays[0::2], arrays[1::2]):
-            value, gradient = value_and_gradient(tf.constant(y_true, tf.float32),
-                                                 tf.constant(y_pred, tf.float32))
-            results += [np.asarray(value, dtype=np.float64), np.asarray(gradient, dtype=np.float64)]
-        return {}, results
-
-    # -- train_step, on the grader's network and loss, compiled as fit compiles it --
-    def op_train(self, params, arrays):
-        import keras
-        import tensorflow as tf
-
-        train_step = self.part(dict(params, function="train_step"))
-        weights, inputs, targets = arrays[:4], arrays[4:-1], arrays[-1]
-        model = reference_network(inputs[0].shape[1], weights[0].shape[1], bool(params["command"]))
-        model.set_weights(weights)
-        optimizer = keras.optimizers.Adam(learning_rate=float(params["lr"]))
-        optimizer.build(model.trainable_variables)
-        batch = [tf.constant(inputs[0], tf.float32)]
-        if params["command"]:
-            batch.append(tf.constant(inputs[1], tf.int32))
-        target = tf.constant(targets, tf.float32)
-
-        @tf.function
-        def step(batch, target):
-            loss = train_step(model, optimizer, reference_loss, batch if len(batch) > 1 else batch[0],
-                              target)
-            return tf.convert_to_tensor(loss)
-
-        losses = [np.asarray(step(batch, target), dtype=np.float64).reshape(-1)
-                  for _ in range(int(params["steps"]))]
-        sizes = {loss.size for loss in losses}
-        if sizes != {1}:
-            raise ValueError(f"train_step returned {sizes.pop()} values, not the batch's loss")
-        return {}, [np.concatenate(losses)] + [np.asarray(w, dtype=np.float64) for w in model.get_weights()]
-
-    # -- goal_posterior and robot_action: NumPy in, NumPy out --
-    def op_function(self, params, arrays):
-        if params["function"] not in ("goal_posterior", "robot_action"):
-            raise ValueError(f"{params['function']} is not called this way")
-        keywords = {key: float(value) for key, value in (params.get("keywords") or {}).items()}
-        result = self.part(params)(*arrays, **keywords)
-        return {}, [np.asarray(result, dtype=np.float64)]
-
-    # -- a submitted policy file, loaded as the test scripts load it, run on observations --
-    def op_policy(self, params, arrays):
-        import keras
-
-        name = params["name"]
-        if not POLICY_NAME.fullmatch(name):
-            raise ValueError(f"{name!r} is not a policy's name")
-        if name not in self.policies:
-            path = os.path.join(self.tree, "policies", name + ".keras")
-            if not os.path.isfile(path):
-                raise FileNotFoundError(f"policies/{name}.keras is not in the submission")
-            try:
-                model = keras.models.load_model(path, compile=False, safe_mode=True)
-            except Exception as err:
-                raise ValueError(f"policies/{name}.keras does not load as the test scripts load it "
-                                 f"(keras.models.load_model, safe mode): {type(err).__name__}") from None
-            self.policies[name] = (model, None)
-        model, forward = self.policies[name]
-        info = {"inputs": [list(t.shape) for t in model.inputs],
-                "outputs": [list(t.shape) for t in model.outputs]}
-        if not arrays:
-            return info, []
-        if len(arrays) != len(model.inputs):
-            raise ValueError(f"policies/{name}.keras takes {len(model.inputs)} inputs, "
-                             f"not {len(arrays)}")
-        if forward is None:  # traced once, as the test scripts run a policy
-            from hri.evaluation import compiled
-
-            forward = compiled(model, [(a.shape[1] if a.ndim == 2 else None, str(a.dtype))
-                                       for a in arrays])
-            self.policies[name] = (model, forward)
-        return info, [np.asarray(forward(*arrays), dtype=np.float64)]
-
-
-# ---- the grader's network and loss for the training step's check ----------------------------
-# Both sides know them: the checks compute the same loss in NumPy (coursekit.checks.support).
-def reference_network(obs_size: int, hidden: int, command: bool):
-    """A one-hidden-layer network (weights W1, b1, W2, b2): observation -> [steering,
-    throttle]; with `command`, the goal index u (one-hot, 3 goals) joins the observation."""
-    import keras
-
-    obs = keras.Input(shape=(obs_size,), name="obs")
-    inputs = [obs]
-    features = obs
-    if command:
-        u = keras.Input(shape=(), dtype="int32", name="u")
-        inputs.append(u)
-        features = keras.ops.concatenate([obs, keras.ops.one_hot(u, 3)], axis=1)
-    hidden_layer = keras.layers.Dense(hidden, activation="relu")(features)
-    action = keras.layers.Dense(2)(hidden_layer)
-    return keras.Model(inputs if command else obs, action)
-
-
-def reference_loss(y_true, y_pred):
-    """The squared error of [steering, throttle], summed over the two, averaged over rows (a
-    Gaussian policy's extra outputs are ignored)."""
-    import tensorflow as tf
-
-    return tf.reduce_mean(tf.reduce_sum(tf.square(y_pred[:, :2] - y_true), axis=1))

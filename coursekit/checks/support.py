@@ -111,7 +111,8 @@ def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: i
             arrays.append(np.asarray(batch[1], np.int32))
     goal = "all" if kind == "CoIL" else goals[scenario][0]
     info, outputs = sandbox.call("network", arrays, script=TRAIN_FILES[kind], function="build_model",
-                                 scenario=scenario, seed=seed, name=f"{scenario}_{goal}_{kind}")
+                                 replies=len(batches), scenario=scenario, seed=seed,
+                                 name=f"{scenario}_{goal}_{kind}")
     require(len(outputs) == len(batches), "build_model's network gave no output for some batches")
     return info.get("inputs", []), info.get("outputs", []), outputs
 
@@ -170,7 +171,8 @@ def loss_values(sandbox, kind: str, pairs):
     arrays = []
     for y_true, y_pred in pairs:
         arrays += [np.asarray(y_true, np.float32), np.asarray(y_pred, np.float32)]
-    _, results = sandbox.call("loss", arrays, script=TRAIN_FILES[kind], function="loss_fn")
+    _, results = sandbox.call("loss", arrays, script=TRAIN_FILES[kind], function="loss_fn",
+                              replies=2 * len(pairs))
     require(len(results) == 2 * len(pairs), "loss_fn gave no value for some batches")
     return list(zip(results[0::2], results[1::2]))
 
@@ -188,7 +190,7 @@ HIDDEN_UNITS = 16
 
 
 def reference_weights(obs_size: int, command: bool, seed: int):
-    """The initial weights (W1, b1, W2, b2) of coursekit.sandbox.reference_network."""
+    """The initial weights (W1, b1, W2, b2) of coursekit.worker.reference_network."""
     rng = np.random.default_rng(seed)
     inputs = obs_size + (3 if command else 0)
     limit1, limit2 = np.sqrt(6 / (inputs + HIDDEN_UNITS)), np.sqrt(6 / (HIDDEN_UNITS + 2))
@@ -197,7 +199,7 @@ def reference_weights(obs_size: int, command: bool, seed: int):
 
 
 def reference_loss(weights, obs, u, targets) -> float:
-    """coursekit.sandbox.reference_loss of reference_network(weights) on a batch, in NumPy."""
+    """coursekit.worker.reference_loss of reference_network(weights) on a batch, in NumPy."""
     features = obs if u is None else np.concatenate([obs, np.eye(3)[u]], axis=1)
     hidden = np.maximum(features @ weights[0] + weights[1], 0.0)
     predicted = hidden @ weights[2] + weights[3]
@@ -215,7 +217,7 @@ class StepRun:
 
 def train_steps(sandbox, kind: str, steps: int, lr: float, seed: int) -> StepRun:
     """`steps` calls of the submission's train_step(model, optimizer, loss_fn, inputs,
-    targets) on the grader's network (coursekit.sandbox.reference_network), its loss and
+    targets) on the grader's network (coursekit.worker.reference_network), its loss and
     Adam at `lr`, on one fixed batch of standardized observations, compiled in a
     tf.function as fit compiles its epochs."""
     scenario, command = "intersection", kind == "CoIL"
@@ -225,7 +227,7 @@ def train_steps(sandbox, kind: str, steps: int, lr: float, seed: int) -> StepRun
     weights = [w.astype(np.float32).astype(np.float64) for w in reference_weights(obs.shape[1], command, seed)]
     arrays = [w.astype(np.float32) for w in weights] + [obs] + ([u] if command else []) + [targets]
     _, results = sandbox.call("train", arrays, script=TRAIN_FILES[kind], function="train_step",
-                              steps=steps, lr=lr, command=command)
+                              replies=5, steps=steps, lr=lr, command=command)
     require(len(results) == 5 and [r.shape for r in results[1:]] == [w.shape for w in weights],
             "train_step left the network with weights of other shapes")
     return StepRun(weights, results[1:], results[0],
@@ -240,7 +242,7 @@ def loss_at(run: StepRun, weights) -> float:
 # ---- goal_posterior and robot_action ----------------------------------------------------------
 def call_function(sandbox, script: str, function: str, arrays, **keywords) -> np.ndarray:
     _, results = sandbox.call("function", [np.asarray(a, np.float64) for a in arrays],
-                              script=script, function=function, keywords=keywords)
+                              script=script, function=function, replies=1, keywords=keywords)
     return results[0]
 
 
@@ -280,7 +282,7 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
 
     path = os.path.join(sandbox.tree, "policies", name + ".keras")
     require(os.path.isfile(path), f"policies/{name}.keras is not in the submission")
-    info, _ = sandbox.call("policy", [], function=name, name=name)
+    info, _ = sandbox.call("policy", [], function=name, replies=0, name=name)
     inputs, outputs = info.get("inputs", []), info.get("outputs", [])
     obs_size, columns = obs_sizes[scenario], POLICY_OUTPUTS[kind]
     expected = f"[obs (N, {obs_size}), u (N,)]" if kind == "CoIL" else f"obs (N, {obs_size})"
@@ -293,7 +295,7 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
         arrays = [np.asarray(obs, np.float32)]
         if command is not None:
             arrays.append(np.full(len(obs), command, dtype=np.int32))
-        _, (result,) = sandbox.call("policy", arrays, function=name, name=name)
+        _, (result,) = sandbox.call("policy", arrays, function=name, replies=1, name=name)
         require(result.shape == (len(obs), columns),
                 f"policies/{name}.keras gave shape {result.shape} for {len(obs)} observations")
         return result[:, :2]  # a Gaussian policy drives with its mean, as test_ildist.py does

@@ -1,0 +1,219 @@
+"""The worker's operations: what the checks ask the sandbox to run of a submission
+(coursekit.sandbox starts the worker and carries the requests and replies).
+
+Every operation here runs in the worker, beside the submission's code; nothing here runs
+in the grader's process. Each returns (info, arrays): a JSON-able dict and NumPy arrays.
+"""
+from __future__ import annotations
+
+import os
+import re
+import traceback
+
+import numpy as np
+
+ASSIGNMENT_FILES = ("train_il.py", "train_ildist.py", "train_coil.py", "intent_inference.py",
+                    "shared_autonomy.py")
+POLICY_NAME = re.compile(r"[a-z]+_[a-z]+_(IL|ILDIST|CoIL)")
+
+
+def error_text(err: BaseException, tree: str) -> str:
+    """The submission's error in a line: what and where in the assignment's files."""
+    from hri.parts import unfilled_part
+
+    unfilled = unfilled_part(err) if isinstance(err, Exception) else None
+    if unfilled is not None:
+        part, function = unfilled
+        return f"not written yet: {function} in {part.file} (part {part.id}) raises NotImplementedError"
+    if isinstance(err, SystemExit):
+        return f"called sys.exit({err.code!r})"
+    where = ""
+    for frame in reversed(traceback.extract_tb(err.__traceback__)):
+        if os.path.basename(frame.filename) in ASSIGNMENT_FILES:
+            where = f" ({os.path.basename(frame.filename)}, line {frame.lineno}, in {frame.name})"
+            break
+    message = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
+    return f"{type(err).__name__}: {message[0] if message else ''}{where}"[:1000]
+
+
+class Worker:
+    """The operations the checks ask for; every one runs submission code."""
+
+    def __init__(self, tree: str):
+        self.tree = tree
+        self.policies = {}
+
+    def handle(self, op, params, arrays) -> tuple[dict, list]:
+        try:
+            method = getattr(self, f"op_{op}", None)
+            if method is None:
+                raise ValueError(f"unknown operation {op!r}")
+            info, results = method(params, arrays)
+            return {"ok": True, "info": info}, results
+        except BaseException as err:  # noqa: B036 -- sys.exit in the submission is an answer too
+            if isinstance(err, KeyboardInterrupt):
+                raise
+            try:
+                return {"ok": False, "error": error_text(err, self.tree)}, []
+            except BaseException:  # noqa: B036 -- an error whose text itself fails
+                return {"ok": False, "error": type(err).__name__}, []
+
+    def part(self, params):
+        from hri.parts import assignment_part
+
+        return assignment_part(params["function"], params["script"], root=self.tree)
+
+    # -- loading a file runs its top level --
+    def op_load(self, params, arrays):
+        from hri.parts import PART_FILES, assignment_part
+
+        script = params["script"]
+        if script not in ASSIGNMENT_FILES:
+            raise ValueError(f"{script} is not an assignment file")
+        name = next(name for name, files in PART_FILES.items() if script in files)
+        assignment_part(name, script, root=self.tree)
+        return {}, []
+
+    # -- build_model: built once, run on each batch --
+    def op_network(self, params, arrays):
+        import keras
+
+        keras.utils.set_random_seed(int(params["seed"]))
+        x_train, batches = arrays[0], arrays[1:]
+        model = self.part(dict(params, function="build_model"))(x_train, params["scenario"],
+                                                                params["name"])
+        if not isinstance(model, keras.Model):
+            raise TypeError(f"build_model returned a {type(model).__name__}, not a keras.Model")
+        inputs = len(model.inputs)
+        if inputs not in (1, 2) or len(batches) % inputs:
+            raise ValueError(f"the model takes {inputs} inputs")
+        outputs = []
+        for k in range(0, len(batches), inputs):
+            batch = batches[k:k + inputs]
+            result = model(batch[0] if inputs == 1 else list(batch), training=False)
+            if isinstance(result, (list, tuple, dict)):
+                raise TypeError("the model returns several outputs; it should return one array")
+            outputs.append(np.asarray(result, dtype=np.float64))
+        info = {"inputs": [list(t.shape) for t in model.inputs],
+                "outputs": [list(t.shape) for t in model.outputs]}
+        return info, outputs
+
+    # -- loss_fn, as training runs it: inside a tf.function, with its gradient --
+    def op_loss(self, params, arrays):
+        import tensorflow as tf
+
+        loss_fn = self.part(dict(params, function="loss_fn"))
+
+        @tf.function
+        def value_and_gradient(y_true, y_pred):
+            with tf.GradientTape() as tape:
+                tape.watch(y_pred)
+                value = loss_fn(y_true, y_pred)
+            gradient = tape.gradient(value, y_pred)
+            if gradient is None:  # the loss does not depend on the prediction
+                gradient = tf.fill(tf.shape(y_pred), float("nan"))
+            return tf.convert_to_tensor(value), gradient
+
+        results = []
+        for y_true, y_pred in zip(arrays[0::2], arrays[1::2]):
+            value, gradient = value_and_gradient(tf.constant(y_true, tf.float32),
+                                                 tf.constant(y_pred, tf.float32))
+            results += [np.asarray(value, dtype=np.float64), np.asarray(gradient, dtype=np.float64)]
+        return {}, results
+
+    # -- train_step, on the grader's network and loss, compiled as fit compiles it --
+    def op_train(self, params, arrays):
+        import keras
+        import tensorflow as tf
+
+        train_step = self.part(dict(params, function="train_step"))
+        weights, inputs, targets = arrays[:4], arrays[4:-1], arrays[-1]
+        model = reference_network(inputs[0].shape[1], weights[0].shape[1], bool(params["command"]))
+        model.set_weights(weights)
+        optimizer = keras.optimizers.Adam(learning_rate=float(params["lr"]))
+        optimizer.build(model.trainable_variables)
+        batch = [tf.constant(inputs[0], tf.float32)]
+        if params["command"]:
+            batch.append(tf.constant(inputs[1], tf.int32))
+        target = tf.constant(targets, tf.float32)
+
+        @tf.function
+        def step(batch, target):
+            loss = train_step(model, optimizer, reference_loss, batch if len(batch) > 1 else batch[0],
+                              target)
+            return tf.convert_to_tensor(loss)
+
+        losses = [np.asarray(step(batch, target), dtype=np.float64).reshape(-1)
+                  for _ in range(int(params["steps"]))]
+        sizes = {loss.size for loss in losses}
+        if sizes != {1}:
+            raise ValueError(f"train_step returned {sizes.pop()} values, not the batch's loss")
+        return {}, [np.concatenate(losses)] + [np.asarray(w, dtype=np.float64) for w in model.get_weights()]
+
+    # -- goal_posterior and robot_action: NumPy in, NumPy out --
+    def op_function(self, params, arrays):
+        if params["function"] not in ("goal_posterior", "robot_action"):
+            raise ValueError(f"{params['function']} is not called this way")
+        keywords = {key: float(value) for key, value in (params.get("keywords") or {}).items()}
+        result = self.part(params)(*arrays, **keywords)
+        return {}, [np.asarray(result, dtype=np.float64)]
+
+    # -- a submitted policy file, loaded as the test scripts load it, run on observations --
+    def op_policy(self, params, arrays):
+        import keras
+
+        name = params["name"]
+        if not POLICY_NAME.fullmatch(name):
+            raise ValueError(f"{name!r} is not a policy's name")
+        if name not in self.policies:
+            path = os.path.join(self.tree, "policies", name + ".keras")
+            if not os.path.isfile(path):
+                raise FileNotFoundError(f"policies/{name}.keras is not in the submission")
+            try:
+                model = keras.models.load_model(path, compile=False, safe_mode=True)
+            except Exception as err:
+                raise ValueError(f"policies/{name}.keras does not load as the test scripts load it "
+                                 f"(keras.models.load_model, safe mode): {type(err).__name__}") from None
+            self.policies[name] = (model, None)
+        model, forward = self.policies[name]
+        info = {"inputs": [list(t.shape) for t in model.inputs],
+                "outputs": [list(t.shape) for t in model.outputs]}
+        if not arrays:
+            return info, []
+        if len(arrays) != len(model.inputs):
+            raise ValueError(f"policies/{name}.keras takes {len(model.inputs)} inputs, "
+                             f"not {len(arrays)}")
+        if forward is None:  # traced once, as the test scripts run a policy
+            from hri.evaluation import compiled
+
+            forward = compiled(model, [(a.shape[1] if a.ndim == 2 else None, str(a.dtype))
+                                       for a in arrays])
+            self.policies[name] = (model, forward)
+        return info, [np.asarray(forward(*arrays), dtype=np.float64)]
+
+
+# ---- the grader's network and loss for the training step's check ----------------------------
+# Both sides know them: the checks compute the same loss in NumPy (coursekit.checks.support).
+def reference_network(obs_size: int, hidden: int, command: bool):
+    """A one-hidden-layer network (weights W1, b1, W2, b2): observation -> [steering,
+    throttle]; with `command`, the goal index u (one-hot, 3 goals) joins the observation."""
+    import keras
+
+    obs = keras.Input(shape=(obs_size,), name="obs")
+    inputs = [obs]
+    features = obs
+    if command:
+        u = keras.Input(shape=(), dtype="int32", name="u")
+        inputs.append(u)
+        features = keras.ops.concatenate([obs, keras.ops.one_hot(u, 3)], axis=1)
+    hidden_layer = keras.layers.Dense(hidden, activation="relu")(features)
+    action = keras.layers.Dense(2)(hidden_layer)
+    return keras.Model(inputs if command else obs, action)
+
+
+def reference_loss(y_true, y_pred):
+    """The squared error of [steering, throttle], summed over the two, averaged over rows (a
+    Gaussian policy's extra outputs are ignored)."""
+    import tensorflow as tf
+
+    return tf.reduce_mean(tf.reduce_sum(tf.square(y_pred[:, :2] - y_true), axis=1))
