@@ -1,24 +1,25 @@
 """A submission's functions, run in a worker process that can neither read the grader's
-files nor write its results.
+files nor write its results, nor outlive its grade.
 
 The checks (coursekit/checks, coursekit/hidden) never import a submission. They ask a
 `Sandbox` to run one of its functions on arrays they bring (`call`), and judge the arrays
 that come back in their own process. The worker:
 
-- runs the submission's files from `tree`, a staged copy (a fresh starter with the
-  submission's five files and policies/ on it), with its own writable folder as the
-  current directory and HOME, and an environment of a few known variables;
-- when the grader runs as root, imports the libraries first and then becomes an
-  unprivileged user (`nobody`) for good (setgroups, setgid, setuid) before the first line
-  of the submission runs; so the interpreter may sit where that user could not read it,
-  and the grader's hidden checks, expected answers and results (root's, mode 0700) stay
-  out of reach;
+- is isolated by bubblewrap (coursekit.engine): its own user, PID, network, IPC and mount
+  namespaces, seeing read-only only `tree` (a staged copy: a fresh starter with the
+  submission's five files and policies/ on it), the interpreter and the system's
+  libraries, writing only to a size-capped tmpfs (its current directory and HOME), as
+  `nobody` when the grader is root; in a cgroup that caps its memory and processes
+  together, where one can be made. Where bubblewrap cannot run (`isolation="setuid"`),
+  it imports the libraries first and then, as root, becomes `nobody` for good before the
+  first line of the submission runs;
 - talks over two pipes only: a message is a JSON header frame, then its arrays, each an
   .npy frame (np.save / np.load with allow_pickle=False both ways), so neither side
-  unpickles what the other sends; what the submission prints goes to a log file, never
-  into the replies;
-- dies with the grader (PR_SET_PDEATHSIG); has no core dumps, and caps on its memory, the
-  size of the files it writes and the processes it may start.
+  unpickles what the other sends; a reply is checked for its count of arrays, their
+  headers and its total size before it is read; what the submission prints goes to a
+  log file, never into the replies;
+- dies with the grader (--die-with-parent, PR_SET_PDEATHSIG); has no core dumps, and caps
+  on its address space, the size of the files it writes and its processes.
 
 Each call has a time limit. A call that raises is a `CallFailed` (the submission's error in
 a line); one that overruns is a `CallTimedOut` and kills the worker; one during which the
@@ -43,6 +44,7 @@ import time
 import numpy as np
 
 SANDBOX_USER = "nobody"  # who runs the submission when the grader is root
+WORKER_HOME = "/tmp"  # the worker's tmpfs under bubblewrap: its current folder, HOME and TMPDIR
 CALL_TIMEOUT = 30.0  # s: one call (a network built and run, a few training steps)
 START_TIMEOUT = 120.0  # s: a worker's start, TensorFlow's import included, on a busy machine
 MAX_FRAME = 64 * 2 ** 20  # bytes: the largest header or array either side accepts
@@ -180,28 +182,53 @@ def sandbox_user() -> tuple[int, int] | None:
 class Sandbox:
     """A worker process that runs the submission staged at `tree`, started at the first call.
 
-    `tensorflow`: import TensorFlow and Keras before giving up root (the networks' checks
-    need them; the posterior's do not, and start in a fraction of the time). `base`: where
-    the worker's own folder is made (it must be reachable by the sandbox user).
+    `tensorflow`: import TensorFlow and Keras before the submission runs (the networks'
+    checks need them; the posterior's do not, and start in a fraction of the time). `base`:
+    where the worker's own folder is made on the host (its log; with the setuid isolation
+    also its working folder, so it must be reachable by the sandbox user). `isolation`:
+    "bwrap" or "setuid"; by default bubblewrap where it runs here (coursekit.engine).
     """
 
     def __init__(self, tree: str, *, tensorflow: bool = True, call_timeout: float = CALL_TIMEOUT,
-                 start_timeout: float = START_TIMEOUT, base: str | None = None):
+                 start_timeout: float = START_TIMEOUT, base: str | None = None,
+                 isolation: str | None = None):
+        from coursekit.engine import bwrap_problem
+
         self.tree = os.path.abspath(tree)
         self.tensorflow = tensorflow
         self.call_timeout = call_timeout
         self.start_timeout = start_timeout
         self.base = base
-        self.user = sandbox_user()
+        self.isolation = isolation or ("bwrap" if bwrap_problem() is None else "setuid")
+        if self.isolation not in ("bwrap", "setuid"):
+            raise ValueError(f"isolation {self.isolation!r}: choose 'bwrap' or 'setuid'")
+        self.user = sandbox_user() if self.isolation == "setuid" else None
         self.process = None
         self.work = None
+        self.cgroup = None
         self._log = None
         self.starts = 0
         self._failed: dict[tuple, str] = {}  # (script, function) that hung or ended the worker
         self._loaded: set[str] = set()
 
     # -- the worker's lifetime --
+    def _command(self, request_read: int, reply_write: int) -> tuple[list[str], str]:
+        """The worker's command line and its working folder, as the worker sees it."""
+        from coursekit.engine import bwrap_command
+
+        uid, gid = self.user or (-1, -1)
+        boot = ("import sys; sys.path[0] = sys.argv[1]; "
+                "from coursekit.sandbox import serve; serve(sys.argv[1:])")
+        command = [sys.executable, "-c", boot, self.tree, str(request_read), str(reply_write),
+                   str(uid), str(gid), "tensorflow" if self.tensorflow else "numpy", self.isolation]
+        if self.isolation == "setuid":
+            return command, self.work
+        grader_tree = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        return bwrap_command(command, self.tree, exclude=[grader_tree], home=WORKER_HOME), WORKER_HOME
+
     def _start(self):
+        from coursekit.engine import Cgroup
+
         self._remove_work()
         self.work = tempfile.mkdtemp(prefix="sandbox-", dir=self.base or tempfile.gettempdir())
         if self.user is not None:
@@ -212,16 +239,15 @@ class Sandbox:
         # Read back through this descriptor, never by the name: the worker owns the folder
         # and could put a link to a root-only file in the log's place.
         self._log = os.open(log.name, os.O_RDONLY)
-        env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": self.work, "TMPDIR": self.work,
+        command, home = self._command(request_read, reply_write)
+        env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": home, "TMPDIR": home,
                "LANG": "C.UTF-8", "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1",
                "PYTHONNOUSERSITE": "1", "TF_CPP_MIN_LOG_LEVEL": "3", "CUDA_VISIBLE_DEVICES": "",
-               "MPLBACKEND": "Agg", "MPLCONFIGDIR": self.work, "KERAS_HOME": self.work,
+               "MPLBACKEND": "Agg", "MPLCONFIGDIR": home, "KERAS_HOME": home,
                "OMP_NUM_THREADS": "1"}
-        uid, gid = self.user or (-1, -1)
-        boot = ("import sys; sys.path[0] = sys.argv[1]; "
-                "from coursekit.sandbox import serve; serve(sys.argv[1:])")
-        command = [sys.executable, "-c", boot, self.tree, str(request_read), str(reply_write),
-                   str(uid), str(gid), "tensorflow" if self.tensorflow else "numpy"]
+        self.cgroup = Cgroup.make()
+        if self.cgroup is not None:
+            command = self.cgroup.wrap(command)
         try:
             self.process = subprocess.Popen(command, cwd=self.work, env=env, stdin=subprocess.DEVNULL,
                                             stdout=log, stderr=log,
@@ -275,11 +301,14 @@ class Sandbox:
     def _stop(self):
         if self.process is not None:
             if self.process.poll() is None:
-                self.process.kill()
+                self.process.kill()  # bubblewrap: its namespace, and all in it, ends with it
             self.process.wait()
             self.process = None
             os.close(self._requests)
             os.close(self._replies.fd)
+        if self.cgroup is not None:  # whatever escaped the process group ends here
+            self.cgroup.end()
+            self.cgroup = None
 
     def close(self):
         """Stop the worker and remove its folder."""
@@ -386,12 +415,12 @@ def unwritten_function(tree: str, script: str, function: str) -> str | None:
 
 # ---- the worker's side: runs inside the sandbox ---------------------------------------------
 def serve(argv: list[str]):
-    """The worker's main loop: `tree request_fd reply_fd uid gid preload`."""
-    tree, request_fd, reply_fd, uid, gid, preload = argv
+    """The worker's main loop: `tree request_fd reply_fd uid gid preload isolation`."""
+    tree, request_fd, reply_fd, uid, gid, preload, isolation = argv
     requests, reply_fd = _Reader(int(request_fd)), int(reply_fd)
     try:
         _limit_resources()
-        _load_libraries(preload == "tensorflow")
+        _load_libraries(preload == "tensorflow", every=isolation == "setuid")
         _limit_memory()
         if int(uid) >= 0:
             _become(int(uid), int(gid))
@@ -440,10 +469,12 @@ def _limit_memory():
     resource.setrlimit(resource.RLIMIT_AS, (size + MEMORY_HEADROOM, size + MEMORY_HEADROOM))
 
 
-def _load_libraries(tensorflow: bool):
+def _load_libraries(tensorflow: bool, every: bool):
+    """Import the libraries before the submission runs; `every`: the library modules the
+    five files import too, before the worker gives up root (the setuid isolation)."""
     import importlib
 
-    for name in PRELOAD + (PRELOAD_TENSORFLOW if tensorflow else ()):
+    for name in (PRELOAD if every else ("numpy", "carlo")) + (PRELOAD_TENSORFLOW if tensorflow else ()):
         importlib.import_module(name)
     if tensorflow:
         import tensorflow as tf
