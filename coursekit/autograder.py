@@ -1,7 +1,7 @@
 """`python -m coursekit autograder OUT.zip`: Gradescope's autograder for this assignment.
 
 The zip holds, at its root, what Gradescope runs:
-- `setup.sh`: installs Python 3.11+ where the image lacks it, a virtual environment in
+- `setup.sh`: installs bubblewrap, Python 3.11+ where the image lacks it, a virtual environment in
   /autograder/venv and `requirements-pinned.txt` into it: every package that
   requirements.txt needs, pinned to the version installed where the zip was built;
 - `run_autograder`: makes the grader's tree (/autograder/source) and the results folder
@@ -50,6 +50,9 @@ if [ -z "$python" ]; then  # Ubuntu 22.04 ships 3.10: Keras 3.13 needs 3.11
     python=python3.11
 fi
 apt-get install -y "${python}-venv" || true
+# bubblewrap isolates each submission (coursekit.engine); without it the grade says so and
+# falls back to changing user
+apt-get install -y bubblewrap || true
 "$python" -m venv /autograder/venv
 /autograder/venv/bin/pip install --no-cache-dir --upgrade pip
 /autograder/venv/bin/pip install --no-cache-dir -r requirements-pinned.txt

@@ -14,7 +14,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from coursekit.grade import CALL_TIMEOUT, PART_TIMEOUT, ROOT, grade, part_label, selected_groups
+from coursekit.grade import (CALL_TIMEOUT, PART_TIMEOUT, ROOT, PreflightFailed, add_isolation_option,
+                             grade, part_label, selected_groups)
 
 PROG = "python -m coursekit check"
 
@@ -45,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
                              "(train_il.py), or 'policies'; default: every part")
     parser.add_argument("--call-timeout", type=float, default=CALL_TIMEOUT, metavar="S",
                         help=f"seconds one call of your code may take (default {CALL_TIMEOUT:g})")
+    add_isolation_option(parser)
     args = parser.parse_args(argv)
     selectors = [args.part] if args.part else None
     try:
@@ -52,8 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    result = grade(ROOT, part_timeout=PART_TIMEOUT, call_timeout=args.call_timeout,
-                   selectors=selectors, hidden=False)
+    try:
+        result = grade(ROOT, part_timeout=PART_TIMEOUT, call_timeout=args.call_timeout,
+                       selectors=selectors, hidden=False, isolation=args.isolation)
+    except PreflightFailed as err:
+        print(f"{PROG}: error: the checks cannot run here: {err}", file=sys.stderr)
+        return 3
     tests = result.results["tests"]
     print("\n".join(report_lines(tests)))
     score = sum(test["score"] for test in tests)

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 from carlo.files import write_atomically
 from coursekit.checks import GROUPS
+from coursekit.preflight import PreflightFailed, preflight
 from coursekit.sandbox import CALL_TIMEOUT
 from hri.parts import ASSIGNMENT_FILES, PART_IDS, select_parts
 
@@ -241,13 +242,13 @@ def selected_groups(selectors: list[str] | None):
 
 
 def run_group(files: list[str], tree: str, report: str, area: str, part_timeout: float,
-              call_timeout: float, select: set[str] | None, log: str):
+              call_timeout: float, select: set[str] | None, log: str, isolation: str):
     """Run one group's checks in a process of its own; returns (outcomes by node id, a line
     saying why some did not run, or "")."""
     command = [sys.executable, "-m", "pytest", *files, "-q", "--no-header", "-p", "no:cacheprovider",
                "-p", "no:xdist", "-p", "coursekit.checks.report", "-o", "addopts=",
                "--rootdir", ROOT, "--report-json", report, "--submission", tree, "--staged",
-               "--sandbox-base", area, "--call-timeout", f"{call_timeout:g}"]
+               "--sandbox-base", area, "--call-timeout", f"{call_timeout:g}", "--isolation", isolation]
     if select:
         command += ["--select", ",".join(sorted(select))]
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
@@ -275,8 +276,9 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
 
 
 def protect_grader_tree():
-    """As root, take the group's and others' permissions off this tree's folder and the
-    hidden checks, so that the sandbox user reads neither the solution nor the checks."""
+    """As root under the setuid isolation, take the group's and others' permissions off
+    this tree's folder and the hidden checks, so that the sandbox user reads neither the
+    solution nor the checks. (Under bubblewrap the worker sees nothing of this tree.)"""
     if os.geteuid() != 0:
         return
     for path in (ROOT, HIDDEN):
@@ -292,37 +294,58 @@ class Grade:
     lines: list[str]
 
 
+def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
+    """The isolation a grade uses (bubblewrap where it runs, unless `isolation` says) and,
+    where it falls back, the line that says so."""
+    from coursekit.engine import bwrap_problem
+
+    problem = bwrap_problem()
+    if isolation == "bwrap" and problem:
+        raise PreflightFailed(f"--isolation bwrap: {problem}")
+    if isolation is None and problem:
+        return "setuid", [f"{problem}: the submission ran in the setuid sandbox instead"]
+    return isolation or "bwrap", []
+
+
 def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: float = CALL_TIMEOUT,
-          jobs: int = JOBS, selectors: list[str] | None = None, hidden: bool = True) -> Grade:
+          jobs: int = JOBS, selectors: list[str] | None = None, hidden: bool = True,
+          isolation: str | None = None, check_first: bool = True) -> Grade:
     """Grade `submission` (a folder or a zip); the results and a summary to print. A
-    submission that cannot be read scores 0 on every check, with the reason."""
+    submission that cannot be read scores 0 on every check, with the reason. Before any
+    check, the preflight (`check_first`) runs the sandbox on the grader's own work; where
+    it fails the grade is refused (PreflightFailed), never scored."""
     from coursekit.checks.report import chosen, collect
 
     start = time.monotonic()
     groups, selection = selected_groups(selectors)
-    if hidden:
+    isolation, notes = choose_isolation(isolation)
+    if hidden and isolation == "setuid":
         protect_grader_tree()
-    with tempfile.TemporaryDirectory(prefix="coursekit-grade-") as private, \
-            tempfile.TemporaryDirectory(prefix="coursekit-sandbox-") as area:
+    # ignore_cleanup_errors: whatever a submission left in the area, results are written
+    with tempfile.TemporaryDirectory(prefix="coursekit-grade-", ignore_cleanup_errors=True) as private, \
+            tempfile.TemporaryDirectory(prefix="coursekit-sandbox-", ignore_cleanup_errors=True) as area:
         os.chmod(private, 0o700)  # the outcomes and logs: the grader's alone
         os.chmod(area, 0o711)  # the sandbox user passes through to the tree and its folder
         catalog = collect([path for _, _, module in groups for path in group_files(module, hidden)],
                           ROOT)
         if selection:
             catalog = [c for c in catalog if chosen(c["part"], c["number"], selection)]
-        notes, outcomes = [], {}
+        outcomes = {}
         try:
             staged = stage_submission(submission, os.path.join(area, "tree"))
         except SubmissionError as err:
             notes.append(f"not graded: {err}")
             outcomes = {c["nodeid"]: {"passed": False, "output": notes[-1]} for c in catalog}
         else:
+            if check_first:
+                preflight(staged.tree, isolation=isolation, base=area,
+                          grader_root=ROOT if is_solution() else None)
             if staged.missing:
                 notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
             if not staged.policy_files:
                 notes.append("the submission holds no policies/ folder")
             outcomes = run_groups(groups, catalog, staged.tree, private, area, part_timeout,
-                                  call_timeout, selection, jobs, hidden)
+                                  call_timeout, selection, jobs, hidden, isolation)
     tests = [result_entry(check, outcomes[check["nodeid"]]) for check in catalog]
     score = sum(test["score"] for test in tests)
     total = sum(test["max_score"] for test in tests)
@@ -333,7 +356,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
 
 
 def run_groups(groups, catalog, tree, private, area, part_timeout, call_timeout, selection, jobs,
-               hidden) -> dict:
+               hidden, isolation) -> dict:
     """Every group's checks, `jobs` groups at a time: {node id: outcome} for each check of
     `catalog`, a check that did not run with why."""
     tasks, outcomes = {}, {}
@@ -342,7 +365,8 @@ def run_groups(groups, catalog, tree, private, area, part_timeout, call_timeout,
             tag = module.removesuffix(".py")
             tasks[module] = pool.submit(run_group, group_files(module, hidden), tree,
                                         os.path.join(private, tag + ".json"), area, part_timeout,
-                                        call_timeout, selection, os.path.join(private, tag + ".log"))
+                                        call_timeout, selection, os.path.join(private, tag + ".log"),
+                                        isolation)
         for module, task in tasks.items():
             group_outcomes, why = task.result()
             for check in catalog:
@@ -390,6 +414,12 @@ def write_results(path: str, results: dict) -> str:
     return write_atomically(path, write, ".json")
 
 
+def add_isolation_option(parser):
+    parser.add_argument("--isolation", choices=("bwrap", "setuid"), default=None,
+                        help="how the submission is isolated: bubblewrap's namespaces, or a "
+                             "change of user (default: bubblewrap where it runs here)")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     parser.add_argument("submission", metavar="SUBMISSION", help="a folder or a .zip")
@@ -401,6 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=JOBS, help=f"groups graded at once (default {JOBS})")
     parser.add_argument("--parts", default=None, metavar="P,Q",
                         help="grade only these parts: ids, problems (2(ii)), files or 'policies'")
+    add_isolation_option(parser)
     args = parser.parse_args(argv)
     if not os.path.exists(args.submission):
         print(f"{PROG}: error: no submission at {args.submission}: give a folder or a .zip",
@@ -412,8 +443,12 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"{PROG}: error: --parts: {err}", file=sys.stderr)
         return 2
-    result = grade(args.submission, part_timeout=args.part_timeout, call_timeout=args.call_timeout,
-                   jobs=args.jobs, selectors=selectors, hidden=is_solution())
+    try:
+        result = grade(args.submission, part_timeout=args.part_timeout, call_timeout=args.call_timeout,
+                       jobs=args.jobs, selectors=selectors, hidden=is_solution(), isolation=args.isolation)
+    except PreflightFailed as err:
+        print(f"{PROG}: error: not graded: {err}", file=sys.stderr)
+        return 3
     try:
         write_results(args.out, result.results)
     except OSError as err:

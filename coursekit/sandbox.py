@@ -421,6 +421,8 @@ def serve(argv: list[str]):
     try:
         _limit_resources()
         _load_libraries(preload == "tensorflow", every=isolation == "setuid")
+        from coursekit.worker import Worker
+
         _limit_memory()
         if int(uid) >= 0:
             _become(int(uid), int(gid))
@@ -428,8 +430,6 @@ def serve(argv: list[str]):
         _write_all(reply_fd, _encode({"ready": False, "error": f"{type(err).__name__}: {err}"}), None)
         return
     _write_all(reply_fd, _encode({"ready": True, "uid": os.getuid()}), None)
-    from coursekit.worker import Worker
-
     worker = Worker(tree)
     while True:
         try:

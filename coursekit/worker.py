@@ -192,6 +192,41 @@ class Worker:
         return info, [np.asarray(forward(*arrays), dtype=np.float64)]
 
 
+    # -- the grader's own known-good work, before any submission's (coursekit.preflight) --
+    def op_preflight(self, params, arrays):
+        """The grader's network saved and loaded back as a policy file is (Keras' safe
+        mode), run; a shipped policy loaded and run; one step of Keras' own training; a
+        NumPy computation. None of it runs the submission."""
+        if not self.tensorflow_loaded():
+            obs, = arrays
+            return {}, [np.linalg.cholesky(obs.T @ obs + np.eye(obs.shape[1]))]
+        import keras
+
+        from hri.evaluation import compiled
+
+        obs, targets, weights = arrays[0], arrays[1], arrays[2:]
+        model = reference_network(obs.shape[1], weights[0].shape[1], False)
+        model.set_weights(weights)
+        path = os.path.join(os.environ.get("HOME", "."), "preflight.keras")
+        model.save(path)
+        loaded = keras.models.load_model(path, compile=False, safe_mode=True)
+        outputs = [np.asarray(compiled(loaded, [(obs.shape[1], "float32")])(obs), dtype=np.float64)]
+        shipped = params.get("policy")
+        if shipped:
+            policy = keras.models.load_model(os.path.join(self.tree, shipped), compile=False,
+                                             safe_mode=True)
+            outputs.append(np.asarray(compiled(policy, [(obs.shape[1], "float32")])(obs), np.float64))
+        loaded.compile(optimizer=keras.optimizers.Adam(learning_rate=0.01), loss=reference_loss)
+        loss = loaded.train_on_batch(obs, targets)
+        return {"policy": bool(shipped)}, outputs + [np.asarray(loss, dtype=np.float64).reshape(-1)]
+
+    @staticmethod
+    def tensorflow_loaded() -> bool:
+        import sys
+
+        return "tensorflow" in sys.modules
+
+
 # ---- the grader's network and loss for the training step's check ----------------------------
 # Both sides know them: the checks compute the same loss in NumPy (coursekit.checks.support).
 def reference_network(obs_size: int, hidden: int, command: bool):

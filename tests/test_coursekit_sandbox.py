@@ -257,3 +257,80 @@ def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, places):
                                              r"in goal_posterior\)"):
             probe(box, 7)
         assert box.starts == 1  # the worker outlived them all
+
+
+# ---- whole grades: the preflight, a daemon and the next submission, a locked interpreter ----
+def run_grade(submission, out, *options, python=None, prefix=()):
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    command = [*prefix, python or sys.executable, "-m", "coursekit", "grade", str(submission),
+               "--out", str(out), *options]
+    return subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def intent_points(results) -> tuple[float, float]:
+    tests = [t for t in results["tests"] if t["name"].startswith("intent_posterior:")]
+    return sum(t["score"] for t in tests), sum(t["max_score"] for t in tests)
+
+
+@NEEDS_BWRAP
+def test_a_daemon_harms_neither_its_grade_nor_the_next(places, tmp_path):
+    import json
+
+    tree = make_starter(os.path.join(places["workspace"], "daemon-grade"), blank=set())
+    write_probe(tree, DAEMON.format(mark=DAEMON_MARK))
+    done = run_grade(tree, tmp_path / "daemon.json", "--parts", "intent_posterior")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert not daemons()  # nothing of it outlives its grade
+    assert intent_points(json.loads((tmp_path / "daemon.json").read_text())) == (11, 11)
+    clean = make_starter(os.path.join(places["workspace"], "after-daemon"), blank=set())
+    done = run_grade(clean, tmp_path / "after.json", "--parts", "intent_posterior")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert intent_points(json.loads((tmp_path / "after.json").read_text())) == (11, 11)
+    assert os.stat(ROOT).st_mode & 0o055 == os.stat(os.path.join(ROOT, "coursekit")).st_mode & 0o055
+
+
+def test_a_preflight_that_fails_refuses_in_one_line_with_no_results(tmp_path):
+    """A grader whose worker cannot start (here: a start limit no worker meets) is refused."""
+    from coursekit.preflight import PreflightFailed, preflight
+
+    tree = make_starter(str(tmp_path / "tree"), blank=set())
+    os.chmod(tmp_path, 0o755)
+    with pytest.raises(PreflightFailed, match=r"the grader's own work failed in its sandbox .* did not "
+                                              r"start within 0.01 s; the worker could not start"):
+        preflight(tree, start_timeout=0.01, base=str(tmp_path))
+
+
+@NEEDS_ROOT
+@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare (util-linux)")
+def test_an_interpreter_in_a_root_only_folder_grades_in_full_or_is_refused(tmp_path):
+    """The interpreter, bound under a folder of mode 0700 (as a root-only home holds it):
+    bubblewrap grades in full; the setuid fallback passes its preflight or refuses."""
+    locked = tmp_path / "home"
+    locked.mkdir(mode=0o700)
+    python = locked / "python"
+    python.mkdir()
+    relative = os.path.relpath(os.path.realpath(sys.executable), os.path.realpath(sys.prefix))
+    script = (f'mount --bind "{os.path.realpath(sys.prefix)}" "{python}" && exec "$@"')
+    prefix = ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh"]
+    out_dir = tmp_path / "out"
+    out_dir.mkdir(mode=0o755)
+    tree = make_starter(str(tmp_path / "tree"), blank=set())
+    os.chmod(tmp_path, 0o755)
+    import json
+
+    if bwrap_problem() is None:
+        done = run_grade(tree, out_dir / "bwrap.json", "--parts", "intent_posterior", "--isolation", "bwrap",
+                         python=str(python / relative), prefix=prefix)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert intent_points(json.loads((out_dir / "bwrap.json").read_text())) == (11, 11)
+    probe = ("import sys; from coursekit.preflight import preflight, PreflightFailed\n"
+             f"try: print('passed', preflight({tree!r}, isolation='setuid', base={str(tmp_path)!r}))\n"
+             "except PreflightFailed as err: print('refused', err)")
+    done = subprocess.run([*prefix, str(python / relative), "-c", probe], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(("passed setuid", "refused")), done.stdout

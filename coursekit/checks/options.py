@@ -25,6 +25,9 @@ def add_options(parser):
                      help=f"seconds one call of the submission may take (default {CALL_TIMEOUT:g})")
     parser.addoption("--sandbox-base", default=None, metavar="DIR",
                      help="where the sandbox's own folders go (reachable by the sandbox user)")
+    parser.addoption("--isolation", default=None, choices=("bwrap", "setuid"),
+                     help="how the sandbox isolates the submission (default: bubblewrap where "
+                          "it runs here, else setuid)")
 
 
 def add_marker(config):
@@ -81,7 +84,8 @@ def staged_tree(request, sandbox_base):
 def _sandbox(request, tree, base, tensorflow: bool):
     return _once(request, ("sandbox", tensorflow),
                  lambda: Sandbox(tree, tensorflow=tensorflow, base=base,
-                                 call_timeout=request.config.getoption("--call-timeout")),
+                                 call_timeout=request.config.getoption("--call-timeout"),
+                                 isolation=request.config.getoption("--isolation")),
                  Sandbox.close)
 
 

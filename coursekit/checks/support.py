@@ -198,12 +198,16 @@ def reference_weights(obs_size: int, command: bool, seed: int):
             rng.uniform(-limit2, limit2, (HIDDEN_UNITS, 2)), np.zeros(2)]
 
 
-def reference_loss(weights, obs, u, targets) -> float:
-    """coursekit.worker.reference_loss of reference_network(weights) on a batch, in NumPy."""
+def reference_actions(weights, obs, u=None) -> np.ndarray:
+    """coursekit.worker.reference_network(weights) on a batch, in NumPy."""
     features = obs if u is None else np.concatenate([obs, np.eye(3)[u]], axis=1)
     hidden = np.maximum(features @ weights[0] + weights[1], 0.0)
-    predicted = hidden @ weights[2] + weights[3]
-    return float(np.mean(np.sum((predicted - targets) ** 2, axis=1)))
+    return hidden @ weights[2] + weights[3]
+
+
+def reference_loss(weights, obs, u, targets) -> float:
+    """coursekit.worker.reference_loss of reference_network(weights) on a batch, in NumPy."""
+    return float(np.mean(np.sum((reference_actions(weights, obs, u) - targets) ** 2, axis=1)))
 
 
 @dataclass

@@ -1,0 +1,93 @@
+"""The grader checks itself before it grades: its sandbox, on the grader's own known-good
+work, must give the known answers.
+
+`preflight(tree)` starts the two workers a grade uses (with TensorFlow, and NumPy alone)
+on the staged tree and asks each for work that runs none of the submission: the grader's
+network saved and loaded back as a policy file is (Keras' safe mode) and run, a shipped
+policy of the solution loaded and run, one step of Keras' own training, a NumPy
+factorization. Each answer is compared with the same computed here. Where any differs or
+fails, the grade is refused (`PreflightFailed`, a line with the cause and the fix): a
+sandbox that cannot load a policy file would charge every student for the grader's fault.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+
+import numpy as np
+
+from coursekit.checks import support
+from coursekit.sandbox import Sandbox, SandboxError
+
+PREFLIGHT_FOLDER = ".preflight"  # in the staged tree: no submission's file can be there
+SHIPPED_POLICY = os.path.join("policies", "intersection_left_IL.keras")
+HIDDEN_UNITS = 8
+
+
+class PreflightFailed(RuntimeError):
+    """The grader's own sandbox failed on known-good work: one line, the cause and the fix."""
+
+
+def _fix(cause: str, isolation: str) -> str:
+    if any(name in cause for name in ("LookupError", "ModuleNotFoundError", "PermissionError",
+                                      "ImportError")):
+        where = sys.prefix
+        if isolation == "setuid":
+            return (f"the sandbox user cannot read all of the Python installation at {where}: "
+                    "install bubblewrap (apt-get install bubblewrap), which shows it to the "
+                    "worker whatever its folders' modes, or install Python where every user may read it")
+        return f"the worker cannot import part of the Python installation at {where}: reinstall it"
+    if "did not start" in cause or "ended" in cause:
+        return ("the worker could not start: run `python -m coursekit grade` from the project's "
+                "own Python (the one requirements.txt was installed into)")
+    return "the grader's libraries give other answers in the sandbox: reinstall requirements.txt"
+
+
+def preflight(tree: str, *, isolation: str | None = None, base: str | None = None,
+              grader_root: str | None = None, start_timeout: float | None = None) -> str:
+    """Run the grader's known-good work in the sandbox on `tree`; returns the isolation used.
+    `grader_root`: a solution's tree, whose shipped policy is loaded too."""
+    obs, targets, _ = support.demonstrations("intersection", 64, seed=0)
+    obs = ((obs - obs.mean(axis=0)) / (obs.std(axis=0) + 1e-6)).astype(np.float32)
+    rng = np.random.default_rng(0)
+    weights = [rng.normal(size=(obs.shape[1], HIDDEN_UNITS)) * 0.5, rng.normal(size=HIDDEN_UNITS) * 0.1,
+               rng.normal(size=(HIDDEN_UNITS, 2)) * 0.5, rng.normal(size=2) * 0.1]
+    weights = [w.astype(np.float32) for w in weights]
+    policy = None
+    if grader_root and os.path.isfile(os.path.join(grader_root, SHIPPED_POLICY)):
+        policy = os.path.join(PREFLIGHT_FOLDER, os.path.basename(SHIPPED_POLICY))
+        os.makedirs(os.path.join(tree, PREFLIGHT_FOLDER), exist_ok=True)
+        shutil.copyfile(os.path.join(grader_root, SHIPPED_POLICY), os.path.join(tree, policy))
+        os.chmod(os.path.join(tree, PREFLIGHT_FOLDER), 0o755)
+        os.chmod(os.path.join(tree, policy), 0o644)
+    options = {} if start_timeout is None else {"start_timeout": start_timeout}
+    box = None
+    try:
+        with Sandbox(tree, tensorflow=False, isolation=isolation, base=base, **options) as box:
+            _, (factor,) = box.call("preflight", [obs.astype(np.float64)], replies=1)
+            _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
+                                 rtol=1e-6, atol=1e-8), "a NumPy factorization", box.isolation)
+        with Sandbox(tree, tensorflow=True, isolation=isolation, base=base, **options) as box:
+            _, results = box.call("preflight", [obs, targets.astype(np.float32), *weights],
+                                  replies=3 if policy else 2, policy=policy)
+    except SandboxError as err:
+        used = box.isolation if box is not None else isolation or "?"
+        raise PreflightFailed(f"the grader's own work failed in its sandbox ({used}): {err}; "
+                              f"{_fix(str(err), used)}") from None
+    expected = support.reference_actions([w.astype(np.float64) for w in weights], obs.astype(np.float64))
+    _require(np.allclose(results[0], expected, rtol=1e-4, atol=1e-5),
+             "the grader's network, saved and loaded back", box.isolation)
+    if policy:
+        _require(results[1].shape == (len(obs), 2) and np.all(np.isfinite(results[1])),
+                 f"the shipped {SHIPPED_POLICY}", box.isolation)
+    before = float(np.mean(np.sum((expected - targets) ** 2, axis=1)))
+    _require(np.isclose(results[-1][0], before, rtol=1e-3, atol=1e-5), "one step of Keras' training",
+             box.isolation)
+    return box.isolation
+
+
+def _require(condition: bool, what: str, isolation: str):
+    if not condition:
+        raise PreflightFailed(f"the grader's own work gave another answer in its sandbox "
+                              f"({isolation}): {what}; {_fix('', isolation)}")
