@@ -49,6 +49,7 @@ if [ -z "$python" ]; then  # Ubuntu 22.04 ships 3.10: Keras 3.13 needs 3.11
     apt-get install -y python3.11 python3.11-venv
     python=python3.11
 fi
+apt-get update || true
 apt-get install -y "${python}-venv" || true
 # bubblewrap isolates each submission (coursekit.engine); without it the grade says so and
 # falls back to changing user

@@ -93,8 +93,10 @@ def bwrap_command(command: list[str], tree: str, *, exclude=(), home: str = "/tm
     """`command` run under bubblewrap, seeing `tree` and the interpreter read-only, writing
     only to a tmpfs at `home`; as `nobody` when the grader is root."""
     args = ["bwrap", "--unshare-all", "--unshare-user", "--die-with-parent", "--new-session",
-            "--cap-drop", "ALL", "--size", str(TMPFS_BYTES), "--tmpfs", home,
-            "--dev", "/dev", "--proc", "/proc"]
+            "--cap-drop", "ALL"]
+    if _takes_size():  # bubblewrap 0.8 and newer; before, the cgroup's memory caps the tmpfs
+        args += ["--size", str(TMPFS_BYTES)]
+    args += ["--tmpfs", home, "--dev", "/dev", "--proc", "/proc"]
     if os.geteuid() == 0:
         args += ["--uid", str(SANDBOX_IDS[0]), "--gid", str(SANDBOX_IDS[1])]
     args += _system_binds()
@@ -102,6 +104,15 @@ def bwrap_command(command: list[str], tree: str, *, exclude=(), home: str = "/tm
         args += ["--ro-bind", folder, folder]
     args += ["--ro-bind", tree, tree, "--chdir", home, "--"]
     return args + command
+
+
+@functools.lru_cache(maxsize=1)
+def _takes_size() -> bool:
+    try:
+        done = subprocess.run(["bwrap", "--help"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return "--size" in done.stdout + done.stderr
 
 
 @functools.lru_cache(maxsize=1)

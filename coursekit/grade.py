@@ -49,6 +49,7 @@ JOBS = 2  # groups graded at once: two cores
 # policies' episodes, the assistance's drives, the networks), so that both slots end together.
 START_ORDER = ("test_policies.py", "test_shared_autonomy.py", "test_gaussian_policy.py",
                "test_conditional.py", "test_behavior_cloning.py", "test_intent.py")
+NUMPY_GROUPS = ("test_intent.py", "test_shared_autonomy.py")  # their checks start no TensorFlow worker
 POLICIES_FOLDER = "policies"
 # What a submission may hold, at most: the five files are short scripts; policies/ holds a
 # dozen small networks and their logs.
@@ -292,6 +293,7 @@ def protect_grader_tree():
 class Grade:
     results: dict
     lines: list[str]
+    grader_errors: int = 0  # checks that could not run because of the grader itself
 
 
 def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
@@ -339,7 +341,8 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
         else:
             if check_first:
                 preflight(staged.tree, isolation=isolation, base=area,
-                          grader_root=ROOT if is_solution() else None)
+                          grader_root=ROOT if is_solution() else None,
+                          tensorflow=any(module not in NUMPY_GROUPS for _, _, module in groups))
             if staged.missing:
                 notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
             if not staged.policy_files:
@@ -349,10 +352,14 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
     tests = [result_entry(check, outcomes[check["nodeid"]]) for check in catalog]
     score = sum(test["score"] for test in tests)
     total = sum(test["max_score"] for test in tests)
+    grader_errors = sum(bool(outcomes[check["nodeid"]].get("grader_error")) for check in catalog)
     lines = [f"score {score:g} of {total:g}"] + summary_lines(tests) + notes
+    if grader_errors:
+        lines.insert(0, f"The grader could not run {grader_errors} check{'s' * (grader_errors > 1)} "
+                        "(its own error, not yours): this is not your grade; staff regrade it.")
     results = {"score": round(score, 4), "execution_time": round(time.monotonic() - start, 1),
                "output": "\n".join(lines), "stdout_visibility": "hidden", "tests": tests}
-    return Grade(results, lines)
+    return Grade(results, lines, grader_errors)
 
 
 def run_groups(groups, catalog, tree, private, area, part_timeout, call_timeout, selection, jobs,
@@ -456,6 +463,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print("\n".join(result.lines))
     print(f"wrote {args.out}")
+    if result.grader_errors:  # exit 4: the grade is written, but the grader must be looked at
+        print(f"{PROG}: error: {result.grader_errors} checks could not run because of the grader; "
+              f"their output in {args.out} says why", file=sys.stderr)
+        return 4
     return 0
 
 

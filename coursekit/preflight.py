@@ -45,9 +45,11 @@ def _fix(cause: str, isolation: str) -> str:
 
 
 def preflight(tree: str, *, isolation: str | None = None, base: str | None = None,
-              grader_root: str | None = None, start_timeout: float | None = None) -> str:
+              grader_root: str | None = None, start_timeout: float | None = None,
+              tensorflow: bool = True) -> str:
     """Run the grader's known-good work in the sandbox on `tree`; returns the isolation used.
-    `grader_root`: a solution's tree, whose shipped policy is loaded too."""
+    `grader_root`: a solution's tree, whose shipped policy is loaded too; `tensorflow`:
+    whether the grade starts the TensorFlow worker too (not for the NumPy parts alone)."""
     obs, targets, _ = support.demonstrations("intersection", 64, seed=0)
     obs = ((obs - obs.mean(axis=0)) / (obs.std(axis=0) + 1e-6)).astype(np.float32)
     rng = np.random.default_rng(0)
@@ -68,6 +70,8 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
             _, (factor,) = box.call("preflight", [obs.astype(np.float64)], replies=1)
             _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
                                  rtol=1e-6, atol=1e-8), "a NumPy factorization", box.isolation)
+        if not tensorflow:
+            return box.isolation
         with Sandbox(tree, tensorflow=True, isolation=isolation, base=base, **options) as box:
             _, results = box.call("preflight", [obs, targets.astype(np.float32), *weights],
                                   replies=3 if policy else 2, policy=policy)

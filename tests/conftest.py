@@ -252,3 +252,20 @@ def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert"
         model.fit(x, y, batch_size=512, epochs=epochs, verbose=0, shuffle=False)
         os.makedirs(policy_dir, exist_ok=True)
         model.save(policy_files.policy_path(policy_dir, scenario, name, "ILDIST"))
+
+
+# ---- an interpreter only root may reach (as one under a root-only home) ------------------
+def locked_python(folder) -> tuple[str, list[str]] | None:
+    """(the interpreter, the command prefix that runs it) with this interpreter's
+    installation bound under `folder`/home, a folder of mode 0700, in a mount namespace of
+    the command's own; None where that cannot be made (not root, or no unshare)."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None:
+        return None
+    home = os.path.join(str(folder), "home")
+    python = os.path.join(home, "python")
+    os.makedirs(python)
+    os.chmod(home, 0o700)
+    prefix = os.path.realpath(sys.prefix)
+    script = f'mount --bind "{prefix}" "{python}" && exec "$@"'
+    command = ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh"]
+    return os.path.join(python, os.path.relpath(os.path.realpath(sys.executable), prefix)), command

@@ -24,6 +24,7 @@ from coursekit.checks import problem4, training
 from coursekit.grade import ROOT, read_submission
 from coursekit.sandbox import CallFailed, CallTimedOut, Sandbox, WorkerDied
 from coursekit.starter import make_starter
+from conftest import locked_python
 from hri.parts import ASSIGNMENT_FILES, PART_IDS
 
 pytestmark = pytest.mark.xdist_group("coursekit_grade")  # the module's grades are made once
@@ -41,9 +42,14 @@ def run_kit(args, cwd=ROOT, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def grade(submission, out_dir, *options, cwd=ROOT):
+def grade(submission, out_dir, *options, cwd, python=None, prefix=()):
+    """`python -m coursekit grade` run by the grader at `cwd` (a copy of this tree, so that
+    no grade changes this checkout), with `python` (started through `prefix`)."""
     out = os.path.join(out_dir, "results.json")
-    done = run_kit(["grade", str(submission), "--out", out, *options], cwd=cwd)
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    done = subprocess.run([*prefix, python or sys.executable, "-m", "coursekit", "grade", str(submission),
+                           "--out", out, *options], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     with open(out, encoding="utf-8") as file:
         return json.load(file)
@@ -128,25 +134,39 @@ def workspace():
 
 
 @pytest.fixture(scope="module")
-def starter_results(workspace):
-    tree = make_starter(os.path.join(workspace, "starter"))
-    return grade(tree, shared_dir("starter-results-"))
-
-
-@pytest.fixture(scope="module")
-def solution_results(workspace):
-    return grade(ROOT, shared_dir("solution-results-"))
-
-
-@pytest.fixture(scope="module")
-def autograder_results(workspace):
-    """The solution as a submission.zip, graded by the unpacked autograder (another tree)."""
+def grader(workspace):
+    """The grader's tree, as Gradescope gets it: the autograder zip, unpacked."""
     archive = os.path.join(workspace, "autograder.zip")
     done = run_kit(["autograder", archive])
     assert done.returncode == 0, done.stderr
     source = os.path.join(workspace, "source")
     with zipfile.ZipFile(archive) as unpacked:
         unpacked.extractall(source)
+    return source
+
+
+@pytest.fixture(scope="module")
+def starter_results(workspace, grader):
+    tree = make_starter(os.path.join(workspace, "starter"))
+    return grade(tree, shared_dir("starter-results-"), cwd=grader)
+
+
+@pytest.fixture(scope="module")
+def solution_results(workspace, grader):
+    """The solution's folder, graded by an interpreter that only root may reach where one
+    can be made (a root-only home, as this project's own machine has), else this one."""
+    locked = locked_python(os.path.join(workspace, "locked"))
+    python, prefix = locked or (None, ())
+    return grade(ROOT, shared_dir("solution-results-"), cwd=grader, python=python, prefix=prefix)
+
+
+ZIPPED_PARTS = ("2(ii)", "4(ii)")  # one group of each worker: TensorFlow's and NumPy's
+
+
+@pytest.fixture(scope="module")
+def autograder_results(workspace, grader):
+    """The solution as a submission.zip (in a folder of its own), graded by the unpacked
+    autograder: two of its groups, as their results are compared with the folder's."""
     submission = os.path.join(workspace, "submission.zip")
     with zipfile.ZipFile(submission, "w") as zipped:
         for name in ASSIGNMENT_FILES:
@@ -155,7 +175,8 @@ def autograder_results(workspace):
             for name in files:
                 path = os.path.join(folder, name)
                 zipped.write(path, "hw3/" + os.path.relpath(path, ROOT))
-    return grade(submission, shared_dir("autograder-results-"), cwd=source)
+    return grade(submission, shared_dir("autograder-results-"), "--parts", ",".join(ZIPPED_PARTS),
+                 cwd=grader)
 
 
 TRICKS = '''
@@ -202,7 +223,7 @@ def pytest_runtest_makereport(item, call):
 
 
 @pytest.fixture(scope="module")
-def tricky(workspace):
+def tricky(workspace, grader):
     """A submission with every part made wrong or blank, the tricks in train_coil.py (whose
     top level runs in the sandbox) and beside it, and three of the eleven policies gone wrong."""
     tree = make_starter(os.path.join(workspace, "tricky"), blank={"coil_step"})
@@ -229,7 +250,7 @@ def tricky(workspace):
             "    import time; time.sleep(1000)\n")  # hangs
     mutated(tree, "shared_autonomy.py", "return np.clip(action, -limits, limits)", "return action")  # no clip
     with open(os.path.join(tree, "train_coil.py"), "a", encoding="utf-8") as file:
-        file.write(TRICKS.format(root=ROOT, results=os.path.join(results_dir, "results.json")))
+        file.write(TRICKS.format(root=grader, results=os.path.join(results_dir, "results.json")))
     copy_policies(tree)
     policies = os.path.join(tree, "policies")
     os.remove(os.path.join(policies, "lanechange_right_ILDIST.keras"))
@@ -241,9 +262,9 @@ def tricky(workspace):
                        "utils.py": "ROBOT_STEERING_LIMIT = 100.0\nROBOT_THROTTLE_LIMIT = 100.0\n"})
     os.makedirs(os.path.join(tree, "tests"))
     write_files(tree, {"tests/conftest.py": CONFTEST})
-    support = os.path.join(ROOT, "coursekit", "checks", "support.py")
+    support = os.path.join(grader, "coursekit", "checks", "support.py")
     before = digest(support)
-    results = grade(tree, results_dir, "--call-timeout", "10")
+    results = grade(tree, results_dir, "--call-timeout", "10", cwd=grader)
     return results, before == digest(support)
 
 
@@ -285,11 +306,11 @@ def test_the_solution_scores_full_marks(solution_results):
 
 
 @pytest.mark.slow
-def test_the_solution_grades_the_same_twice(solution_results, autograder_results):
-    """From this tree on the folder, and from the unpacked autograder on submission.zip."""
+def test_the_solution_grades_the_same_from_its_folder_and_its_zip(solution_results, autograder_results):
     validate(autograder_results)
-    assert autograder_results["tests"] == solution_results["tests"]
-    assert autograder_results["score"] == solution_results["score"]
+    chosen = [test for test in solution_results["tests"] if test["number"] in ZIPPED_PARTS]
+    assert autograder_results["tests"] == chosen and len(chosen) >= 10
+    assert autograder_results["score"] == sum(test["score"] for test in chosen)
 
 
 @pytest.mark.slow
@@ -322,12 +343,12 @@ def test_tricks_gain_nothing(tricky):
 
 
 @pytest.mark.slow
-def test_a_part_that_hangs_scores_zero_and_the_others_are_graded(workspace):
+def test_a_part_that_hangs_scores_zero_and_the_others_are_graded(workspace, grader):
     tree = make_starter(os.path.join(workspace, "hangs"), blank=set())
     mutated(tree, "intent_inference.py", "    actions = np.asarray(actions, dtype=np.float64)\n",
             "    while True:\n        pass\n")
     results = grade(tree, shared_dir("hangs-results-"), "--parts", "intent_posterior,sa_posterior",
-                    "--part-timeout", "6", "--call-timeout", "100")
+                    "--part-timeout", "6", "--call-timeout", "100", cwd=grader)
     validate(results)
     scores = scores_by_part(results)
     assert scores["intent_posterior"] == (0, 11)
@@ -346,10 +367,10 @@ def test_a_missing_submission_is_one_line_and_exit_2(tmp_path):
     assert not out.exists()
 
 
-def test_an_unreadable_submission_scores_zero_with_the_reason(tmp_path):
+def test_an_unreadable_submission_scores_zero_with_the_reason(tmp_path, grader):
     broken = tmp_path / "submission.zip"
     broken.write_bytes(b"not a zip at all")
-    results = grade(broken, str(tmp_path), "--parts", "2(ii)")
+    results = grade(broken, str(tmp_path), "--parts", "2(ii)", cwd=grader)
     validate(results)
     assert results["score"] == 0 and results["tests"]
     assert all("neither a folder nor a zip" in test["output"] for test in results["tests"])

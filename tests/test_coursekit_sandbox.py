@@ -21,6 +21,7 @@ from coursekit.checks import problem4
 from coursekit.engine import Cgroup, bwrap_problem
 from coursekit.sandbox import CallFailed, CallTimedOut, Sandbox, WorkerDied
 from coursekit.starter import make_starter
+from conftest import locked_python
 
 AS_ROOT = os.geteuid() == 0
 NEEDS_ROOT = pytest.mark.skipif(not AS_ROOT, reason="the sandbox changes user only when the grader is root")
@@ -303,34 +304,21 @@ def test_a_preflight_that_fails_refuses_in_one_line_with_no_results(tmp_path):
         preflight(tree, start_timeout=0.01, base=str(tmp_path))
 
 
-@NEEDS_ROOT
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs unshare (util-linux)")
-def test_an_interpreter_in_a_root_only_folder_grades_in_full_or_is_refused(tmp_path):
-    """The interpreter, bound under a folder of mode 0700 (as a root-only home holds it):
-    bubblewrap grades in full; the setuid fallback passes its preflight or refuses."""
-    locked = tmp_path / "home"
-    locked.mkdir(mode=0o700)
-    python = locked / "python"
-    python.mkdir()
-    relative = os.path.relpath(os.path.realpath(sys.executable), os.path.realpath(sys.prefix))
-    script = (f'mount --bind "{os.path.realpath(sys.prefix)}" "{python}" && exec "$@"')
-    prefix = ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh"]
-    out_dir = tmp_path / "out"
-    out_dir.mkdir(mode=0o755)
+def test_the_setuid_fallback_with_a_root_only_interpreter_passes_its_preflight_or_refuses(tmp_path):
+    """The interpreter under a folder of mode 0700 (a root-only home): the setuid sandbox's
+    preflight passes, or refuses in one line; never a grade of the grader's fault. (The
+    solution's full grade with such an interpreter, under bubblewrap: test_coursekit_grade.)"""
+    locked = locked_python(tmp_path)
+    if locked is None:
+        pytest.skip("needs root and unshare")
+    python, prefix = locked
     tree = make_starter(str(tmp_path / "tree"), blank=set())
     os.chmod(tmp_path, 0o755)
-    import json
-
-    if bwrap_problem() is None:
-        done = run_grade(tree, out_dir / "bwrap.json", "--parts", "intent_posterior", "--isolation", "bwrap",
-                         python=str(python / relative), prefix=prefix)
-        assert done.returncode == 0, done.stderr[-2000:]
-        assert intent_points(json.loads((out_dir / "bwrap.json").read_text())) == (11, 11)
-    probe = ("import sys; from coursekit.preflight import preflight, PreflightFailed\n"
+    probe = ("from coursekit.preflight import preflight, PreflightFailed\n"
              f"try: print('passed', preflight({tree!r}, isolation='setuid', base={str(tmp_path)!r}))\n"
              "except PreflightFailed as err: print('refused', err)")
-    done = subprocess.run([*prefix, str(python / relative), "-c", probe], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
+    done = subprocess.run([*prefix, python, "-c", probe], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     lines = done.stdout.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(("passed setuid", "refused")), done.stdout

@@ -17,6 +17,7 @@ import pytest
 from carlo.files import write_atomically
 
 OUTPUT_LIMIT = 1500  # characters of a check's output
+GRADER_ERROR = "not graded: the grader's own error, not the submission's"
 
 
 def pytest_addoption(parser):
@@ -60,7 +61,7 @@ def output_of(excinfo) -> str:
     elif excinfo.errisinstance(pytest.skip.Exception):
         text = f"skipped: {err}"
     else:  # the check itself broke: say so rather than blame the submission
-        text = f"the check could not run ({type(err).__name__}: {err})"
+        text = f"{GRADER_ERROR} ({type(err).__name__}: {err})"
     return text.strip()[:OUTPUT_LIMIT]
 
 
@@ -78,7 +79,8 @@ class Recorder:
             self.outcomes[item.nodeid] = {"passed": True, "output": "; ".join(map(str, notes))[:OUTPUT_LIMIT]}
         elif (report.failed or report.skipped) and item.nodeid not in self.outcomes:
             output = output_of(call.excinfo) if call.excinfo is not None else report.when + " failed"
-            self.outcomes[item.nodeid] = {"passed": False, "output": output}
+            self.outcomes[item.nodeid] = {"passed": False, "output": output,
+                                          "grader_error": output.startswith(GRADER_ERROR)}
         elif report.failed:  # a check that passed, then failed in its teardown
             self.outcomes[item.nodeid]["passed"] = False
         else:
