@@ -409,7 +409,8 @@ def test_the_recorded_intent_drives_are_the_grader_networks(tmp_path):
     with np.load(INTENT_DRIVES) as stored, np.load(fresh) as remade:
         assert stored.files == remade.files
         for name in stored.files:
-            np.testing.assert_allclose(stored[name], remade[name], rtol=1e-6, atol=1e-9, err_msg=name)
+            # float32 networks: another CPU rounds the last digits of their Gaussians otherwise
+            np.testing.assert_allclose(stored[name], remade[name], rtol=1e-4, atol=1e-5, err_msg=name)
 
 
 # ---- what a submission is -------------------------------------------------------------------
