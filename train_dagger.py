@@ -36,6 +36,7 @@ from hri import evaluation
 from hri.errors import UserError, reported
 from hri.fitting import StopOnCtrlC
 from hri.policy_files import TRAIN_SCRIPTS, load_policy, log_path, policy_path, written_line
+from hri.train_args import check_policy_dir
 from hri.training_data import first_drives
 import utils
 from carlo.files import save_array, write_atomically
@@ -85,6 +86,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         parser.error(f"argument --beta: must lie in [0, 1], got {args.beta}")
     if args.epochs is not None and args.epochs < 1:
         parser.error(f"argument --epochs: must be at least 1, got {args.epochs}")
+    check_policy_dir(args.policy_dir, os.path.join(args.policy_dir, "DAgger_data"))
     return args
 
 

@@ -1,6 +1,7 @@
 """Writing files so that nothing is lost: a reader sees the old file or the new one."""
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 
@@ -28,6 +29,21 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
         if os.path.exists(temporary):
             os.remove(temporary)
     return path
+
+
+def check_writable(folder: str):
+    """Raise the OSError (PermissionError, NotADirectoryError, ...) that writing a file in
+    `folder` would raise, at once rather than after the work that the file keeps. A folder
+    not yet there is checked at its nearest existing parent, where write_atomically would
+    make it; nothing is made, and the trial file, anonymous where the system allows, is gone
+    when this returns."""
+    existing = os.path.abspath(folder)
+    while not os.path.lexists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), existing)
+    with tempfile.TemporaryFile(dir=existing):
+        pass
 
 
 def save_figure(figure, path: str, dpi: int = 100) -> str:

@@ -9,6 +9,8 @@ import math
 import os
 
 import utils
+from carlo.files import check_writable
+from hri.errors import UserError
 from hri.policy_files import policy_path, train_command
 
 
@@ -91,6 +93,19 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
         parser.error(f"argument --lr-half-life: must be a positive number, got {args.lr_half_life}")
     if min_std is not None and not (math.isfinite(args.min_std) and args.min_std > 0):
         parser.error(f"argument --min-std: must be a positive number, got {args.min_std}")
+    check_policy_dir(args.policy_dir)
     args.kind = kind
     args.policy_file = policy_file
     return args
+
+
+def check_policy_dir(*folders: str):
+    """A UserError (one line, exit 2) if a file cannot be written in one of `folders`, where
+    a train script saves its policy, its log and its checkpoints: said before the data load
+    and the training, which would otherwise run to the end and lose everything."""
+    for folder in folders:
+        try:
+            check_writable(folder)
+        except OSError as err:
+            raise UserError(f"cannot write policies to {folder} ({err.strerror or err}): choose "
+                            "a writable --policy-dir") from err

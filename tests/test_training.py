@@ -28,6 +28,8 @@ import train_il
 import train_ildist
 from hri import errors, fitting, policy_files, train_args
 import utils
+from conftest import run_main
+from hri.policy_files import TRAIN_SCRIPTS
 
 # Under pytest-xdist one worker builds the module's shared runs and runs every test that uses them.
 pytestmark = pytest.mark.xdist_group("training")
@@ -401,6 +403,37 @@ def test_bad_arguments_are_clear_errors(tmp_path, monkeypatch, kind, args, phras
     monkeypatch.setattr(MODULES[kind], "build_model", loads_tensorflow)
     monkeypatch.chdir(tmp_path)
     assert_clean_error(run_here(kind, *args), *phrases, code=2)
+
+
+@pytest.mark.parametrize("kind", [*SCRIPTS, "DAgger"])
+@pytest.mark.parametrize("unwritable", ["under a file", "read-only"])
+def test_an_unwritable_policy_dir_is_said_before_the_data_load(tmp_path, monkeypatch, kind,
+                                                                unwritable):
+    """Every train script says in one line that it cannot write its policy, before it reads
+    the data or starts TensorFlow (which would train to the end, then lose the run)."""
+    if unwritable == "under a file":
+        folder = tmp_path / "a_file" / "policies"  # nobody, root included, can make it
+        (tmp_path / "a_file").write_text("")
+        reason = "Not a directory"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes in a read-only folder all the same")
+        folder = tmp_path / "read_only"
+        folder.mkdir(mode=0o555)
+        reason = "Permission denied"
+
+    def too_late(*args, **kwargs):
+        raise AssertionError("the policy folder should be checked first")
+
+    for module, name in ((utils, "load_data"), (fitting, "seed_everything")):
+        monkeypatch.setattr(module, name, too_late)
+    script = TRAIN_SCRIPTS[kind]
+    goal = [] if kind == "CoIL" else ["--goal", "left"]
+    result = run_main(script, "--scenario", "intersection", *goal, "--policy-dir", folder, cwd=tmp_path)
+    assert_clean_error(result, code=2)
+    assert result.stderr.splitlines() == [f"{script}: error: cannot write policies to {folder} "
+                                          f"({reason}): choose a writable --policy-dir"]
+    assert not (tmp_path / "a_file").is_dir()
 
 
 @pytest.mark.parametrize("kind, args, phrases", [BAD_ARGUMENTS[0], BAD_ARGUMENTS[4], BAD_ARGUMENTS[6]],
