@@ -26,7 +26,8 @@ import numpy as np
 import utils
 from carlo.files import write_atomically
 from hri.errors import Stopped, UserError
-from hri.policy_files import TRAIN_SCRIPTS, log_path, train_command, written_line
+from hri.policy_files import (TRAIN_SCRIPTS, TrainingError, load_policy, log_path, train_command,
+                              written_line)
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -174,18 +175,15 @@ class StopOnCtrlC:
 
 def _restore(model, optimizer, args, steps_per_epoch: int) -> int:
     """Load the saved weights and optimizer state into `model`; the epochs done so far."""
-    import keras
-
     path = args.policy_file
     if not os.path.exists(path):
         raise UserError(f"--restore: no saved policy at {path} to continue; train it first "
                         f"without --restore: "
                         f"`{train_command(args.scenario, args.goal, args.kind, args.policy_dir)}`")
     try:
-        saved = keras.models.load_model(path)
-    except Exception as err:
-        raise UserError(f"--restore: cannot read {path} ({type(err).__name__}: {err}); train it "
-                        "again without --restore") from err
+        saved = load_policy(path, with_optimizer=True)
+    except TrainingError as err:  # it says what the file is and the command that remakes it
+        raise UserError(f"--restore: {err}") from err
     mine, theirs = _architecture(model), _architecture(saved)
     if mine != theirs:
         raise UserError(f"--restore: the network saved in {path} does not fit the one this "

@@ -9,13 +9,17 @@ plain `keras.models.load_model`; there are no custom layers to register.
 """
 from __future__ import annotations
 
+import json
 import os
+import re
+import zipfile
 
 import utils
 
 POLICY_KINDS = ("IL", "ILDIST", "CoIL")
 TRAIN_SCRIPTS = {"IL": "train_il.py", "ILDIST": "train_ildist.py", "CoIL": "train_coil.py",
                  "DAgger": "train_dagger.py"}
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # the repository's root
 # Policies that another script trains with the network of one of the three kinds: kind ->
 # the network's kind (their files are <scenario>_<goal>_<kind>.keras all the same).
 DERIVED_KINDS = {"DAgger": "IL"}
@@ -67,26 +71,92 @@ def written_line(policy_file: str, existed: bool, restored: bool = False) -> str
 
 def _in_shipped_folder(path: str) -> bool:
     """Whether `path` lies in the repository's own policies/ folder, a git checkout's."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    shipped = os.path.join(root, "policies")
+    shipped = os.path.join(_ROOT, "policies")
     inside = os.path.commonpath([os.path.realpath(path), os.path.realpath(shipped)])
-    return inside == os.path.realpath(shipped) and os.path.exists(os.path.join(root, ".git"))
+    return inside == os.path.realpath(shipped) and os.path.exists(os.path.join(_ROOT, ".git"))
 
 
-def load_policy(path: str):
-    """The Keras model saved at `path` (optimizer state left out).
+def load_policy(path: str, with_optimizer: bool = False):
+    """The Keras model saved at `path`, its optimizer state left out unless `with_optimizer`.
 
-    A missing file is a FileNotFoundError that names the command which trains it.
+    A missing file is a FileNotFoundError that names the command which trains it; a file
+    that cannot be read is a TrainingError that says what it is (not a Keras file, a zip
+    cut short, saved by a newer Keras) and what remakes it.
     """
     if not os.path.exists(path):
         raise FileNotFoundError(f"no trained policy at {path}: {_train_hint(path)}")
+    # Keras calls a file that is no zip archive "File not found": tell what it is first.
+    problem = _not_a_keras_file(path)
+    if problem:
+        raise TrainingError(f"cannot read the policy file {path}: {problem}; {_remake_hint(path)}")
     import keras
 
     try:
-        return keras.models.load_model(path, compile=False)
-    except Exception as err:  # a truncated or foreign file: say which and what to do
-        raise TrainingError(f"cannot read the policy file {path} ({type(err).__name__}: {err}); "
-                            f"{_train_hint(path)}") from err
+        return keras.models.load_model(path, compile=with_optimizer)
+    except Exception as err:
+        # Keras's message can run over many lines, the cause last
+        lines = [line for line in str(err).splitlines() if line.strip()] or [""]
+        failure = f"{type(err).__name__}: {lines[-1].removeprefix('Exception encountered: ')}"
+        newer = _newer_keras(path, keras.__version__)
+        if newer:
+            raise TrainingError(f"cannot read the policy file {path}: it was saved by Keras "
+                                f"{newer}, newer than this Keras {keras.__version__}, which fails "
+                                f"on it ({failure}); upgrade Keras (`pip install -U keras`) or "
+                                f"{_remake_hint(path)}") from err
+        raise TrainingError(f"cannot read the policy file {path} ({failure}); "
+                            f"{_remake_hint(path)}") from err
+
+
+KERAS_MEMBERS = ("metadata.json", "config.json", "model.weights.h5")  # what a .keras zip holds
+
+
+def _not_a_keras_file(path: str) -> str | None:
+    """What keeps the file at `path` from being a Keras file, as far as its zip archive
+    tells (None if the archive is whole and holds KERAS_MEMBERS)."""
+    size = os.path.getsize(path)
+    if size == 0:
+        return "it is empty (0 bytes)"
+    with open(path, "rb") as file:
+        head = file.read(16)
+    if not zipfile.is_zipfile(path):
+        if head.startswith(b"PK\x03\x04"):  # a zip's first entry, without the index at its end
+            return f"it is truncated, a zip archive cut short ({size} bytes, its index missing)"
+        return f"it is not a Keras file (a .keras file is a zip archive; this one begins {head!r})"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+    except (zipfile.BadZipFile, OSError) as err:
+        return f"it is a damaged zip archive ({err})"
+    missing = [name for name in KERAS_MEMBERS if name not in names]
+    if missing:
+        return f"it is a zip archive but not a Keras file (no {', '.join(missing)} in it)"
+    return None
+
+
+def _newer_keras(path: str, installed: str) -> str | None:
+    """The Keras version the file at `path` says saved it, where newer than `installed`."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            saved = str(json.loads(archive.read("metadata.json"))["keras_version"])
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        return None
+    return saved if _version(saved) > _version(installed) else None
+
+
+def _version(text: str) -> tuple:
+    """'3.16.0' -> (3, 16, 0); a part's leading digits only ('0rc1' -> 0)."""
+    return tuple(int(match.group()) if (match := re.match(r"\d+", part)) else 0
+                 for part in text.split("."))
+
+
+def _remake_hint(path: str) -> str:
+    """The command that trains the policy file at `path` again, and for a shipped one the
+    command that brings it back."""
+    hint = _train_hint(path)
+    if _in_shipped_folder(path):
+        shipped = os.path.relpath(os.path.realpath(path), os.path.realpath(_ROOT))
+        hint += f", or bring back the shipped one with `git checkout {shipped}` (in {_ROOT})"
+    return hint
 
 
 def _train_hint(path: str) -> str:

@@ -477,6 +477,67 @@ def test_load_policy_errors_name_the_train_command(tmp_path):
         policy_files.policy_path("policies", "intersection", "left", "GAIL")
 
 
+def rewritten_keras_file(path, target, version, extra_argument):
+    """A copy of the .keras file at `path` at `target`, its metadata saying Keras `version`
+    saved it and its Dense layers given an argument this Keras does not know (as Keras 3.13
+    gave them quantization_config, which 3.12 cannot read)."""
+    import json
+    import zipfile
+
+    with zipfile.ZipFile(path) as source, zipfile.ZipFile(target, "w") as copy:
+        for name in source.namelist():
+            content = json.loads(source.read(name)) if name.endswith(".json") else source.read(name)
+            if name == "metadata.json":
+                content["keras_version"] = version
+            if name == "config.json":
+                for layer in content["config"]["layers"]:
+                    if layer["class_name"] == "Dense":
+                        layer["config"][extra_argument] = None
+            copy.writestr(name, json.dumps(content) if name.endswith(".json") else content)
+
+
+def test_an_unreadable_policy_file_is_called_what_it_is(tmp_path):
+    """Garbage, a zip cut short, a file of a newer Keras: each said as such in one line with
+    the command that trains it again, never Keras's 'File not found'; --restore says the same."""
+    import keras
+
+    inputs = keras.Input((5,))
+    model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
+    model.compile(optimizer="adam")
+    whole = tmp_path / "whole.keras"
+    model.save(whole)
+    retrain = "train it with `python train_il.py --scenario intersection --goal left --policy-dir "
+    cases = {"garbage": ("it is not a Keras file (a .keras file is a zip archive; this one "
+                         "begins b'not a keras file')"),
+             "truncated": "it is truncated, a zip archive cut short (",
+             "newer": (f"it was saved by Keras 99.0.0, newer than this Keras {keras.__version__}, "
+                       "which fails on it (TypeError: Unrecognized keyword arguments passed to "
+                       "Dense: {'new_in_99': None}); upgrade Keras (`pip install -U keras`) or "),
+             "foreign": "cannot read the policy file"}
+    for case, expected in cases.items():
+        folder = tmp_path / case
+        folder.mkdir()
+        path = policy_files.policy_path(str(folder), "intersection", "left", "IL")
+        if case == "garbage":
+            (folder / os.path.basename(path)).write_bytes(b"not a keras file")
+        elif case == "truncated":
+            (folder / os.path.basename(path)).write_bytes(whole.read_bytes()[:5000])
+        else:  # a Keras file this Keras fails on, said to be of a newer one or not
+            rewritten_keras_file(whole, path, "99.0.0" if case == "newer" else "3.0.0", "new_in_99")
+        with pytest.raises(policy_files.TrainingError) as err:
+            policy_files.load_policy(path)
+        message = str(err.value)
+        assert expected in message and retrain + f"{folder}`" in message, message
+        assert "File not found" not in message and "\n" not in message, message
+        if case == "foreign":
+            assert "newer" not in message and "Unrecognized keyword arguments" in message, message
+    with pytest.raises(errors.UserError, match=r"--restore: cannot read the policy file .*p.keras: "
+                                               r"it is not a Keras file \(") as err:
+        (tmp_path / "p.keras").write_bytes(b"not a keras file")
+        tiny_fit(tmp_path, restore=True)
+    assert "train it with train_il.py, train_ildist.py or train_coil.py" in str(err.value)
+
+
 # ---- the Gaussian ---------------------------------------------------------------------------
 def random_gaussians(n, seed=0):
     rng = np.random.default_rng(seed)
