@@ -19,6 +19,7 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
     handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.",
                                          suffix=suffix)
     os.close(handle)
+    _being_written.add(temporary)
     try:
         write(temporary)
         umask = os.umask(0)
@@ -26,9 +27,24 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
         os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, path)
     finally:
+        _being_written.discard(temporary)
         if os.path.exists(temporary):
             os.remove(temporary)
     return path
+
+
+_being_written: set = set()  # write_atomically's temporary files not yet renamed
+
+
+def remove_partial_files():
+    """Remove the temporary files that write_atomically is writing now: for a process about
+    to end at once (os._exit), which runs no `finally`, so that it leaves no half-written
+    file behind."""
+    for temporary in list(_being_written):
+        try:
+            os.remove(temporary)
+        except OSError:  # renamed or removed meanwhile
+            pass
 
 
 def check_writable(folder: str):

@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 import utils
-from carlo.files import write_atomically
+from carlo.files import remove_partial_files, write_atomically
 from hri.errors import Stopped, UserError
 from hri.policy_files import (TRAIN_SCRIPTS, TrainingError, load_policy, log_path, train_command,
                               written_line)
@@ -57,7 +57,8 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
     batches, the step inside it. The learning rate is `args.lr` halved every
     `args.lr_half_life` epochs (the log records both, as `lr` and `lr_half_life`). The
     policy and its log are saved atomically at the end, every CHECKPOINT_SECONDS, and when
-    Ctrl-C or SIGTERM stops training, which then raises Stopped (code 130 or 143); a NaN or
+    Ctrl-C or SIGTERM stops training, which then raises Stopped (code 130 or 143; a second
+    one ends the process at once, saving nothing: StopOnCtrlC); a NaN or
     infinite loss raises a UserError (code 1) and saves nothing. With `args.restore` the
     saved weights and optimizer state are loaded first and the epoch count continues, so N
     epochs plus N restored epochs equal 2N in one run. The last line printed says whether
@@ -129,10 +130,11 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
             if time.perf_counter() - saved_at >= CHECKPOINT_SECONDS and epoch < last_epoch:
                 _save(model, args.policy_file, log_rows)  # even kill -9 loses at most this much
                 saved_at = time.perf_counter()
-    progress.close()
-    if ctrl_c.requested and epoch == first_epoch:
-        raise Stopped("interrupted before the first epoch ended: nothing saved", 128 + ctrl_c.signum)
-    _save(model, args.policy_file, log_rows)
+        progress.close()
+        if ctrl_c.requested and epoch == first_epoch:
+            raise Stopped("interrupted before the first epoch ended: nothing saved",
+                          128 + ctrl_c.signum)
+        _save(model, args.policy_file, log_rows)  # under StopOnCtrlC: a second Ctrl-C quits it
     if ctrl_c.requested:
         # 130 after Ctrl-C, 143 after SIGTERM, as shells report
         raise Stopped(f"interrupted: saved the policy after epoch {epoch} to {args.policy_file} "
@@ -146,30 +148,72 @@ def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> l
 class StopOnCtrlC:
     """Turns the first Ctrl-C (SIGINT) or SIGTERM (what `kill`, `timeout` and schedulers
     send) into a request to stop after the current epoch, so that what is saved is a whole
-    epoch's weights with the matching optimizer state. A second one raises
-    KeyboardInterrupt at once (nothing more is saved)."""
+    epoch's weights with the matching optimizer state. A second one ends the process at
+    once with 128 + its number, saving nothing, whenever it comes: while TensorFlow runs an
+    epoch or a save writes, too.
+
+    Python runs a signal's handler only once the main thread is back in Python (after the
+    epoch), and two signals that arrive meanwhile reach it as one. So the signals are also
+    counted as they arrive, by a thread that reads the bytes the interpreter writes for
+    each one to its wakeup file descriptor (signal.set_wakeup_fd)."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __enter__(self):
         self.requested = False
+        self.signum = None
         self.previous = {}
+        self._watcher = None
         if threading.current_thread() is threading.main_thread():
+            self._read_end, self._write_end = os.pipe()
+            os.set_blocking(self._write_end, False)  # as set_wakeup_fd requires
             self.previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+            self._previous_wakeup = signal.set_wakeup_fd(self._write_end, warn_on_full_buffer=False)
+            self._watcher = threading.Thread(target=self._watch, name="StopOnCtrlC", daemon=True)
+            self._watcher.start()
         return self
 
     def _handle(self, signum, frame):
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        self.signum = signum
-        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-        print(f"\n{name}: stopping after this epoch and saving (again to quit without saving)",
-              file=sys.stderr)
+        # In the main thread, before the loop looks at `requested` again: a signal the
+        # process sends itself stops it after this very epoch. The watcher says the rest.
+        if not self.requested:
+            self.requested, self.signum = True, signum
+
+    def _watch(self):
+        count = 0
+        while True:
+            received = os.read(self._read_end, 64)
+            for signum in received:
+                if signum == 0:  # __exit__'s word to end
+                    return
+                if signum not in self.SIGNALS:
+                    continue
+                count += 1
+                name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+                if count == 1:
+                    self.requested, self.signum = True, self.signum or signum
+                    print(f"\n{name}: stopping after this epoch and saving (again to quit "
+                          "without saving)", file=sys.stderr, flush=True)
+                else:
+                    self._quit(name, signum)
+
+    @staticmethod
+    def _quit(name: str, signum: int):
+        """End the process now, the main thread wherever it is (inside TensorFlow, say)."""
+        remove_partial_files()
+        print(f"\n{name} again: quitting without saving", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(128 + signum)
 
     def __exit__(self, *exc):
         for sig, previous in self.previous.items():
             signal.signal(sig, previous)
+        if self._watcher is not None:
+            signal.set_wakeup_fd(self._previous_wakeup)
+            os.write(self._write_end, b"\0")
+            self._watcher.join()
+            os.close(self._read_end)
+            os.close(self._write_end)
         return False
 
 

@@ -380,6 +380,38 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     assert int(saved.optimizer.iterations.numpy()) == steps_per_epoch * len(log) > 0
 
 
+@pytest.mark.slow  # an end-to-end run of the script
+def test_ctrl_c_twice_quits_at_once_without_saving(tmp_path):
+    """Two Ctrl-C 0.3 s apart, both while TensorFlow runs an epoch (of 2 million rows: a
+    second or so): the process ends at the second, with 130 and no traceback, and writes no
+    policy file, not even a half-written one."""
+    rng = np.random.default_rng(0)
+    (tmp_path / "data").mkdir()
+    rows = rng.standard_normal((2_000_000, utils.obs_sizes["lanechange"] + 2), dtype=np.float32)
+    np.save(tmp_path / "data" / "lanechange_left.npy", 0.1 * rows)
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    process = subprocess.Popen(
+        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", "lanechange", "--goal",
+         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
+        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = ""
+        while "epoch 1/" not in seen:  # the first epoch's line: the second epoch is under way
+            seen += process.stderr.read(1)
+            assert process.poll() is None and len(seen) < 20000, seen
+        time.sleep(0.2)  # past the Python between two epochs (the shuffling), into TensorFlow's
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+        process.send_signal(signal.SIGINT)
+        rest = process.communicate(timeout=60)[1]
+    finally:
+        process.kill()
+    assert process.returncode == 128 + signal.SIGINT, rest
+    assert "Ctrl-C again: quitting without saving" in rest, rest
+    assert "Traceback" not in rest and "interrupted: saved" not in rest, rest
+    assert not (tmp_path / "policies").exists(), os.listdir(tmp_path / "policies")
+
+
 # ---- bad input ----------------------------------------------------------------------------
 BAD_ARGUMENTS = [
     ("IL", ["--scenario", "intersection", "--goal", "up"], ["invalid choice: 'up'", "left, straight, right, all"]),
