@@ -343,6 +343,27 @@ def test_a_signal_stops_fit_after_the_epoch_saved(tmp_path, monkeypatch, stop):
     assert len(pd.read_csv(tmp_path / "p.csv")) == 1
 
 
+@contextlib.contextmanager
+def training_past_epoch_1(folder, scenario):
+    """train_il.py as a student runs it, for a million epochs on `folder`/data (its goal
+    left) into `folder`/policies: (the process, its stderr so far) once the first epoch's
+    line shows (the progress bar, redrawn with \\r): the second epoch is under way. Killed
+    at the end."""
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    process = subprocess.Popen(
+        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", scenario, "--goal",
+         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
+        cwd=folder, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = ""
+        while "epoch 1/" not in seen:
+            seen += process.stderr.read(1)
+            assert process.poll() is None and len(seen) < 20000, seen
+        yield process, seen
+    finally:
+        process.kill()
+
+
 @pytest.mark.slow  # an end-to-end run of the script
 def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     """Ctrl-C (the script as a student runs it) saves the epochs done, atomically, and
@@ -350,16 +371,7 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     stop = signal.SIGINT
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "data", tmp_path / "data")
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    process = subprocess.Popen(
-        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", "intersection", "--goal",
-         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
-        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
-    try:
-        seen = ""
-        while "epoch 1/" not in seen:  # the progress bar (redrawn with \r): training is under way
-            seen += process.stderr.read(1)
-            assert process.poll() is None and len(seen) < 20000, seen
+    with training_past_epoch_1(tmp_path, "intersection") as (process, seen):
         watched_from = time.monotonic()
         while time.monotonic() - watched_from < 1.5:  # the bar moves at least twice a second
             seen += process.stderr.read(1)
@@ -367,8 +379,6 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
         assert redraws >= 3, seen
         process.send_signal(stop)
         rest = process.communicate(timeout=60)[1]
-    finally:
-        process.kill()
     assert process.returncode == 128 + stop, rest
     assert "interrupted: saved" in rest and "Traceback" not in rest, rest
     path = policy_file(tmp_path, "IL")
@@ -389,23 +399,12 @@ def test_ctrl_c_twice_quits_at_once_without_saving(tmp_path):
     (tmp_path / "data").mkdir()
     rows = rng.standard_normal((2_000_000, utils.obs_sizes["lanechange"] + 2), dtype=np.float32)
     np.save(tmp_path / "data" / "lanechange_left.npy", 0.1 * rows)
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    process = subprocess.Popen(
-        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", "lanechange", "--goal",
-         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
-        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
-    try:
-        seen = ""
-        while "epoch 1/" not in seen:  # the first epoch's line: the second epoch is under way
-            seen += process.stderr.read(1)
-            assert process.poll() is None and len(seen) < 20000, seen
+    with training_past_epoch_1(tmp_path, "lanechange") as (process, _):
         time.sleep(0.2)  # past the Python between two epochs (the shuffling), into TensorFlow's
         process.send_signal(signal.SIGINT)
         time.sleep(0.3)
         process.send_signal(signal.SIGINT)
         rest = process.communicate(timeout=60)[1]
-    finally:
-        process.kill()
     assert process.returncode == 128 + signal.SIGINT, rest
     assert "Ctrl-C again: quitting without saving" in rest, rest
     assert "Traceback" not in rest and "interrupted: saved" not in rest, rest
