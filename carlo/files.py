@@ -1,6 +1,7 @@
 """Writing files so that nothing is lost: a reader sees the old file or the new one."""
 from __future__ import annotations
 
+import errno
 import os
 import tempfile
 
@@ -18,6 +19,7 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
     handle, temporary = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.",
                                          suffix=suffix)
     os.close(handle)
+    _being_written.add(temporary)
     try:
         write(temporary)
         umask = os.umask(0)
@@ -25,9 +27,39 @@ def write_atomically(path: str, write, suffix: str = ".tmp") -> str:
         os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, path)
     finally:
+        _being_written.discard(temporary)
         if os.path.exists(temporary):
             os.remove(temporary)
     return path
+
+
+_being_written: set = set()  # write_atomically's temporary files not yet renamed
+
+
+def remove_partial_files():
+    """Remove the temporary files that write_atomically is writing now: for a process about
+    to end at once (os._exit), which runs no `finally`, so that it leaves no half-written
+    file behind."""
+    for temporary in list(_being_written):
+        try:
+            os.remove(temporary)
+        except OSError:  # renamed or removed meanwhile
+            pass
+
+
+def check_writable(folder: str):
+    """Raise the OSError (PermissionError, NotADirectoryError, ...) that writing a file in
+    `folder` would raise, at once rather than after the work that the file keeps. A folder
+    not yet there is checked at its nearest existing parent, where write_atomically would
+    make it; nothing is made, and the trial file, anonymous where the system allows, is gone
+    when this returns."""
+    existing = os.path.abspath(folder)
+    while not os.path.lexists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), existing)
+    with tempfile.TemporaryFile(dir=existing):
+        pass
 
 
 def save_figure(figure, path: str, dpi: int = 100) -> str:

@@ -28,6 +28,8 @@ import train_il
 import train_ildist
 from hri import errors, fitting, policy_files, train_args
 import utils
+from conftest import run_main
+from hri.policy_files import TRAIN_SCRIPTS
 
 # Under pytest-xdist one worker builds the module's shared runs and runs every test that uses them.
 pytestmark = pytest.mark.xdist_group("training")
@@ -341,6 +343,27 @@ def test_a_signal_stops_fit_after_the_epoch_saved(tmp_path, monkeypatch, stop):
     assert len(pd.read_csv(tmp_path / "p.csv")) == 1
 
 
+@contextlib.contextmanager
+def training_past_epoch_1(folder, scenario):
+    """train_il.py as a student runs it, for a million epochs on `folder`/data (its goal
+    left) into `folder`/policies: (the process, its stderr so far) once the first epoch's
+    line shows (the progress bar, redrawn with \\r): the second epoch is under way. Killed
+    at the end."""
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
+    process = subprocess.Popen(
+        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", scenario, "--goal",
+         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
+        cwd=folder, env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = ""
+        while "epoch 1/" not in seen:
+            seen += process.stderr.read(1)
+            assert process.poll() is None and len(seen) < 20000, seen
+        yield process, seen
+    finally:
+        process.kill()
+
+
 @pytest.mark.slow  # an end-to-end run of the script
 def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     """Ctrl-C (the script as a student runs it) saves the epochs done, atomically, and
@@ -348,16 +371,7 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     stop = signal.SIGINT
     folder, _ = runs["IL"]["full"]
     shutil.copytree(folder / "data", tmp_path / "data")
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONPATH=REPO)
-    process = subprocess.Popen(
-        [sys.executable, os.path.join(REPO, "train_il.py"), "--scenario", "intersection", "--goal",
-         "left", "--epochs", "1000000", "--data-dir", "data", "--policy-dir", "policies"],
-        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
-    try:
-        seen = ""
-        while "epoch 1/" not in seen:  # the progress bar (redrawn with \r): training is under way
-            seen += process.stderr.read(1)
-            assert process.poll() is None and len(seen) < 20000, seen
+    with training_past_epoch_1(tmp_path, "intersection") as (process, seen):
         watched_from = time.monotonic()
         while time.monotonic() - watched_from < 1.5:  # the bar moves at least twice a second
             seen += process.stderr.read(1)
@@ -365,8 +379,6 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
         assert redraws >= 3, seen
         process.send_signal(stop)
         rest = process.communicate(timeout=60)[1]
-    finally:
-        process.kill()
     assert process.returncode == 128 + stop, rest
     assert "interrupted: saved" in rest and "Traceback" not in rest, rest
     path = policy_file(tmp_path, "IL")
@@ -376,6 +388,27 @@ def test_ctrl_c_saves_the_epochs_done_and_exits(runs, tmp_path):
     saved = keras.models.load_model(path)
     steps_per_epoch = math.ceil(ROWS / 4096)
     assert int(saved.optimizer.iterations.numpy()) == steps_per_epoch * len(log) > 0
+
+
+@pytest.mark.slow  # an end-to-end run of the script
+def test_ctrl_c_twice_quits_at_once_without_saving(tmp_path):
+    """Two Ctrl-C 0.3 s apart, both while TensorFlow runs an epoch (of 2 million rows: a
+    second or so): the process ends at the second, with 130 and no traceback, and writes no
+    policy file, not even a half-written one."""
+    rng = np.random.default_rng(0)
+    (tmp_path / "data").mkdir()
+    rows = rng.standard_normal((2_000_000, utils.obs_sizes["lanechange"] + 2), dtype=np.float32)
+    np.save(tmp_path / "data" / "lanechange_left.npy", 0.1 * rows)
+    with training_past_epoch_1(tmp_path, "lanechange") as (process, _):
+        time.sleep(0.2)  # past the Python between two epochs (the shuffling), into TensorFlow's
+        process.send_signal(signal.SIGINT)
+        time.sleep(0.3)
+        process.send_signal(signal.SIGINT)
+        rest = process.communicate(timeout=60)[1]
+    assert process.returncode == 128 + signal.SIGINT, rest
+    assert "Ctrl-C again: quitting without saving" in rest, rest
+    assert "Traceback" not in rest and "interrupted: saved" not in rest, rest
+    assert not (tmp_path / "policies").exists(), os.listdir(tmp_path / "policies")
 
 
 # ---- bad input ----------------------------------------------------------------------------
@@ -401,6 +434,37 @@ def test_bad_arguments_are_clear_errors(tmp_path, monkeypatch, kind, args, phras
     monkeypatch.setattr(MODULES[kind], "build_model", loads_tensorflow)
     monkeypatch.chdir(tmp_path)
     assert_clean_error(run_here(kind, *args), *phrases, code=2)
+
+
+@pytest.mark.parametrize("kind", [*SCRIPTS, "DAgger"])
+@pytest.mark.parametrize("unwritable", ["under a file", "read-only"])
+def test_an_unwritable_policy_dir_is_said_before_the_data_load(tmp_path, monkeypatch, kind,
+                                                                unwritable):
+    """Every train script says in one line that it cannot write its policy, before it reads
+    the data or starts TensorFlow (which would train to the end, then lose the run)."""
+    if unwritable == "under a file":
+        folder = tmp_path / "a_file" / "policies"  # nobody, root included, can make it
+        (tmp_path / "a_file").write_text("")
+        reason = "Not a directory"
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root writes in a read-only folder all the same")
+        folder = tmp_path / "read_only"
+        folder.mkdir(mode=0o555)
+        reason = "Permission denied"
+
+    def too_late(*args, **kwargs):
+        raise AssertionError("the policy folder should be checked first")
+
+    for module, name in ((utils, "load_data"), (fitting, "seed_everything")):
+        monkeypatch.setattr(module, name, too_late)
+    script = TRAIN_SCRIPTS[kind]
+    goal = [] if kind == "CoIL" else ["--goal", "left"]
+    result = run_main(script, "--scenario", "intersection", *goal, "--policy-dir", folder, cwd=tmp_path)
+    assert_clean_error(result, code=2)
+    assert result.stderr.splitlines() == [f"{script}: error: cannot write policies to {folder} "
+                                          f"({reason}): choose a writable --policy-dir"]
+    assert not (tmp_path / "a_file").is_dir()
 
 
 @pytest.mark.parametrize("kind, args, phrases", [BAD_ARGUMENTS[0], BAD_ARGUMENTS[4], BAD_ARGUMENTS[6]],
@@ -442,6 +506,67 @@ def test_load_policy_errors_name_the_train_command(tmp_path):
         policy_files.load_policy(broken)
     with pytest.raises(ValueError, match="IL, ILDIST, CoIL"):
         policy_files.policy_path("policies", "intersection", "left", "GAIL")
+
+
+def rewritten_keras_file(path, target, version, extra_argument):
+    """A copy of the .keras file at `path` at `target`, its metadata saying Keras `version`
+    saved it and its Dense layers given an argument this Keras does not know (as Keras 3.13
+    gave them quantization_config, which 3.12 cannot read)."""
+    import json
+    import zipfile
+
+    with zipfile.ZipFile(path) as source, zipfile.ZipFile(target, "w") as copy:
+        for name in source.namelist():
+            content = json.loads(source.read(name)) if name.endswith(".json") else source.read(name)
+            if name == "metadata.json":
+                content["keras_version"] = version
+            if name == "config.json":
+                for layer in content["config"]["layers"]:
+                    if layer["class_name"] == "Dense":
+                        layer["config"][extra_argument] = None
+            copy.writestr(name, json.dumps(content) if name.endswith(".json") else content)
+
+
+def test_an_unreadable_policy_file_is_called_what_it_is(tmp_path):
+    """Garbage, a zip cut short, a file of a newer Keras: each said as such in one line with
+    the command that trains it again, never Keras's 'File not found'; --restore says the same."""
+    import keras
+
+    inputs = keras.Input((5,))
+    model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
+    model.compile(optimizer="adam")
+    whole = tmp_path / "whole.keras"
+    model.save(whole)
+    retrain = "train it with `python train_il.py --scenario intersection --goal left --policy-dir "
+    cases = {"garbage": ("it is not a Keras file (a .keras file is a zip archive; this one "
+                         "begins b'not a keras file')"),
+             "truncated": "it is truncated, a zip archive cut short (",
+             "newer": (f"it was saved by Keras 99.0.0, newer than this Keras {keras.__version__}, "
+                       "which fails on it (TypeError: Unrecognized keyword arguments passed to "
+                       "Dense: {'new_in_99': None}); upgrade Keras (`pip install -U keras`) or "),
+             "foreign": "cannot read the policy file"}
+    for case, expected in cases.items():
+        folder = tmp_path / case
+        folder.mkdir()
+        path = policy_files.policy_path(str(folder), "intersection", "left", "IL")
+        if case == "garbage":
+            (folder / os.path.basename(path)).write_bytes(b"not a keras file")
+        elif case == "truncated":
+            (folder / os.path.basename(path)).write_bytes(whole.read_bytes()[:5000])
+        else:  # a Keras file this Keras fails on, said to be of a newer one or not
+            rewritten_keras_file(whole, path, "99.0.0" if case == "newer" else "3.0.0", "new_in_99")
+        with pytest.raises(policy_files.TrainingError) as err:
+            policy_files.load_policy(path)
+        message = str(err.value)
+        assert expected in message and retrain + f"{folder}`" in message, message
+        assert "File not found" not in message and "\n" not in message, message
+        if case == "foreign":
+            assert "newer" not in message and "Unrecognized keyword arguments" in message, message
+    with pytest.raises(errors.UserError, match=r"--restore: cannot read the policy file .*p.keras: "
+                                               r"it is not a Keras file \(") as err:
+        (tmp_path / "p.keras").write_bytes(b"not a keras file")
+        tiny_fit(tmp_path, restore=True)
+    assert "train it with train_il.py, train_ildist.py or train_coil.py" in str(err.value)
 
 
 # ---- the Gaussian ---------------------------------------------------------------------------
