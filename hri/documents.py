@@ -2,6 +2,8 @@
 
     python -m hri.documents            # write README.md, docs/answers.md, docs/human_driving.md
     python -m hri.documents --check    # print where they differ from a fresh rendering; exit 1
+    python -m hri.documents --check --rerun   # and hold the results files' cheap rows to
+                                              # their commands, measured again (hri.rerun)
 
 A template (`docs/templates/<name>.md`) is the document's text with placeholders where a
 measured figure goes, each read from a file a command wrote under `reports/`. So a figure
@@ -347,9 +349,19 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true",
                         help="write nothing: print where each document differs from its "
                              "rendering, and exit 1 if one does")
+    parser.add_argument("--rerun", action="store_true",
+                        help="with --check: also measure the results files' cheap rows again with "
+                             "the commands that wrote them, and exit 1 if a cell differs (hri.rerun)")
     args = parser.parse_args(argv)
+    if args.rerun and not args.check:
+        parser.error("argument --rerun: checks the results files; use it with --check")
     with reported():
-        return 1 if update(check=args.check) and args.check else 0
+        differing = update(check=args.check)
+        if args.rerun:
+            from hri import rerun  # the commands load TensorFlow; the renderer does not
+
+            differing += rerun.check()
+        return 1 if differing and args.check else 0
 
 
 if __name__ == "__main__":
