@@ -31,7 +31,7 @@ import carlo
 from carlo.files import save_array
 from carlo.keyboard import DriverWait, open_driving_window
 from carlo.rendering import NoDisplayError
-from utils import check_goal_argument, goal_help, read_demonstration_file
+from utils import check_goal_argument, goal_help, goals, read_demonstration_file
 
 SPEEDUP = 2  # each step of dt = 0.1 s is shown for 0.05 s
 
@@ -169,6 +169,13 @@ class Recorder:
         return f"drive {drive}: {goal}, {len(rows)} steps -> {path} ({count})"
 
 
+def headless_command(scenario: str) -> str:
+    """A command that shows the scenario without a display: a test script's --visualize,
+    which writes an animated GIF (IL in the intersection, ILDIST elsewhere)."""
+    script = "test_il.py" if scenario == "intersection" else "test_ildist.py"
+    return f"`python {script} --scenario {scenario} --goal {goals[scenario][0]} --visualize`"
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     recorder = None
@@ -183,7 +190,8 @@ def main(argv=None) -> int:
     try:
         renderer, controller = open_driving_window(env, f"CARLO: {args.scenario}", SPEEDUP / env.dt)
     except NoDisplayError as err:
-        print(f"play.py: {err}", file=sys.stderr)
+        print(f"play.py: {err}; to watch the scenario headless, {headless_command(args.scenario)} "
+              "draws a trained policy's drives into a GIF", file=sys.stderr)
         return 2
     drives = DriverWait(renderer, controller, args.episodes)
     print(drives.introduction(), flush=True)

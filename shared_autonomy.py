@@ -57,6 +57,7 @@ from hri.errors import UserError, reported
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
 from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
+from hri.policy_files import policy_path
 from utils import (ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT, check_goal_argument,
                    gaussian_log_density, goal_help, goals, scenario_names)
 
@@ -188,15 +189,29 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 # ---- the run: arguments, policies, episodes, what they give ------------------------------
+def human_model_commands(scenario: str, policy_dir: str, data_dir: str = os.path.join("data", "human")) -> str:
+    """The commands that make models of the simulated human in `policy_dir`: record its
+    driving, then train each goal's ILDIST network on that recording."""
+    commands = [f"python shared_autonomy.py --scenario {scenario} --driver human --record "
+                f"{data_dir} --episodes 400"]
+    commands += [f"python train_ildist.py --scenario {scenario} --goal {goal} --data-dir {data_dir} "
+                 f"--policy-dir {policy_dir}" for goal in goals[scenario]]
+    return "record its driving, then train on it: " + ", then ".join(f"`{c}`" for c in commands)
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario = args.scenario
-    hint = ("" if os.path.normpath(args.policy_dir) == "policies" else
-            f" (for a model of the simulated human, first record its driving: `python "
-            f"shared_autonomy.py --scenario {scenario} --driver human --record data/human "
-            f"--episodes 400`, and train with --data-dir data/human)")
+    hint = "" if os.path.normpath(args.policy_dir) == "policies" else \
+        f" (a model of the simulated human: {human_model_commands(scenario, args.policy_dir)})"
     if args.record is None:
         print(models_line(args.policy_dir), flush=True)
+        missing = [path for path in (policy_path(args.policy_dir, scenario, goal, "ILDIST")
+                                     for goal in goals[scenario]) if not os.path.exists(path)]
+        if hint and missing:  # not the course's models: the command that trains them is not enough
+            raise UserError(f"no model of the human at {missing[0]}: "
+                            f"{human_model_commands(scenario, args.policy_dir)}; or --policy-dir "
+                            "policies, the handout's models of the expert")
     if args.driver is None:
         from carlo.rendering import NO_DISPLAY_MESSAGE, display_available
 

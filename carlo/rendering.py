@@ -59,8 +59,8 @@ class NoDisplayError(RuntimeError):
     """A window was asked for where none can be opened."""
 
 
-NO_DISPLAY_MESSAGE = ("no display to open a window on: set DISPLAY (or run under "
-                      "xvfb-run), or draw headless with render_mode='rgb_array' frames")
+NO_DISPLAY_MESSAGE = ("no display to open a window on: set DISPLAY, or run the command "
+                      "under `xvfb-run -a` (a display no one sees)")
 
 
 def x11_color(name: str):
@@ -180,8 +180,7 @@ def _open_window_figure(width_px: int, height_px: int, title: str):
             plt.switch_backend(_gui_backend_configured() or "TkAgg")
         except ImportError as err:
             raise NoDisplayError(f"no GUI toolkit for matplotlib ({err}): install tkinter "
-                                 "(Debian: python3-tk) or render with render_mode='rgb_array'"
-                                 ) from None
+                                 "(Debian: python3-tk)") from None
     try:
         with matplotlib.rc_context({"toolbar": "None"}):  # a game view, like the course's
             figure = plt.figure(figsize=(width_px / DPI, height_px / DPI), dpi=DPI)

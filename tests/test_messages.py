@@ -303,3 +303,60 @@ def test_gitignore_covers_the_folders_the_readme_commands_create():
             continue
         ignored = subprocess.run(["git", "check-ignore", "-q", f"{folder}/new-file"], cwd=ROOT)
         assert ignored.returncode == 0, f"{folder}/ is not in .gitignore"
+
+
+# ---- hints: every command one names is one its script takes ------------------------------
+def named_commands(message: str) -> list[list[str]]:
+    """The `python SCRIPT ...` commands in a message's backticks, each as argv."""
+    return [command.split()[1:] for command in re.findall(r"`(python [^`]+)`", message)]
+
+
+def parsed(argv: list[str]):
+    """`python SCRIPT ARGS` parsed by SCRIPT's own argparse (an argparse error fails)."""
+    script, args = argv[0], argv[1:]
+    if script.startswith("train_"):
+        from hri import train_args
+
+        kind = {"train_il.py": "IL", "train_ildist.py": "ILDIST", "train_coil.py": "CoIL"}[script]
+        return train_args.parse_args(kind, "a train script", 1, 1e-3, 1, argv=args, min_std=0.01 if kind == "ILDIST" else None)
+    namespace = runpy.run_path(os.path.join(ROOT, script), run_name="hint")
+    if "parse_args" in namespace:
+        return namespace["parse_args"](args)
+    return namespace["parse_test_args"](namespace["evaluation_parser"](""), args) \
+        if "parse_test_args" in namespace else pytest.fail(f"{script}: no parser found")
+
+
+@pytest.mark.parametrize("scenario", ["lanechange", "circularroad"])
+def test_the_missing_models_of_the_human_name_commands_that_train_on_its_driving(scenario, tmp_path):
+    """A model of the simulated human is trained on its recorded drives, not the expert's."""
+    from conftest import run_main
+
+    folder = tmp_path / "human"
+    result = run_main("shared_autonomy.py", "--scenario", scenario, "--driver", "human",
+                      "--policy-dir", folder)
+    assert result.returncode == 2
+    message = result.stderr.strip()
+    assert len(message.splitlines()) == 1 and f"no model of the human at {folder}" in message
+    commands = named_commands(message)
+    assert [argv[0] for argv in commands] == ["shared_autonomy.py"] + ["train_ildist.py"] * len(goals[scenario])
+    recorded = parsed(commands[0]).record
+    for argv in commands[1:]:
+        args = parsed(argv)
+        assert (args.data_dir, args.policy_dir) == (recorded, str(folder)), " ".join(argv)
+    assert sorted(parsed(argv).goal for argv in commands[1:]) == sorted(goals[scenario])
+
+
+@pytest.mark.parametrize("scenario", sorted(goals))
+def test_play_without_a_display_names_a_command_that_runs_headless(scenario, capsys, monkeypatch):
+    import carlo.rendering
+    import play
+
+    monkeypatch.setattr(carlo.rendering, "display_available", lambda: False)
+    assert play.main(["--scenario", scenario]) == 2
+    message = capsys.readouterr().err.strip()
+    assert "render_mode" not in message  # no command takes it
+    commands = named_commands(message)
+    assert commands, message
+    for argv in commands:
+        args = parsed(argv)
+        assert args.visualize and args.scenario == scenario  # headless, --visualize writes a GIF

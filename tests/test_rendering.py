@@ -185,7 +185,7 @@ def test_human_mode_without_display_is_a_one_line_error(no_display):
     with pytest.raises(NoDisplayError) as caught:
         WorldRenderer(env.world, mode="human")
     message = str(caught.value)
-    assert "\n" not in message and "DISPLAY" in message and "rgb_array" in message
+    assert "\n" not in message and "DISPLAY" in message and "xvfb-run" in message
     human = carlo.IntersectionScenario(0, render_mode="human")
     with pytest.raises(NoDisplayError):
         human.reset(seed=0)
