@@ -164,6 +164,21 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 # ---- the run: arguments, policies, episodes, what they give ------------------------------
+def run_headless(args) -> tuple[IntentResult, np.ndarray]:
+    """The `--driver` run of these arguments: (its result, the episodes' seeds)."""
+    plan = plan_episodes(args.scenario, args.episodes, args.seed, args.goal)
+    try:  # before loading TensorFlow: a driver that cannot drive here is said at once
+        driver = make_driver(args.driver, args.scenario, plan.goals, plan.driver_rng)
+    except ValueError as err:
+        raise UserError(f"argument --driver: {err}") from err
+    policies = load_goal_policies(args.scenario, args.policy_dir)
+    try:
+        return run_intent_inference(args.scenario, driver, policies, plan.goals, plan.seeds, args.rule,
+                                    goal_posterior=goal_posterior), plan.seeds
+    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
+        raise UserError(str(err), code=1) from err
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     scenario = args.scenario
@@ -176,18 +191,7 @@ def main(argv=None) -> int:
             raise UserError(f"{NO_DISPLAY_MESSAGE}; or run without a window: --driver expert")
         return drive_by_keyboard(args, load_goal_policies(scenario, args.policy_dir))
 
-    plan = plan_episodes(scenario, args.episodes, args.seed, args.goal)
-    try:  # before loading TensorFlow: a driver that cannot drive here is said at once
-        driver = make_driver(args.driver, scenario, plan.goals, plan.driver_rng)
-    except ValueError as err:
-        raise UserError(f"argument --driver: {err}") from err
-    policies = load_goal_policies(scenario, args.policy_dir)
-    seeds = plan.seeds
-    try:
-        result = run_intent_inference(scenario, driver, policies, plan.goals, seeds, args.rule,
-                                      goal_posterior=goal_posterior)
-    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
-        raise UserError(str(err), code=1) from err
+    result, seeds = run_headless(args)
     print(f"Intent inference, {scenario}, {args.driver} driver, {args.episodes} episodes "
           f"(seeds {seeds[0]}..{seeds[-1]}): {intent.score_text(scenario, args.rule)}")
     print("\n".join(confusion_lines(scenario, result.goals, result.predictions)))

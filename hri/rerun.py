@@ -91,15 +91,18 @@ def _assistance() -> dict:
     return _report_rows(assistance=tables.assistance_table(runs))
 
 
-def _human_statistics() -> dict:
-    with tempfile.TemporaryDirectory() as folder:
-        path = os.path.join(folder, "human_statistics.csv")
-        done = subprocess.run([sys.executable, "-m", "bench.human_statistics", "--csv", path],
-                              cwd=ROOT, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise RuntimeError(f"python -m bench.human_statistics failed: {done.stderr.strip()[-500:]}")
-        with open(path, encoding="utf-8", newline="") as file:
-            return {"human_statistics.csv": list(csv.DictReader(file))}
+def _bench_csv(module: str, name: str) -> Callable[[], dict]:
+    """`python -m <module> --csv <scratch>/<name>`'s rows, as the bench writes reports/<name>."""
+    def remake() -> dict:
+        with tempfile.TemporaryDirectory() as folder:
+            path = os.path.join(folder, name)
+            done = subprocess.run([sys.executable, "-m", module, "--csv", path],
+                                  cwd=ROOT, capture_output=True, text=True)
+            if done.returncode != 0:
+                raise RuntimeError(f"python -m {module} failed: {done.stderr.strip()[-500:]}")
+            with open(path, encoding="utf-8", newline="") as file:
+                return {name: list(csv.DictReader(file))}
+    return remake
 
 
 REPORT = "python report.py"
@@ -110,7 +113,10 @@ RERUNS = [
           REPORT, _benches),
     Rerun(("results.json#experts", "results.json#humans", "results.json#human_rates"), REPORT, _drivers),
     Rerun(("results.json#assistance",), REPORT, _assistance),
-    Rerun(("human_statistics.csv",), "python -m bench.human_statistics", _human_statistics),
+    Rerun(("human_statistics.csv",), "python -m bench.human_statistics",
+          _bench_csv("bench.human_statistics", "human_statistics.csv")),
+    Rerun(("fifteen_drives.csv",), "python -m bench.fifteen_drives",
+          _bench_csv("bench.fifteen_drives", "fifteen_drives.csv")),
 ]
 # The rows not rerun, and why: what one of them costs.
 NOT_RERUN = {

@@ -197,3 +197,43 @@ def test_the_command_line_check_exits_0_on_the_shipped_tree():
                            "assert 'tensorflow' not in sys.modules; sys.exit(documents.main(['--check']))"],
                           cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+# ---- the written answers answer what the handout asks (issue 29) ---------------------------
+def answer(question: str) -> str:
+    """A question's section of docs/templates/answers.md, from its heading to the next."""
+    text = committed(documents.DOCUMENTS[os.path.join("docs", "answers.md")])
+    start = text.index(f"### {question} ")
+    end = text.find("\n### ", start + 1)
+    return " ".join(text[start:end if end > 0 else len(text)].split())
+
+
+def test_4_iii_counts_the_15_drives_of_the_simulated_person():
+    text = answer("4(iii)")
+    assert "{{ fifteen_drives.csv | goal=all | read right }} of {{ fifteen_drives.csv | goal=all | drives }}" in text
+    assert "15 drives of the simulated person" in text and "not a person's" in text
+
+
+def test_4_vii_keeps_what_the_simulation_shows_apart_from_what_only_a_person_can_say():
+    text = answer("4(vii)")
+    shows, person = text.index("**What the simulation shows.**"), text.index("**What only a person can say.**")
+    assert shows < person
+    assert ("{{ results.json#assistance | scenario=circularroad | driver=expert | robot's model of "
+            "the human=ILDIST (expert data) | assisted }}") in text[shows:person]
+    assert "would" not in text[shows:person], "what a person would feel goes to its own part"
+    assert not re.search(r"\d\.\d\d\d", text), "4(vii)'s figures are rendered from the results files"
+
+
+def test_2_iv_sets_plain_cloning_beside_the_recipe_and_2_iii_says_whose_labels_recover():
+    text = answer("2(iv)")
+    for variant in ("without recovery", "full recipe"):
+        for goal in ("straight", "right"):
+            assert f"{{{{ human_recipe.csv | variant={variant} | success_IL_{goal}:.3f }}}}" in text
+    labels = answer("2(iii)")
+    assert "Those labels come from our steering controller" in labels and "not from the person" in labels
+
+
+def test_the_readme_says_which_trainings_repeat_bit_for_bit():
+    text = " ".join(committed("README.md").split())
+    assert "same data, weights and report, bit for bit" not in text  # not so on another CPU
+    assert "a training run twice on one CPU" in text and "leave the shipped logs" in text
