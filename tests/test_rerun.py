@@ -44,7 +44,10 @@ def test_rerun_goes_with_check_only(capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("HRI_RERUN"),
+                    reason="reruns every cheap results row (about 100 s, and exact only on the CPU "
+                           "that wrote them): HRI_RERUN=1, or python -m hri.documents --check --rerun")
 def test_the_cheap_rows_of_every_results_file_are_what_their_commands_give(capsys):
-    """`python -m hri.documents --check --rerun`'s half that measures (about a minute)."""
+    """`python -m hri.documents --check --rerun`'s half that measures."""
     differing = rerun.check()
     assert differing == 0, capsys.readouterr().out
