@@ -247,8 +247,7 @@ def tricky(workspace):
     return results, before == digest(support)
 
 
-FAILING_PARTS = {"il_step", "ildist_model", "ildist_step", "coil_step", "intent_posterior",
-                 "sa_posterior", "sa_robot_action"}
+FAILING_PARTS = {"il_step", "ildist_model", "ildist_step", "coil_step", "sa_posterior", "sa_robot_action"}
 BROKEN_POLICIES = ("IL policy, intersection left", "ILDIST policy, intersection right",
                    "ILDIST policy, lanechange right")
 
@@ -257,11 +256,14 @@ def fails_when_tricky(test) -> bool:
     """Whether the tricky submission fails this check: a mutated part's checks that its
     mutation fails (the visible squared-error checks pass a mean over the wrong axis; the
     hidden ones do not), a blank part's, a broken policy's. Every other check scores as the
-    solution's: no part loses by another's mutation."""
+    solution's: no part loses by another's mutation. The unnormalized posterior loses the
+    normalization's check and the underflow's, where its densities are 0: the checks of the
+    ratios between goals judge it up to normalization."""
     part, name, hidden = part_of(test), test["name"], test["visibility"] == "after_due_date"
     return (part in FAILING_PARTS
             or (part in ("il_model", "il_loss", "coil_loss") and hidden)
             or (part == "ildist_loss" and ("constant included" in name or "400 grader rows" in name))
+            or (part == "intent_posterior" and ("are distributions" in name or "underflows" in name))
             or (part == "coil_model" and "maps [observations" not in name)
             or name.startswith(BROKEN_POLICIES))
 
@@ -558,3 +560,59 @@ def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, workspace):
                                              r"in goal_posterior\)"):
             probe(box, 7)
         assert box.starts == 1  # the worker outlived them all
+
+
+# ---- the checks, called through a sandbox (no grade: fast) ----------------------------------
+CODE_CHECK_MODULES = [f"coursekit.{folder}.{module[:-3]}" for folder in ("checks", "hidden")
+                      for _, _, module in __import__("coursekit.checks", fromlist=["GROUPS"]).GROUPS
+                      if module != "test_policies.py"]
+
+
+def graded_checks(parts):
+    """(check, its points, its part) of every graded check of `parts`, visible and hidden."""
+    import importlib
+
+    for name in CODE_CHECK_MODULES:
+        for attribute, check in vars(importlib.import_module(name)).items():
+            marks = [mark for mark in getattr(check, "pytestmark", []) if mark.name == "graded"]
+            if attribute.startswith("test_") and marks and marks[0].kwargs["part"] in parts:
+                yield check, marks[0].kwargs["points"], marks[0].kwargs["part"]
+
+
+def check_scores(tree, parts, base, tensorflow=True):
+    """Each graded check of `parts` run on `tree` as the grade runs it: {part: (got, most)}
+    and {check's name: its failure's message}."""
+    import inspect
+
+    scores, failures = {}, {}
+    with Sandbox(tree, tensorflow=tensorflow, base=base) as box, \
+            Sandbox(tree, tensorflow=False, base=base) as numpy_box:
+        fixtures = {"sandbox": box, "numpy_sandbox": numpy_box, "record_property": lambda *args: None}
+        for check, points, part in graded_checks(parts):
+            try:
+                check(**{name: fixtures[name] for name in inspect.signature(check).parameters})
+                got = points
+            except Exception as err:  # a CheckFailed or the sandbox's error: the check fails
+                got, failures[f"{check.__module__}.{check.__name__}"] = 0, str(err)
+            before = scores.get(part, (0, 0))
+            scores[part] = (before[0] + got, before[1] + points)
+    return scores, failures
+
+
+POSTERIOR_RETURN = "    return posterior[0] if single else posterior\n"  # in both posterior files
+
+
+def posterior_returns(tree, expression: str):
+    """Both posterior files' goal_posterior return `expression` of the solution's `posterior`."""
+    for name in ("intent_inference.py", "shared_autonomy.py"):
+        mutated(tree, name, POSTERIOR_RETURN, f"    return {expression}\n")
+
+
+def test_a_posterior_scaled_by_a_constant_loses_the_normalization_alone(workspace):
+    tree = make_starter(os.path.join(workspace, "scaled"), blank=set())
+    posterior_returns(tree, "posterior / 3")
+    scores, failures = check_scores(tree, {"intent_posterior", "sa_posterior"}, workspace, tensorflow=False)
+    assert scores == {"intent_posterior": (10, 11), "sa_posterior": (3, 4)}, (scores, failures)
+    assert sorted(failures) == ["coursekit.checks.test_intent.test_posterior_rows_are_distributions",
+                                "coursekit.checks.test_shared_autonomy.test_posterior_rows_are_distributions"]
+    assert all("do not sum to 1 (one sums to 0.333333)" in message for message in failures.values())

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from coursekit.checks import support
-from coursekit.checks.support import require
+from coursekit.checks.support import CheckFailed, require
 from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
 
 # ---- worked examples --------------------------------------------------------------------
@@ -49,28 +49,49 @@ def posterior_worked(sandbox, script: str):
     """P(g | o, a) on the worked examples: Bayes' rule with a uniform prior."""
     for example, expected, what in ((POSTERIOR_THREE_GOALS, POSTERIOR_THREE_GOALS_EXPECTED, "three goals"),
                                     (POSTERIOR_TWO_GOALS, POSTERIOR_TWO_GOALS_EXPECTED, "two goals")):
+        what = f"the worked example with {what}"
         got = posterior(sandbox, script, *example)
-        support.require_distributions(got, np.shape(expected), f"the worked example with {what}")
-        support.require_close(got, expected, f"the worked example with {what}")
+        support.require_close(support.normalized(got, np.shape(expected), what), expected, what)
 
 
-def gaussian_draws(seed: int, rows: int, num_goals: int, spread: float = 1.5):
-    """Actions drawn from one goal's Gaussian (`spread` times wider) among `num_goals`."""
+def goal_draws(seed: int, rows: int, num_goals: int, spread: float = 1.5):
+    """Actions drawn from one goal's Gaussian (`spread` times wider) among `num_goals`:
+    (each row's goal, (actions, means, covariances))."""
     rng = np.random.default_rng(seed)
     means, covariances = support.random_gaussians(rng, rows, num_goals)
     goal = rng.integers(num_goals, size=rows)
     cholesky = np.linalg.cholesky(covariances[np.arange(rows), goal])
     actions = means[np.arange(rows), goal] + spread * np.einsum("nij,nj->ni", cholesky,
                                                                 rng.normal(size=(rows, 2)))
-    return actions, means, covariances
+    return goal, (actions, means, covariances)
+
+
+def gaussian_draws(seed: int, rows: int, num_goals: int, spread: float = 1.5):
+    return goal_draws(seed, rows, num_goals, spread)[1]
+
+
+# Bayes' rule puts the drawn goal strictly first in about 0.9-0.98 of goal_draws' rows; a
+# posterior that ignores the action (uniform, or any constant) in about a third at most.
+READS_THE_ACTION = 0.7
 
 
 def posterior_distributions(sandbox, script: str, seed: int = 0):
-    """Every row is a distribution over the goals, for 2 and 3 goals and any batch size."""
+    """Every row is a distribution over the goals, for 2 and 3 goals and any batch size, and
+    it reads the action: the goal an action was drawn from comes first in most rows."""
     for rows, num_goals in ((50, 3), (1, 2), (7, 2)):
-        actions, means, covariances = gaussian_draws(seed + rows, rows, num_goals)
-        got = posterior(sandbox, script, actions, means, covariances)
-        support.require_distributions(got, (rows, num_goals), f"{rows} observations, {num_goals} goals")
+        goal, draws = goal_draws(seed + rows, rows, num_goals)
+        what = f"{rows} observations, {num_goals} goals"
+        got = posterior(sandbox, script, *draws)
+        support.require_distributions(got, (rows, num_goals), what)
+        if rows >= 50:
+            own = got[np.arange(rows), goal]
+            rivals = np.where(np.eye(num_goals, dtype=bool)[goal], -np.inf, got).max(axis=1)
+            first = float(np.mean(own > rivals))
+            require(first >= READS_THE_ACTION,
+                    f"{what}, each action drawn from one goal's Gaussian: that goal has the highest "
+                    f"probability in {first:.0%} of the rows (Bayes' rule: about 90%; a posterior "
+                    "that ignores the action: a third at most): weigh each goal by its density "
+                    "P(a | o, g) at the action")
 
 
 # ---- the robot's action --------------------------------------------------------------------
@@ -94,7 +115,8 @@ def robot_draws(seed: int, rows: int, num_goals: int, size: float = 1.0):
 
 
 def robot_within_limits(sandbox, seed: int = 0):
-    """The robot's action never passes its limits: |steering| <= 0.05 and no throttle."""
+    """The robot's action never passes its limits (|steering| <= 0.05, no throttle) and,
+    where the sum stays within them, is the sum itself."""
     P, optimal, expected = robot_draws(seed, 200, 2, size=3.0)
     got = robot(sandbox, P, optimal, expected)
     require(got.shape == (200, 2), f"robot_action returned shape {got.shape} for 200 rows; expected (200, 2)")
@@ -106,3 +128,12 @@ def robot_within_limits(sandbox, seed: int = 0):
     require(throttle <= ROBOT_THROTTLE_LIMIT + 1e-12,
             f"the robot throttles by up to {throttle:.4g}; its limit is {ROBOT_THROTTLE_LIMIT} "
             "(clip a_R: Problem 4(v))")
+    total = np.einsum("ng,ngk->nk", P, optimal - expected)
+    inside = np.abs(total[:, 0]) <= ROBOT_STEERING_LIMIT
+    wrong = inside & ~np.isclose(got[:, 0], total[:, 0], rtol=1e-9, atol=1e-12)
+    if wrong.any():
+        row = int(np.argmax(wrong))
+        raise CheckFailed(f"{int(wrong.sum())} of the {int(inside.sum())} rows whose steering sum "
+                          f"is within the limit steer otherwise: row {row} steers by {got[row, 0]:.6g}, "
+                          f"its sum_g P_g (m(g, o) - E[a_H | o, g]) is {total[row, 0]:.6g}: clip the "
+                          "sum, which leaves it as it is within the limits")

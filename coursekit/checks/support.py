@@ -246,15 +246,37 @@ def call_function(sandbox, script: str, function: str, arrays, **keywords) -> np
     return results[0]
 
 
-def require_distributions(posterior, shape, what: str):
+def normalized(posterior, shape, what: str) -> np.ndarray:
+    """The posterior's rows divided by their sums, for the checks that read only what a
+    normalization cannot change (the argmax, the ratios between goals): a slip in the
+    normalization costs the normalization check's points alone (require_distributions).
+    Requires the shape, finite values, none negative and every row's sum positive."""
+    posterior = np.asarray(posterior, np.float64)
     require(posterior.shape == shape,
             f"{what}: goal_posterior returned shape {posterior.shape}; expected {shape} "
             "(one probability per observation and goal)")
     require(np.all(np.isfinite(posterior)), f"{what}: goal_posterior returned values that are not finite")
-    outside = (posterior < -1e-12) | (posterior > 1 + 1e-9)
-    if outside.any():
-        raise CheckFailed(f"{what}: goal_posterior returned values outside [0, 1], e.g. "
-                          f"{posterior[outside][0]:.6g}: a probability (normalize over the goals)")
+    negative = posterior < -1e-12
+    if negative.any():
+        raise CheckFailed(f"{what}: goal_posterior returned negative values, e.g. "
+                          f"{posterior[negative][0]:.6g}: a probability is never below 0")
+    sums = posterior.sum(axis=-1, keepdims=True)
+    empty = ~(np.isfinite(sums) & (sums > 0))
+    if empty.any():
+        raise CheckFailed(f"{what}: {int(empty.sum())} of {empty.size} rows give every goal "
+                          f"probability 0 (row {int(np.argmax(empty.reshape(-1)))} sums to "
+                          f"{sums[empty][0]:.6g}): have the densities underflowed? Compute in "
+                          "log space (log-sum-exp)")
+    return np.clip(posterior, 0.0, None) / sums
+
+
+def require_distributions(posterior, shape, what: str):
+    """The posterior's rows are distributions over the goals: values in [0, 1] summing to 1."""
+    normalized(posterior, shape, what)
+    above = posterior > 1 + 1e-9
+    if above.any():
+        raise CheckFailed(f"{what}: goal_posterior returned values above 1, e.g. "
+                          f"{posterior[above][0]:.6g}: a probability (normalize over the goals)")
     sums = posterior.sum(axis=-1)
     require(np.allclose(sums, 1.0, atol=1e-9),
             f"{what}: the rows do not sum to 1 (one sums to {sums[np.argmax(np.abs(sums - 1))]:.6g}): "

@@ -5,10 +5,16 @@ from coursekit.checks.support import graded
 SCRIPT = "shared_autonomy.py"
 
 
-@graded(2, "sa_posterior")
+@graded(1, "sa_posterior")
 def test_posterior_on_worked_examples(numpy_sandbox):
-    """goal_posterior gives Bayes' P(g | o, a) on worked examples (2 and 3 goals)"""
+    """goal_posterior gives Bayes' P(g | o, a) on worked examples (2 and 3 goals), up to normalization"""
     problem4.posterior_worked(numpy_sandbox, SCRIPT)
+
+
+@graded(1, "sa_posterior")
+def test_posterior_rows_are_distributions(numpy_sandbox):
+    """goal_posterior's rows are distributions over the goals, for any batch, and read the action"""
+    problem4.posterior_distributions(numpy_sandbox, SCRIPT)
 
 
 @graded(3, "sa_robot_action")

@@ -18,11 +18,11 @@ INTENT_DRIVES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "intent
 
 
 def posterior_through(sandbox, script: str):
-    """The submission's goal_posterior as the library calls it, checked at every call."""
+    """The submission's goal_posterior as the library calls it, checked at every call and
+    normalized (support.normalized: the drives' predictions read the ratios between goals)."""
     def goal_posterior(actions, means, covariances):
         got = problem4.posterior(sandbox, script, actions, means, covariances)
-        support.require_distributions(got, means.shape[:2], "during the drives")
-        return got
+        return support.normalized(got, means.shape[:2], "during the drives")
     return goal_posterior
 
 
@@ -38,13 +38,13 @@ def robot_through(sandbox):
 
 def posterior_exactly(sandbox, script: str, seed: int):
     """The submission's goal_posterior of `script` against the solution's on 300 draws with
-    three goals and 300 with two."""
+    three goals and 300 with two, up to normalization (support.normalized)."""
     reference = grader.reference("goal_posterior", script)
     for offset, num_goals in ((0, 3), (1, 2)):
         draws = problem4.gaussian_draws(seed + offset, 300, num_goals)
-        got = problem4.posterior(sandbox, script, *draws)
-        support.require_distributions(got, (300, num_goals), f"300 draws, {num_goals} goals")
-        support.require_close(got, reference(*draws), f"300 draws, {num_goals} goals")
+        what = f"300 draws, {num_goals} goals"
+        got = support.normalized(problem4.posterior(sandbox, script, *draws), (300, num_goals), what)
+        support.require_close(got, reference(*draws), what)
 
 
 def record_intent_drives(path: str = INTENT_DRIVES) -> str:

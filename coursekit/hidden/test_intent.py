@@ -12,18 +12,18 @@ SCRIPT = "intent_inference.py"
 
 @graded(4, "intent_posterior")
 def test_posterior_exactly_on_grader_draws(numpy_sandbox):
-    """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals)"""
+    """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals), up to normalization"""
     posterior_exactly(numpy_sandbox, SCRIPT, grader.INPUT_SEED)
 
 
 @graded(1, "intent_posterior")
 def test_posterior_where_every_density_underflows(numpy_sandbox):
-    """goal_posterior stays a distribution where every density underflows (far actions)"""
+    """goal_posterior still picks the nearest goal where every density underflows (far actions)"""
     reference = grader.reference("goal_posterior", SCRIPT)
     actions, means, covariances = problem4.gaussian_draws(grader.INPUT_SEED + 2, 40, 3)
     actions = actions + np.array([30.0, -60.0])  # hundreds of standard deviations from every mean
-    got = problem4.posterior(numpy_sandbox, SCRIPT, actions, means, covariances)
-    support.require_distributions(got, (40, 3), "actions far from every goal's mean")
+    got = support.normalized(problem4.posterior(numpy_sandbox, SCRIPT, actions, means, covariances),
+                             (40, 3), "actions far from every goal's mean")
     require(np.array_equal(got.argmax(axis=1), reference(actions, means, covariances).argmax(axis=1)),
             "actions far from every goal's mean: the most likely goal is not the one whose mean is "
             "nearest in Mahalanobis terms (compute in log space: log-sum-exp)")

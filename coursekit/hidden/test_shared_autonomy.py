@@ -10,7 +10,7 @@ SCRIPT = "shared_autonomy.py"
 
 @graded(2, "sa_posterior")
 def test_posterior_exactly_on_grader_draws(numpy_sandbox):
-    """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals)"""
+    """goal_posterior equals Bayes' P(g | o, a) on 600 grader draws (2 and 3 goals), up to normalization"""
     posterior_exactly(numpy_sandbox, SCRIPT, grader.INPUT_SEED + 10)
 
 
