@@ -34,7 +34,10 @@ def build_model(x_train, scenario: str, name: str):
 
     # features.observation_features(obs, scenario, x_train) normalizes the observation
     # inside the model. Initialize the weights with keras.initializers.GlorotUniform()
-    # (Problem 1(ii)); keras.ops has the operations on layers' outputs (one_hot, stack, ...).
+    # (Problem 1(ii)), a new instance for each layer (or one seeded per layer): in Keras 3,
+    # layers that share one unseeded instance start with identical weights (identical
+    # branches ignore the command until training tells them apart).
+    # keras.ops has the operations on layers' outputs (one_hot, stack, ...).
     # BEGIN SOLUTION 3(ii) coil_model
     goal_names = utils.goals[scenario]
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")

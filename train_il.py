@@ -27,7 +27,9 @@ def build_model(x_train, scenario: str, name: str):
 
     # features.observation_features(obs, scenario, x_train) normalizes the observation
     # inside the model. Initialize the weights with keras.initializers.GlorotUniform()
-    # (Problem 1(ii)); use the same network for every goal.
+    # (Problem 1(ii)), a new instance for each layer (or one seeded per layer): in Keras 3,
+    # layers that share one unseeded instance start with identical weights.
+    # Use the same network for every goal.
     # BEGIN SOLUTION 2(ii) il_model
     obs = keras.Input(shape=(x_train.shape[1],), name="obs")
     h = features.observation_features(obs, scenario, x_train)  # normalized inside the model

@@ -74,26 +74,25 @@ class Worker:
         assignment_part(name, script, root=self.tree)
         return {}, []
 
-    # -- build_model: built once, run on each batch --
+    # -- build_model: built once, run on each batch; with fit_steps, trained, then run again --
     def op_network(self, params, arrays):
         import keras
 
         keras.utils.set_random_seed(int(params["seed"]))
-        x_train, batches = arrays[0], arrays[1:]
+        x_train, arrays = arrays[0], arrays[1:]
         model = self.part(dict(params, function="build_model"))(x_train, params["scenario"],
                                                                 params["name"])
         if not isinstance(model, keras.Model):
             raise TypeError(f"build_model returned a {type(model).__name__}, not a keras.Model")
         inputs = len(model.inputs)
+        steps = int(params.get("fit_steps") or 0)
+        demonstrations, batches = (arrays[:inputs + 1], arrays[inputs + 1:]) if steps else ([], arrays)
         if inputs not in (1, 2) or len(batches) % inputs:
             raise ValueError(f"the model takes {inputs} inputs")
-        outputs = []
-        for k in range(0, len(batches), inputs):
-            batch = batches[k:k + inputs]
-            result = model(batch[0] if inputs == 1 else list(batch), training=False)
-            if isinstance(result, (list, tuple, dict)):
-                raise TypeError("the model returns several outputs; it should return one array")
-            outputs.append(np.asarray(result, dtype=np.float64))
+        outputs = network_outputs(model, batches, inputs)
+        if steps:
+            fit_briefly(model, demonstrations, steps, float(params["lr"]))
+            outputs += network_outputs(model, batches, inputs)
         info = {"inputs": [list(t.shape) for t in model.inputs],
                 "outputs": [list(t.shape) for t in model.outputs]}
         return info, outputs
@@ -190,6 +189,38 @@ class Worker:
                                        for a in arrays])
             self.policies[name] = (model, forward)
         return info, [np.asarray(forward(*arrays), dtype=np.float64)]
+
+
+def network_outputs(model, batches, inputs: int) -> list:
+    """The model's output on each batch (`inputs` arrays each), as float64 arrays."""
+    outputs = []
+    for k in range(0, len(batches), inputs):
+        batch = batches[k:k + inputs]
+        result = model(batch[0] if inputs == 1 else list(batch), training=False)
+        if isinstance(result, (list, tuple, dict)):
+            raise TypeError("the model returns several outputs; it should return one array")
+        outputs.append(np.asarray(result, dtype=np.float64))
+    return outputs
+
+
+def fit_briefly(model, demonstrations, steps: int, lr: float):
+    """`steps` full-batch Adam steps of the grader's loss (reference_loss) on
+    demonstrations [obs, (u,) actions]: what a network's behaviour is judged after where
+    its initial weights alone cannot show it (branches that start identical)."""
+    import keras
+    import tensorflow as tf
+
+    *inputs, targets = demonstrations
+    batch = [tf.constant(inputs[0], tf.float32)] + [tf.constant(u, tf.int32) for u in inputs[1:]]
+    target = tf.constant(targets, tf.float32)
+    optimizer = keras.optimizers.Adam(learning_rate=lr)
+    for _ in range(steps):
+        with tf.GradientTape() as tape:
+            loss = reference_loss(target, model(batch if len(batch) > 1 else batch[0], training=True))
+        pairs = [(gradient, variable) for gradient, variable
+                 in zip(tape.gradient(loss, model.trainable_variables), model.trainable_variables)
+                 if gradient is not None]  # a variable the output does not use
+        optimizer.apply_gradients(pairs)
 
 
 # ---- the grader's network and loss for the training step's check ----------------------------

@@ -616,3 +616,24 @@ def test_a_posterior_scaled_by_a_constant_loses_the_normalization_alone(workspac
     assert sorted(failures) == ["coursekit.checks.test_intent.test_posterior_rows_are_distributions",
                                 "coursekit.checks.test_shared_autonomy.test_posterior_rows_are_distributions"]
     assert all("do not sum to 1 (one sums to 0.333333)" in message for message in failures.values())
+
+
+def test_branches_sharing_one_unseeded_initializer_get_the_network_points(workspace):
+    """Keras 3 gives layers that share one unseeded initializer instance identical weights:
+    the untrained branches ignore the command; the checks judge the command after training."""
+    tree = make_starter(os.path.join(workspace, "shared-initializer"), blank=set())
+    path = os.path.join(tree, "train_coil.py")
+    with open(path, encoding="utf-8") as file:
+        text = file.read()
+    assert text.count("keras.initializers.GlorotUniform()") == 4
+    text = text.replace("keras.initializers.GlorotUniform()", "initializer").replace(
+        "    goal_names = utils.goals[scenario]\n",
+        "    goal_names = utils.goals[scenario]\n    initializer = keras.initializers.GlorotUniform()\n")
+    with open(path, "w", encoding="utf-8") as file:
+        file.write(text)
+    with Sandbox(tree, base=workspace) as box:
+        note = training.command_matters(box)
+    assert "untrained, commands u = 0 (left) and u = 1 (straight) give the same action" in note
+    assert "share one unseeded initializer instance" in note
+    scores, failures = check_scores(tree, {"coil_model"}, workspace)
+    assert scores == {"coil_model": (6, 6)}, failures

@@ -100,21 +100,45 @@ def random_gaussians(rng, rows: int, num_goals: int):
 
 
 # ---- build_model ----------------------------------------------------------------------------
-def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0):
+# A network's behaviour that its initial weights cannot show (branches that start
+# identical: layers sharing one unseeded initializer instance) is judged after this much
+# training on the grader's demonstrations, with the grader's loss and Adam.
+FIT_STEPS, FIT_LR, FIT_ROWS = 30, 3e-3, 512
+
+
+@dataclass
+class Network:
+    inputs: list  # the model's input shapes
+    output_shapes: list
+    outputs: list  # its output on each batch (after the fit, where there is one)
+    untrained: list | None = None  # before the fit
+
+
+def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0,
+                    fit: bool = False) -> Network:
     """Build `kind`'s network in the sandbox (build_model(x_train, scenario, name), Keras
     seeded by `seed`) and run it on each batch: a batch is (obs,) or, for CoIL, (obs, u).
-    Returns (the model's input shapes, its output shapes, [outputs of each batch])."""
+    With `fit`, run it again after FIT_STEPS steps of training (coursekit.worker.fit_briefly)
+    on FIT_ROWS of the scenario's demonstrations of every goal (CoIL: commanded by their goal)."""
     arrays = [np.asarray(x_train, np.float32)]
+    if fit:
+        obs, actions, u = demonstrations(scenario, FIT_ROWS, seed + 1000, "all")
+        arrays += [obs] + ([u.astype(np.int32)] if kind == "CoIL" else []) + [actions]
     for batch in batches:
         arrays.append(np.asarray(batch[0], np.float32))
         if kind == "CoIL":
             arrays.append(np.asarray(batch[1], np.int32))
     goal = "all" if kind == "CoIL" else goals[scenario][0]
+    replies = len(batches) * (2 if fit else 1)
     info, outputs = sandbox.call("network", arrays, script=TRAIN_FILES[kind], function="build_model",
-                                 replies=len(batches), scenario=scenario, seed=seed,
-                                 name=f"{scenario}_{goal}_{kind}")
-    require(len(outputs) == len(batches), "build_model's network gave no output for some batches")
-    return info.get("inputs", []), info.get("outputs", []), outputs
+                                 replies=replies, scenario=scenario, seed=seed,
+                                 name=f"{scenario}_{goal}_{kind}",
+                                 fit_steps=FIT_STEPS if fit else 0, lr=FIT_LR)
+    require(len(outputs) == replies, "build_model's network gave no output for some batches")
+    inputs, shapes = info.get("inputs", []), info.get("outputs", [])
+    if fit:
+        return Network(inputs, shapes, outputs[len(batches):], outputs[:len(batches)])
+    return Network(inputs, shapes, outputs)
 
 
 def require_inputs(kind: str, scenario: str, inputs):
@@ -152,9 +176,10 @@ def require_covariances(outputs, what: str):
 
 
 def require_depends_on_observation(outputs, what: str):
+    """The action (a Gaussian's mean) changes with the observation, in both its columns."""
     spread = np.ptp(outputs[:, :2], axis=0)
     require(np.all(spread > 1e-6),
-            f"{what}: the action is the same for every observation (its spread over 64 "
+            f"{what}: the action is the same for every observation (its spread over {len(outputs)} "
             f"observations is {spread.tolist()}): does the network read its input?")
 
 

@@ -5,7 +5,7 @@ from coursekit.checks.support import graded
 
 @graded(2, "il_model")
 def test_network_maps_observations_to_actions(sandbox):
-    """build_model's network maps intersection observations (N, 5) to actions (N, 2)"""
+    """build_model's network maps intersection observations (N, 5) to actions (N, 2) that depend on them"""
     training.network_shapes(sandbox, "IL")
 
 

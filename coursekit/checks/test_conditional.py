@@ -5,14 +5,14 @@ from coursekit.checks.support import graded
 
 @graded(2, "coil_model")
 def test_network_maps_observations_and_commands_to_actions(sandbox):
-    """build_model's network maps [observations (N, 5), commands u (N,)] to actions (N, 2)"""
+    """build_model's network maps [observations (N, 5), commands u (N,)] to actions (N, 2) that depend on them"""
     training.network_shapes(sandbox, "CoIL")
 
 
 @graded(2, "coil_model")
-def test_the_command_changes_the_action(sandbox):
-    """the same observations under each command u give different actions"""
-    training.command_matters(sandbox)
+def test_the_command_changes_the_action(sandbox, record_property):
+    """after a brief training, the same observations under each command u give different actions"""
+    record_property("note", training.command_matters(sandbox))
 
 
 @graded(2, "coil_loss")

@@ -12,7 +12,7 @@ WORKED_NLL = (-0.956897985, -1.4093146799, -3.1048856301)
 
 @graded(2, "ildist_model")
 def test_network_gives_a_mean_and_a_covariance(sandbox):
-    """build_model's network gives (N, 6): the mean, then a symmetric positive definite covariance"""
+    """build_model's network gives (N, 6): a mean that depends on the observation, then a symmetric positive definite covariance"""
     training.network_shapes(sandbox, "ILDIST")
 
 

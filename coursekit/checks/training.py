@@ -27,23 +27,27 @@ def _observations(kind: str, scenario: str, seed: int):
 # ---- build_model ----------------------------------------------------------------------------
 def network_shapes(sandbox, kind: str, scenario: str = "intersection", seed: int = 0):
     """The network takes the scenario's observations (CoIL: and a command) and gives, per
-    observation, the action (IL, CoIL) or the mean and a positive definite covariance."""
+    observation, the action (IL, CoIL) or the mean and a positive definite covariance, and
+    the action changes with the observation (so that the shapes alone earn nothing)."""
     x_train, obs = _observations(kind, scenario, 100 + seed)
     commands = np.arange(BATCH) % len(goals[scenario])
-    batches = [(obs, commands), (obs[:1], commands[:1])]
-    inputs, _, (outputs, single) = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed)
-    support.require_inputs(kind, scenario, inputs)
+    batches = [(obs, commands), (obs[:1], commands[:1]), (obs, np.zeros(BATCH))]
+    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed)
+    outputs, single, one_command = network.outputs
+    support.require_inputs(kind, scenario, network.inputs)
     columns = POLICY_OUTPUTS[kind]
     support.require_actions(outputs, BATCH, columns, f"{BATCH} {scenario} observations")
     support.require_actions(single, 1, columns, f"one {scenario} observation")
     if kind == "ILDIST":
         support.require_covariances(outputs, f"{BATCH} {scenario} observations")
+    support.require_depends_on_observation(one_command, f"{BATCH} {scenario} observations")
 
 
-def network_behaviour(sandbox, kind: str, scenario: str, seed: int):
+def network_behaviour(sandbox, kind: str, scenario: str, seed: int) -> str:
     """The action depends on the observation, each row on its own observation only, at any
     batch size; a Gaussian's covariance stays positive definite far from the data; CoIL's
-    rows each follow their own command."""
+    rows each follow their own command, after a brief training (support.FIT_STEPS). Returns
+    a note for the results ("" when there is none)."""
     x_train, obs = _observations(kind, scenario, 200 + seed)
     far = support.far_observations(obs, seed)
     num_goals = len(goals[scenario])
@@ -51,46 +55,70 @@ def network_behaviour(sandbox, kind: str, scenario: str, seed: int):
     batches = [(obs, mixed), (obs[:3], mixed[:3]), (far, mixed)]
     if kind == "CoIL":
         batches += [(obs, np.full(BATCH, g)) for g in range(num_goals)]
-    inputs, _, outputs = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed)
-    support.require_inputs(kind, scenario, inputs)
+    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed, fit=kind == "CoIL")
+    outputs = network.outputs
+    support.require_inputs(kind, scenario, network.inputs)
     columns = POLICY_OUTPUTS[kind]
     for result, rows, what in zip(outputs, (BATCH, 3, BATCH),
                                   ("observations", "three observations", "observations far from the data")):
         support.require_actions(result, rows, columns, what)
-    support.require_depends_on_observation(outputs[0], f"{scenario} observations")
+    # one command for every row (CoIL), so that the command's changes are not the observation's
+    support.require_depends_on_observation(outputs[3] if kind == "CoIL" else outputs[0],
+                                           f"{scenario} observations")
     support.require_rows_alone(outputs[0], outputs[1], f"{scenario} observations")
     if kind == "ILDIST":
         support.require_covariances(outputs[2], f"{scenario} observations far from the data")
-    if kind == "CoIL":
-        require_commands_differ(outputs[3:], scenario)
-        each = np.stack(outputs[3:], axis=1)[np.arange(BATCH), mixed]  # row i under command u_i
-        require(np.allclose(outputs[0], each, rtol=1e-4, atol=1e-5),
-                "a batch of mixed commands: a row's action is not the one its own command gives "
-                "(the same observation with that command for the whole batch); each row must "
-                "follow its own u")
+    if kind != "CoIL":
+        return ""
+    note = commands_judged(network.untrained[3:], outputs[3:], scenario)
+    each = np.stack(outputs[3:], axis=1)[np.arange(BATCH), mixed]  # row i under command u_i
+    require(np.allclose(outputs[0], each, rtol=1e-4, atol=1e-5),
+            "a batch of mixed commands: a row's action is not the one its own command gives "
+            "(the same observation with that command for the whole batch); each row must "
+            "follow its own u")
+    return note
 
 
-def command_matters(sandbox, scenario: str = "intersection", seed: int = 0):
-    """CoIL: the same observations under each command give different actions."""
+def command_matters(sandbox, scenario: str = "intersection", seed: int = 0) -> str:
+    """CoIL: after a brief training (support.FIT_STEPS), the same observations under each
+    command give different actions. Returns a note for the results ("" when there is none)."""
     x_train, obs = _observations("CoIL", scenario, 300 + seed)
     num_goals = len(goals[scenario])
     batches = [(obs, np.full(BATCH, g)) for g in range(num_goals)]
-    _, _, outputs = support.network_outputs(sandbox, "CoIL", scenario, x_train, batches, seed)
-    for result in outputs:
+    network = support.network_outputs(sandbox, "CoIL", scenario, x_train, batches, seed, fit=True)
+    for result in network.untrained + network.outputs:
         support.require_actions(result, BATCH, 2, "observations")
-    require_commands_differ(outputs, scenario)
+    return commands_judged(network.untrained, network.outputs, scenario)
 
 
-def require_commands_differ(outputs, scenario: str):
-    """outputs[g]: the actions of one batch of observations under command g for every row."""
+def commands_judged(untrained, trained, scenario: str) -> str:
+    """Whether the commands give different actions after the fit (else CheckFailed); the
+    note when they gave the same before it (branches that start identical)."""
+    trained_alike = commands_alike(trained, scenario)
+    require(trained_alike is None,
+            f"after {support.FIT_STEPS} training steps on demonstrations of every goal, "
+            f"{trained_alike}: the network must use the command (one branch per goal)")
+    untrained_alike = commands_alike(untrained, scenario)
+    if untrained_alike is None:
+        return ""
+    return (f"untrained, {untrained_alike}: the branches start with the same weights (in Keras 3, "
+            "layers that share one unseeded initializer instance get identical weights); trained, "
+            "they follow their commands. Give each layer its own "
+            "keras.initializers.GlorotUniform(), or one with a seed")
+
+
+def commands_alike(outputs, scenario: str) -> str | None:
+    """outputs[g]: the actions of one batch of observations under command g for every row.
+    The first pair of commands that give the same action for more than a tenth of them, said
+    in words; None when every pair differs."""
     names = goals[scenario]
     for a in range(len(outputs)):
         for b in range(a + 1, len(outputs)):
             differs = np.any(np.abs(outputs[a] - outputs[b]) > 1e-6, axis=1)
-            require(differs.mean() >= 0.9,
-                    f"commands u = {a} ({names[a]}) and u = {b} ({names[b]}) give the same action "
-                    f"for {int((~differs).sum())} of {len(differs)} observations: the network must "
-                    "use the command (one branch per goal)")
+            if differs.mean() < 0.9:
+                return (f"commands u = {a} ({names[a]}) and u = {b} ({names[b]}) give the same "
+                        f"action for {int((~differs).sum())} of {len(differs)} observations")
+    return None
 
 
 # ---- loss_fn: squared errors (IL, CoIL) -----------------------------------------------------

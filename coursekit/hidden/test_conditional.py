@@ -5,9 +5,9 @@ from coursekit.hidden.grader import INPUT_SEED
 
 
 @graded(2, "coil_model")
-def test_each_row_follows_its_own_command(sandbox):
+def test_each_row_follows_its_own_command(sandbox, record_property):
     """each command gives its own action, each row follows its own u, and the observation matters"""
-    training.network_behaviour(sandbox, "CoIL", "intersection", INPUT_SEED)
+    record_property("note", training.network_behaviour(sandbox, "CoIL", "intersection", INPUT_SEED))
 
 
 @graded(1, "coil_loss")
