@@ -17,8 +17,14 @@ ASSIGNMENT_FILES = ("train_il.py", "train_ildist.py", "train_coil.py", "intent_i
 POLICY_NAME = re.compile(r"[a-z]+_[a-z]+_(IL|ILDIST|CoIL)")
 
 
+# A frame's line in TensorFlow's "in user code:" message (an error inside a traced
+# function); the frame's line of code follows it.
+USER_CODE_FRAME = re.compile(r'\s*File "(?P<file>[^"]+)", line (?P<line>\d+), in (?P<name>\S+)')
+
+
 def error_text(err: BaseException, tree: str) -> str:
-    """The submission's error in a line: what and where in the assignment's files."""
+    """The submission's error in a line, as running the script shows it: the error, then
+    where in the assignment's files, with that line's code."""
     from hri.parts import unfilled_part
 
     unfilled = unfilled_part(err) if isinstance(err, Exception) else None
@@ -27,13 +33,36 @@ def error_text(err: BaseException, tree: str) -> str:
         return f"not written yet: {function} in {part.file} (part {part.id}) raises NotImplementedError"
     if isinstance(err, SystemExit):
         return f"called sys.exit({err.code!r})"
-    where = ""
+    lines = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
+    cause, where = (lines[0] if lines else ""), None
     for frame in reversed(traceback.extract_tb(err.__traceback__)):
         if os.path.basename(frame.filename) in ASSIGNMENT_FILES:
-            where = f" ({os.path.basename(frame.filename)}, line {frame.lineno}, in {frame.name})"
+            where = (os.path.basename(frame.filename), frame.lineno, frame.name, frame.line)
             break
-    message = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
-    return f"{type(err).__name__}: {message[0] if message else ''}{where}"[:1000]
+    if cause.strip() == "in user code:":  # traced by tf.function: the real error is in the text
+        text, where = user_code_error(lines, where)
+    else:
+        text = f"{type(err).__name__}: {cause}"
+    if where is not None:
+        file, line, name, code = where
+        text += f" ({file}, line {line}, in {name}" + (f": {code.strip()})" if code else ")")
+    return text[:1000]
+
+
+def user_code_error(lines, where):
+    """From TensorFlow's "in user code:" message, the real error's line ("ValueError: ...",
+    as TensorFlow writes it) and the deepest of its frames in the assignment's files (or
+    `where`, when none of them is)."""
+    frames = [(k, match) for k, match in ((k, USER_CODE_FRAME.match(line)) for k, line in enumerate(lines))
+              if match]
+    for k, match in reversed(frames):
+        if os.path.basename(match["file"]) in ASSIGNMENT_FILES:
+            code = lines[k + 1] if k + 1 < len(lines) and not USER_CODE_FRAME.match(lines[k + 1]) else ""
+            where = (os.path.basename(match["file"]), int(match["line"]), match["name"], code)
+            break
+    after = lines[frames[-1][0] + 2:] if frames else lines[1:]  # past the last frame and its code
+    cause = next((line.strip() for line in after if line.strip()), "in user code:")
+    return cause, where
 
 
 class Worker:

@@ -557,7 +557,7 @@ def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, workspace):
         with pytest.raises(CallFailed, match="MemoryError"):
             probe(box, 6)
         with pytest.raises(CallFailed, match=r"ValueError: boom \(intent_inference.py, line \d+, "
-                                             r"in goal_posterior\)"):
+                                             r"in goal_posterior: raise ValueError\(\"boom\"\)\)"):
             probe(box, 7)
         assert box.starts == 1  # the worker outlived them all
 
@@ -637,3 +637,18 @@ def test_branches_sharing_one_unseeded_initializer_get_the_network_points(worksp
     assert "share one unseeded initializer instance" in note
     scores, failures = check_scores(tree, {"coil_model"}, workspace)
     assert scores == {"coil_model": (6, 6)}, failures
+
+
+def test_an_error_inside_a_traced_step_shows_its_cause_and_line(workspace):
+    """Keras 3 rejects tape.watch of a model's variables; inside the compiled step TensorFlow
+    says "in user code:" first, and the real error and the student's line after it."""
+    tree = make_starter(os.path.join(workspace, "tape-watch"), blank=set())
+    mutated(tree, "train_il.py", "    with tf.GradientTape() as tape:\n",
+            "    with tf.GradientTape() as tape:\n        tape.watch(model.trainable_variables)\n")
+    with open(os.path.join(tree, "train_il.py"), encoding="utf-8") as file:
+        line = file.read().splitlines().index("        tape.watch(model.trainable_variables)") + 1
+    with Sandbox(tree, base=workspace) as box, pytest.raises(CallFailed) as failed:
+        training.step_lowers_loss(box, "IL")
+    message = str(failed.value)
+    assert "ValueError: Passed in object" in message and "in user code" not in message, message
+    assert f"(train_il.py, line {line}, in train_step: tape.watch(model.trainable_variables))" in message
