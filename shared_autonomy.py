@@ -72,6 +72,9 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     log-sum-exp, so it stays a proper distribution when every density underflows (an action
     far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
     Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    NumPy is enough: utils.gaussian_log_density(a, mu, Sigma) is log N(a | mu, Sigma) (the
+    grader's environment has requirements.txt's packages only: no scipy, so no
+    scipy.stats.multivariate_normal, and no tensorflow_probability).
     """
     # BEGIN SOLUTION 4(vi) sa_posterior
     actions = np.asarray(actions, dtype=np.float64)

@@ -63,9 +63,14 @@ def build_model(x_train, scenario: str, name: str):
 
 # ---- the loss: how far the network's actions are from the expert's ----
 def loss_fn(y_true, y_pred):
-    """The loss of a batch, a scalar tensor: y_true (N, 2), the expert's [steering, throttle];
-    y_pred (N, 2), the network's for the commanded goal (features.action_scale() is 1 / each
-    action's range)."""
+    """The loss of a batch: y_true (N, 2), the expert's [steering, throttle], and y_pred
+    (N, 2), the network's for the commanded goal, both float32 tensors. Returns a scalar
+    float32 tensor: the MEAN over the batch's N rows of each row's loss (not their sum: the
+    checks require the batch twice over to cost what it costs once, and every row to
+    count), 0 for a perfect prediction, more for an error in either action and for larger
+    errors. Computed with TensorFlow operations on the tensors given, as training
+    differentiates it. features.action_scale() is 1 / each action's range; the checks take
+    any positive weights of the two actions."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 3(ii) coil_loss
@@ -77,9 +82,10 @@ def loss_fn(y_true, y_pred):
 
 # ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
-    """One optimization step on a batch; returns its loss. inputs is the list [obs, u].
-    Computes loss_fn(targets, model(inputs, training=True)) under a tf.GradientTape, its
-    gradients with respect to model.trainable_variables, and applies them with `optimizer`."""
+    """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
+    this step's update). inputs is the list [obs, u]. Computes loss_fn(targets,
+    model(inputs, training=True)) under a tf.GradientTape, its gradients with respect to
+    model.trainable_variables, and applies them once with `optimizer`."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 3(ii) coil_step

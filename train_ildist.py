@@ -84,9 +84,13 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
 #   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
 # in closed form for a 2x2 S (gaussian_nll).
 def loss_fn(y_true, y_pred):
-    """The mean negative log-likelihood of a batch, a scalar tensor: y_true (N, 2), the
-    expert's [steering, throttle]; y_pred (N, 6), the network's mean and flattened
-    covariance (build_model's layout)."""
+    """The mean negative log-likelihood of a batch: y_true (N, 2), the expert's [steering,
+    throttle], and y_pred (N, 6), the network's mean and flattened covariance (build_model's
+    layout), both float32 tensors. Returns a scalar float32 tensor, -1/N sum_i log N(a_i |
+    mu_i, Sigma_i): the MEAN over the batch's N rows (not their sum: the checks require the
+    batch twice over to cost what it costs once), log N's constant log(2 pi) included (most
+    checks compare with the exact likelihood). Computed with TensorFlow operations on the
+    tensors given, so that its gradient reaches both the mean and the covariance."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(viii) ildist_loss
@@ -118,9 +122,10 @@ def gaussian_nll(y, mean, cov):
 
 # ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
-    """One optimization step on a batch; returns its loss. Computes
-    loss_fn(targets, model(inputs, training=True)) under a tf.GradientTape, its gradients
-    with respect to model.trainable_variables, and applies them with `optimizer`."""
+    """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
+    this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
+    tf.GradientTape, its gradients with respect to model.trainable_variables, and applies
+    them once with `optimizer`."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(viii) ildist_step

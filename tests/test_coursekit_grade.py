@@ -261,7 +261,8 @@ def fails_when_tricky(test) -> bool:
     ratios between goals judge it up to normalization."""
     part, name, hidden = part_of(test), test["name"], test["visibility"] == "after_due_date"
     return (part in FAILING_PARTS
-            or (part in ("il_model", "il_loss", "coil_loss") and hidden)
+            or part == "il_model"  # it ignores the observation: the shape check gates too
+            or (part in ("il_loss", "coil_loss") and hidden)
             or (part == "ildist_loss" and ("constant included" in name or "400 grader rows" in name))
             or (part == "intent_posterior" and ("are distributions" in name or "underflows" in name))
             or (part == "coil_model" and "maps [observations" not in name)
@@ -652,3 +653,61 @@ def test_an_error_inside_a_traced_step_shows_its_cause_and_line(workspace):
     message = str(failed.value)
     assert "ValueError: Passed in object" in message and "in user code" not in message, message
     assert f"(train_il.py, line {line}, in train_step: tape.watch(model.trainable_variables))" in message
+
+
+def test_a_summed_loss_was_told_mean_by_its_docstring(workspace):
+    """A loss summed over the batch (tf.nn.l2_loss) fails the mean's checks; the starter's
+    docstrings said that the loss is the mean over the rows, not their sum."""
+    import ast
+
+    starter = make_starter(os.path.join(workspace, "docstrings"))
+    for name in ("train_il.py", "train_ildist.py", "train_coil.py"):
+        with open(os.path.join(starter, name), encoding="utf-8") as file:
+            functions = {node.name: node for node in ast.parse(file.read()).body
+                         if isinstance(node, ast.FunctionDef)}
+        said = " ".join(ast.get_docstring(functions["loss_fn"]).split())
+        assert "a scalar float32 tensor" in said and "float32 tensors" in said, name
+        assert "the MEAN over the batch's N rows" in said and "not their sum" in said, name
+    tree = make_starter(os.path.join(workspace, "summed"), blank=set())
+    mutated(tree, "train_il.py", "return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))",
+            "return 2.0 * tf.nn.l2_loss(weighted)")
+    scores, failures = check_scores(tree, {"il_loss"}, workspace)
+    assert scores == {"il_loss": (2, 4)}, failures
+    assert "the loss should be the mean over the rows" in " ".join(failures.values())
+
+
+CONSTANT_ANSWERS = [  # (file, the solution's line, a constant answer in its place)
+    ("train_il.py", "h = features.observation_features(obs, scenario, x_train)",
+     "h = features.observation_features(obs * 0.0, scenario, x_train)"),
+    ("train_il.py", "return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))",
+     "return tf.constant(0.0)"),
+    ("train_il.py", "    optimizer.apply_gradients(zip(gradients, model.trainable_variables))\n", ""),
+    ("train_ildist.py", "h = features.observation_features(obs, scenario, x_train)",
+     "h = features.observation_features(obs * 0.0, scenario, x_train)"),
+    ("train_ildist.py", "return tf.reduce_mean(gaussian_nll(y_true, mean, covariance))",
+     "return tf.constant(1.0)"),
+    ("train_ildist.py", "    optimizer.apply_gradients(zip(gradients, model.trainable_variables))\n", ""),
+    ("train_coil.py", "h = features.observation_features(obs, scenario, x_train)",
+     "h = features.observation_features(obs * 0.0, scenario, x_train)"),
+    ("train_coil.py", "ops.one_hot(u, len(goal_names))", "ops.one_hot(u * 0, len(goal_names))"),
+    ("train_coil.py", "return tf.reduce_mean(tf.reduce_sum(tf.square(weighted), axis=1))",
+     "return 0.0 * tf.reduce_mean(y_pred)"),
+    ("train_coil.py", "    optimizer.apply_gradients(zip(gradients, model.trainable_variables))\n", ""),
+    ("shared_autonomy.py", "return np.clip(action, -limits, limits)", "return np.zeros_like(action)"),
+]
+
+
+def test_constant_answers_score_zero_on_every_code_part(workspace):
+    """A network whose output ignores its input, a zero or constant loss, a step that never
+    updates, a uniform posterior and a zero robot action: no check of their parts pays."""
+    tree = make_starter(os.path.join(workspace, "constant"), blank=set())
+    for name, old, new in CONSTANT_ANSWERS:
+        mutated(tree, name, old, new)
+    posterior_returns(tree, "np.full_like(posterior, 1.0 / posterior.shape[1])")
+    scores, failures = check_scores(tree, set(PART_IDS), workspace)
+    assert set(scores) == set(PART_IDS)
+    assert all(got == 0 for got, _ in scores.values()), (scores, failures)
+    outputs = " ".join(failures.values())
+    assert "the action is the same for every observation" in outputs
+    assert "that goal has the highest probability in" in outputs
+    assert "whose steering sum is within the limit steer otherwise" in outputs
