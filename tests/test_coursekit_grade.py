@@ -697,6 +697,7 @@ CONSTANT_ANSWERS = [  # (file, the solution's line, a constant answer in its pla
 ]
 
 
+@pytest.mark.slow
 def test_constant_answers_score_zero_on_every_code_part(workspace):
     """A network whose output ignores its input, a zero or constant loss, a step that never
     updates, a uniform posterior and a zero robot action: no check of their parts pays."""

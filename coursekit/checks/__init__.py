@@ -21,6 +21,10 @@ The points (the handout gives none), 100 in all:
   the project's bar on the grader's seeds (1 in lanechange, whose networks serve shared
   autonomy more than driving). They reward tuning time as much as understanding, so they
   weigh less than the code.
+- Every point needs behaviour that a constant answer lacks: the shape checks also require
+  the action to change with the observation; a posterior's normalization is one 1-point
+  check of each posterior part, and the others judge it up to normalization (each row
+  divided by its sum), so that a slip costs the property it breaks.
 - The visible checks carry 44 of the points: a student who passes them has each part's
   idea; the hidden ones test it on more inputs and the policies on the grader's seeds.
 """

@@ -78,12 +78,12 @@ READS_THE_ACTION = 0.7
 def posterior_distributions(sandbox, script: str, seed: int = 0):
     """Every row is a distribution over the goals, for 2 and 3 goals and any batch size, and
     it reads the action: the goal an action was drawn from comes first in most rows."""
-    for rows, num_goals in ((50, 3), (1, 2), (7, 2)):
+    for rows, num_goals, reads in ((50, 3, True), (1, 2, False), (7, 2, False)):
         goal, draws = goal_draws(seed + rows, rows, num_goals)
         what = f"{rows} observations, {num_goals} goals"
         got = posterior(sandbox, script, *draws)
         support.require_distributions(got, (rows, num_goals), what)
-        if rows >= 50:
+        if reads:  # on enough rows to tell Bayes' rule from a third
             own = got[np.arange(rows), goal]
             rivals = np.where(np.eye(num_goals, dtype=bool)[goal], -np.inf, got).max(axis=1)
             first = float(np.mean(own > rivals))

@@ -25,5 +25,5 @@ def test_robot_action_on_a_worked_example(numpy_sandbox):
 
 @graded(2, "sa_robot_action")
 def test_robot_action_stays_within_its_limits(numpy_sandbox):
-    """robot_action never passes the robot's limits: |steering| <= 0.05, no throttle"""
+    """robot_action never passes the robot's limits (|steering| <= 0.05, no throttle), and within them is the sum"""
     problem4.robot_within_limits(numpy_sandbox)
