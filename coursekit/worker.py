@@ -17,8 +17,14 @@ ASSIGNMENT_FILES = ("train_il.py", "train_ildist.py", "train_coil.py", "intent_i
 POLICY_NAME = re.compile(r"[a-z]+_[a-z]+_(IL|ILDIST|CoIL)")
 
 
+# A frame's line in TensorFlow's "in user code:" message (an error inside a traced
+# function); the frame's line of code follows it.
+USER_CODE_FRAME = re.compile(r'\s*File "(?P<file>[^"]+)", line (?P<line>\d+), in (?P<name>\S+)')
+
+
 def error_text(err: BaseException, tree: str) -> str:
-    """The submission's error in a line: what and where in the assignment's files."""
+    """The submission's error in a line, as running the script shows it: the error, then
+    where in the assignment's files, with that line's code."""
     from hri.parts import unfilled_part
 
     unfilled = unfilled_part(err) if isinstance(err, Exception) else None
@@ -27,13 +33,36 @@ def error_text(err: BaseException, tree: str) -> str:
         return f"not written yet: {function} in {part.file} (part {part.id}) raises NotImplementedError"
     if isinstance(err, SystemExit):
         return f"called sys.exit({err.code!r})"
-    where = ""
+    lines = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
+    cause, where = (lines[0] if lines else ""), None
     for frame in reversed(traceback.extract_tb(err.__traceback__)):
         if os.path.basename(frame.filename) in ASSIGNMENT_FILES:
-            where = f" ({os.path.basename(frame.filename)}, line {frame.lineno}, in {frame.name})"
+            where = (os.path.basename(frame.filename), frame.lineno, frame.name, frame.line)
             break
-    message = str(err).replace(tree + os.sep, "").strip().splitlines()  # paths as the student knows them
-    return f"{type(err).__name__}: {message[0] if message else ''}{where}"[:1000]
+    if cause.strip() == "in user code:":  # traced by tf.function: the real error is in the text
+        text, where = user_code_error(lines, where)
+    else:
+        text = f"{type(err).__name__}: {cause}"
+    if where is not None:
+        file, line, name, code = where
+        text += f" ({file}, line {line}, in {name}" + (f": {code.strip()})" if code else ")")
+    return text[:1000]
+
+
+def user_code_error(lines, where):
+    """From TensorFlow's "in user code:" message, the real error's line ("ValueError: ...",
+    as TensorFlow writes it) and the deepest of its frames in the assignment's files (or
+    `where`, when none of them is)."""
+    frames = [(k, match) for k, match in ((k, USER_CODE_FRAME.match(line)) for k, line in enumerate(lines))
+              if match]
+    for k, match in reversed(frames):
+        if os.path.basename(match["file"]) in ASSIGNMENT_FILES:
+            code = lines[k + 1] if k + 1 < len(lines) and not USER_CODE_FRAME.match(lines[k + 1]) else ""
+            where = (os.path.basename(match["file"]), int(match["line"]), match["name"], code)
+            break
+    after = lines[frames[-1][0] + 2:] if frames else lines[1:]  # past the last frame and its code
+    cause = next((line.strip() for line in after if line.strip()), "in user code:")
+    return cause, where
 
 
 class Worker:
@@ -74,26 +103,25 @@ class Worker:
         assignment_part(name, script, root=self.tree)
         return {}, []
 
-    # -- build_model: built once, run on each batch --
+    # -- build_model: built once, run on each batch; with fit_steps, trained, then run again --
     def op_network(self, params, arrays):
         import keras
 
         keras.utils.set_random_seed(int(params["seed"]))
-        x_train, batches = arrays[0], arrays[1:]
+        x_train, arrays = arrays[0], arrays[1:]
         model = self.part(dict(params, function="build_model"))(x_train, params["scenario"],
                                                                 params["name"])
         if not isinstance(model, keras.Model):
             raise TypeError(f"build_model returned a {type(model).__name__}, not a keras.Model")
         inputs = len(model.inputs)
+        steps = int(params.get("fit_steps") or 0)
+        demonstrations, batches = (arrays[:inputs + 1], arrays[inputs + 1:]) if steps else ([], arrays)
         if inputs not in (1, 2) or len(batches) % inputs:
             raise ValueError(f"the model takes {inputs} inputs")
-        outputs = []
-        for k in range(0, len(batches), inputs):
-            batch = batches[k:k + inputs]
-            result = model(batch[0] if inputs == 1 else list(batch), training=False)
-            if isinstance(result, (list, tuple, dict)):
-                raise TypeError("the model returns several outputs; it should return one array")
-            outputs.append(np.asarray(result, dtype=np.float64))
+        outputs = network_outputs(model, batches, inputs)
+        if steps:
+            fit_briefly(model, demonstrations, steps, float(params["lr"]))
+            outputs += network_outputs(model, batches, inputs)
         info = {"inputs": [list(t.shape) for t in model.inputs],
                 "outputs": [list(t.shape) for t in model.outputs]}
         return info, outputs
@@ -225,6 +253,33 @@ class Worker:
         import sys
 
         return "tensorflow" in sys.modules
+
+
+def network_outputs(model, batches, inputs: int) -> list:
+    """The model's output on each batch (`inputs` arrays each), as float64 arrays."""
+    outputs = []
+    for k in range(0, len(batches), inputs):
+        batch = batches[k:k + inputs]
+        result = model(batch[0] if inputs == 1 else list(batch), training=False)
+        if isinstance(result, (list, tuple, dict)):
+            raise TypeError("the model returns several outputs; it should return one array")
+        outputs.append(np.asarray(result, dtype=np.float64))
+    return outputs
+
+
+def fit_briefly(model, demonstrations, steps: int, lr: float):
+    """`steps` full-batch Adam steps of the grader's loss (reference_loss) on
+    demonstrations [obs, (u,) actions]: what a network's behaviour is judged after where
+    its initial weights alone cannot show it (branches that start identical)."""
+    import keras
+
+    *inputs, targets = demonstrations
+    batch = [np.asarray(inputs[0], np.float32)] + [np.asarray(u, np.int32) for u in inputs[1:]]
+    # Keras' own training, not a step of the kind the assignment asks students to write
+    model.compile(optimizer=keras.optimizers.Adam(learning_rate=lr), loss=reference_loss,
+                  jit_compile=False)
+    for _ in range(steps):
+        model.train_on_batch(batch if len(batch) > 1 else batch[0], np.asarray(targets, np.float32))
 
 
 # ---- the grader's network and loss for the training step's check ----------------------------

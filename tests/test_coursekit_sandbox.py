@@ -255,7 +255,7 @@ def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, places):
         with pytest.raises(CallFailed, match="MemoryError"):
             probe(box, 6)
         with pytest.raises(CallFailed, match=r"ValueError: boom \(intent_inference.py, line \d+, "
-                                             r"in goal_posterior\)"):
+                                             r"in goal_posterior: raise ValueError\(\"boom\"\)\)"):
             probe(box, 7)
         assert box.starts == 1  # the worker outlived them all
 

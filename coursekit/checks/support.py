@@ -100,21 +100,45 @@ def random_gaussians(rng, rows: int, num_goals: int):
 
 
 # ---- build_model ----------------------------------------------------------------------------
-def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0):
+# A network's behaviour that its initial weights cannot show (branches that start
+# identical: layers sharing one unseeded initializer instance) is judged after this much
+# training on the grader's demonstrations, with the grader's loss and Adam.
+FIT_STEPS, FIT_LR, FIT_ROWS = 30, 3e-3, 512
+
+
+@dataclass
+class Network:
+    inputs: list  # the model's input shapes
+    output_shapes: list
+    outputs: list  # its output on each batch (after the fit, where there is one)
+    untrained: list | None = None  # before the fit
+
+
+def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0,
+                    fit: bool = False) -> Network:
     """Build `kind`'s network in the sandbox (build_model(x_train, scenario, name), Keras
     seeded by `seed`) and run it on each batch: a batch is (obs,) or, for CoIL, (obs, u).
-    Returns (the model's input shapes, its output shapes, [outputs of each batch])."""
+    With `fit`, run it again after FIT_STEPS steps of training (coursekit.worker.fit_briefly)
+    on FIT_ROWS of the scenario's demonstrations of every goal (CoIL: commanded by their goal)."""
     arrays = [np.asarray(x_train, np.float32)]
+    if fit:
+        obs, actions, u = demonstrations(scenario, FIT_ROWS, seed + 1000, "all")
+        arrays += [obs] + ([u.astype(np.int32)] if kind == "CoIL" else []) + [actions]
     for batch in batches:
         arrays.append(np.asarray(batch[0], np.float32))
         if kind == "CoIL":
             arrays.append(np.asarray(batch[1], np.int32))
     goal = "all" if kind == "CoIL" else goals[scenario][0]
+    replies = len(batches) * (2 if fit else 1)
     info, outputs = sandbox.call("network", arrays, script=TRAIN_FILES[kind], function="build_model",
-                                 replies=len(batches), scenario=scenario, seed=seed,
-                                 name=f"{scenario}_{goal}_{kind}")
-    require(len(outputs) == len(batches), "build_model's network gave no output for some batches")
-    return info.get("inputs", []), info.get("outputs", []), outputs
+                                 replies=replies, scenario=scenario, seed=seed,
+                                 name=f"{scenario}_{goal}_{kind}",
+                                 fit_steps=FIT_STEPS if fit else 0, lr=FIT_LR)
+    require(len(outputs) == replies, "build_model's network gave no output for some batches")
+    inputs, shapes = info.get("inputs", []), info.get("outputs", [])
+    if fit:
+        return Network(inputs, shapes, outputs[len(batches):], outputs[:len(batches)])
+    return Network(inputs, shapes, outputs)
 
 
 def require_inputs(kind: str, scenario: str, inputs):
@@ -152,9 +176,10 @@ def require_covariances(outputs, what: str):
 
 
 def require_depends_on_observation(outputs, what: str):
+    """The action (a Gaussian's mean) changes with the observation, in both its columns."""
     spread = np.ptp(outputs[:, :2], axis=0)
     require(np.all(spread > 1e-6),
-            f"{what}: the action is the same for every observation (its spread over 64 "
+            f"{what}: the action is the same for every observation (its spread over {len(outputs)} "
             f"observations is {spread.tolist()}): does the network read its input?")
 
 
@@ -250,15 +275,37 @@ def call_function(sandbox, script: str, function: str, arrays, **keywords) -> np
     return results[0]
 
 
-def require_distributions(posterior, shape, what: str):
+def normalized(posterior, shape, what: str) -> np.ndarray:
+    """The posterior's rows divided by their sums, for the checks that read only what a
+    normalization cannot change (the argmax, the ratios between goals): a slip in the
+    normalization costs the normalization check's points alone (require_distributions).
+    Requires the shape, finite values, none negative and every row's sum positive."""
+    posterior = np.asarray(posterior, np.float64)
     require(posterior.shape == shape,
             f"{what}: goal_posterior returned shape {posterior.shape}; expected {shape} "
             "(one probability per observation and goal)")
     require(np.all(np.isfinite(posterior)), f"{what}: goal_posterior returned values that are not finite")
-    outside = (posterior < -1e-12) | (posterior > 1 + 1e-9)
-    if outside.any():
-        raise CheckFailed(f"{what}: goal_posterior returned values outside [0, 1], e.g. "
-                          f"{posterior[outside][0]:.6g}: a probability (normalize over the goals)")
+    negative = posterior < -1e-12
+    if negative.any():
+        raise CheckFailed(f"{what}: goal_posterior returned negative values, e.g. "
+                          f"{posterior[negative][0]:.6g}: a probability is never below 0")
+    sums = posterior.sum(axis=-1, keepdims=True)
+    empty = ~(np.isfinite(sums) & (sums > 0))
+    if empty.any():
+        raise CheckFailed(f"{what}: {int(empty.sum())} of {empty.size} rows give every goal "
+                          f"probability 0 (row {int(np.argmax(empty.reshape(-1)))} sums to "
+                          f"{sums[empty][0]:.6g}): have the densities underflowed? Compute in "
+                          "log space (log-sum-exp)")
+    return np.clip(posterior, 0.0, None) / sums
+
+
+def require_distributions(posterior, shape, what: str):
+    """The posterior's rows are distributions over the goals: values in [0, 1] summing to 1."""
+    normalized(posterior, shape, what)
+    above = posterior > 1 + 1e-9
+    if above.any():
+        raise CheckFailed(f"{what}: goal_posterior returned values above 1, e.g. "
+                          f"{posterior[above][0]:.6g}: a probability (normalize over the goals)")
     sums = posterior.sum(axis=-1)
     require(np.allclose(sums, 1.0, atol=1e-9),
             f"{what}: the rows do not sum to 1 (one sums to {sums[np.argmax(np.abs(sums - 1))]:.6g}): "
