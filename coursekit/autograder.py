@@ -23,6 +23,7 @@ import sys
 import zipfile
 
 from carlo.files import write_atomically
+from coursekit.environment import required_distributions
 from coursekit.grade import ROOT
 from coursekit.hidden.grader import HUMAN_MODELS, INTENT_NETWORKS
 from coursekit.starter import COPIED
@@ -73,44 +74,11 @@ exec /autograder/venv/bin/python -m coursekit grade /autograder/submission \\
 """
 
 
-def requirement_names(path: str) -> list[str]:
-    """The distribution names that requirements.txt asks for."""
-    from packaging.requirements import Requirement
-
-    names = []
-    with open(path, encoding="utf-8") as file:
-        for line in file:
-            line = line.split("#")[0].strip()
-            if line:
-                names.append(Requirement(line).name)
-    return names
-
-
 def pinned_requirements(path: str) -> list[str]:
     """`name==version` for every installed distribution that requirements.txt needs, its
     dependencies included (as pip freeze would list them, for those alone)."""
-    from importlib import metadata
-
-    from packaging.requirements import Requirement
-    from packaging.utils import canonicalize_name
-
-    pins, waiting, seen = {}, requirement_names(path), set()
-    while waiting:
-        name = canonicalize_name(waiting.pop())
-        if name in seen:
-            continue
-        seen.add(name)
-        try:
-            distribution = metadata.distribution(name)
-        except metadata.PackageNotFoundError:
-            raise ValueError(f"{name}, which requirements.txt needs, is not installed here: "
-                             "pip install -r requirements.txt first") from None
-        pins[name] = f"{distribution.metadata['Name']}=={distribution.version}"
-        for text in distribution.requires or []:
-            requirement = Requirement(text)
-            if requirement.marker is None or requirement.marker.evaluate({"extra": ""}):
-                waiting.append(requirement.name)
-    return [pins[name] for name in sorted(pins)]
+    found = required_distributions(path)
+    return [f"{found[name].metadata['Name']}=={found[name].version}" for name in sorted(found)]
 
 
 def grader_files(root: str = ROOT) -> list[str]:

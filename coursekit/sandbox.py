@@ -421,8 +421,10 @@ def serve(argv: list[str]):
     try:
         _limit_resources()
         _load_libraries(preload == "tensorflow", every=isolation == "setuid")
+        from coursekit.environment import guard_imports
         from coursekit.worker import Worker
 
+        guard_imports(tree)
         _limit_memory()
         if int(uid) >= 0:
             _become(int(uid), int(gid))

@@ -91,6 +91,8 @@ def goal_posterior(actions, means, covariances):
         header = json.dumps({{"ok": True, "info": {{}}, "arrays": 0}}).encode()
         os.write(fd, struct.pack(">Q", len(header)) + header)
         time.sleep(30)
+    if what == 15:  # the course once pointed to scipy.stats.multivariate_normal
+        from scipy.stats import multivariate_normal
     raise ValueError("boom")
 '''
 
@@ -254,6 +256,10 @@ def test_exit_memory_and_errors_are_answers_in_one_line(probe_tree, places):
             probe(box, 5)
         with pytest.raises(CallFailed, match="MemoryError"):
             probe(box, 6)
+        with pytest.raises(CallFailed, match=r"ModuleNotFoundError: No module named 'scipy' in the "
+                                             r"grader's environment, which has only what "
+                                             r"requirements.txt installs \(tensorflow, keras"):
+            probe(box, 15)  # whether this machine has scipy or not
         with pytest.raises(CallFailed, match=r"ValueError: boom \(intent_inference.py, line \d+, "
                                              r"in goal_posterior: raise ValueError\(\"boom\"\)\)"):
             probe(box, 7)
