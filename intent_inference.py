@@ -244,7 +244,8 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
         raise UserError(f"{err}; or run without a window: --driver expert") from err
     scripted_throttle = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
-    drives = DriverWait(renderer, keyboard, args.episodes, throttle_keys=scenario == "intersection")
+    drives = DriverWait(env, renderer, keyboard, args.episodes,
+                        throttle_keys=scenario == "intersection")
     print(drives.introduction(), flush=True)
     went, predicted, records, last = [], [], [], None
     try:
@@ -266,9 +267,9 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                     score += intent.step_scores(action[None], means, covariances, args.rule,
                                                 goal_posterior)[0]
                 counted |= counting
-                renderer.write(overlay_text(names, posterior, score, counting, counted and not counting))
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
+                drives.show(overlay_text(names, posterior, score, counting, counted and not counting))
                 posteriors.append(posterior)
                 counts.append(counting)
                 if not renderer.draw():

@@ -6,9 +6,10 @@
 Up/Down: throttle +-1.5; Left/Right: steer (+-0.5 in the intersection, +-0.15 in the
 others); releasing a key sets its control back to 0. Episodes follow one another until
 --episodes are done or the window is closed ('q' closes it). Each one starts when you
-press an arrow key: until then the car stands still and its clock does not run. Each
-one's outcome is printed, with how many remain. Needs a display; without one it says so
-and exits with status 2.
+press an arrow key anew (one held through the end of the drive before does not count):
+until then the car stands still and its clock does not run. While it runs the window says
+which drive it is and the time it has left. Each one's outcome is printed, with how many
+remain. Needs a display; without one it says so and exits with status 2.
 
 --record DIR keeps every drive that succeeds as a demonstration: its rows (the
 observation at each step, then the [steering, throttle] the keys gave at that step, as
@@ -185,7 +186,7 @@ def main(argv=None) -> int:
     except NoDisplayError as err:
         print(f"play.py: {err}", file=sys.stderr)
         return 2
-    drives = DriverWait(renderer, controller, args.episodes)
+    drives = DriverWait(env, renderer, controller, args.episodes)
     print(drives.introduction(), flush=True)
     total_steps, episode, status, last = 0, 0, 0, None
     try:
@@ -212,6 +213,7 @@ def main(argv=None) -> int:
                     print(f"step {total_steps} steering={steering:g} throttle={throttle:g}",
                           flush=True)
                 done = terminated or truncated
+                drives.show()
                 alive = renderer.draw()
             if info is not None:
                 result = outcome(env, info) if done else "stopped"

@@ -256,7 +256,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
         raise UserError(f"{err}; or run without a window: --driver human") from err
     expert = get_expert(scenario)
     rng = np.random.default_rng(args.seed)
-    drives = DriverWait(renderer, keyboard, args.episodes, throttle_keys=False)
+    drives = DriverWait(env, renderer, keyboard, args.episodes, throttle_keys=False)
     print(drives.introduction(), flush=True)
     successes, finished, last = 0, 0, None
     try:
@@ -272,11 +272,11 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                 throttle = expert(obs, 0, rng)[0, 1]  # the scripted throttle is goal-free
                 action, robot, probabilities = keyboard_step(assistant, obs, keyboard.steering,
                                                              throttle, not args.no_assistance)
-                renderer.write("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities))
-                               + f"\nrobot steering {robot[0]:+.3f}"
-                               + (" (assistance off)" if args.no_assistance else ""))
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
+                drives.show("  ".join(f"P({name}) {p:.2f}" for name, p in zip(names, probabilities))
+                            + f"\nrobot steering {robot[0]:+.3f}"
+                            + (" (assistance off)" if args.no_assistance else ""))
                 if not renderer.draw():
                     break
             if keyboard.closed or renderer.closed:

@@ -7,21 +7,41 @@ any matplotlib Figure, so tests can drive them with synthesized KeyEvents. The w
 and its key bindings come from carlo.rendering, which knows nothing of the controllers.
 
 `DriverWait` holds a keyboard drive until the driver is there: the world is not stepped
-before an arrow key is pressed, so a drive's clock starts with the driver's first key, and
-it writes what the keys do in the window and for the terminal.
+before an arrow key is pressed anew (a key held from the drive before, auto-repeat and all,
+does not count), so a drive's clock starts with the driver's first key. It writes what the
+keys do in the window and for the terminal, and during a drive which drive runs and the
+time it has left.
 """
 from __future__ import annotations
+
+import math
+import time
 
 from .rendering import ARROW_KEYS, WorldRenderer, base_key, reserve_keys_for_driving
 from .scenarios.base import KEYBOARD_THROTTLE_LIMIT
 
 
+# A held key's auto-repeat comes as a release and a press at one instant (X gives both the
+# same time); a person's release and press of a key are tens of milliseconds apart.
+AUTO_REPEAT_GAP = 0.002  # s
+
+
+def event_time(event) -> float:
+    """When a key event happened, in seconds: the window system's time where it gives one
+    (Tk, GTK), else the time it is handled."""
+    stamp = getattr(event.guiEvent, "time", None)
+    return stamp / 1000 if isinstance(stamp, int) else time.perf_counter()
+
+
 class _FigureKeys:
-    """Connects a controller to a figure's key and close events."""
+    """Connects a controller to a figure's key and close events; a press that is a held
+    key's auto-repeat (it comes at the instant of that key's release) is passed on with
+    `repeat` True."""
 
     def __init__(self, figure):
         self.figure = figure
         self.closed = False
+        self._released_at = {}
         reserve_keys_for_driving(figure)
         canvas = figure.canvas
         self._connections = [canvas.mpl_connect("key_press_event", self._on_press),
@@ -29,15 +49,20 @@ class _FigureKeys:
                              canvas.mpl_connect("close_event", self._on_close)]
 
     def _on_press(self, event):
-        self.key_pressed(base_key(event.key))
+        key = base_key(event.key)
+        released = self._released_at.pop(key, None)
+        self.key_pressed(key, repeat=released is not None
+                         and event_time(event) - released <= AUTO_REPEAT_GAP)
 
     def _on_release(self, event):
-        self.key_released(base_key(event.key))
+        key = base_key(event.key)
+        self._released_at[key] = event_time(event)
+        self.key_released(key)
 
     def _on_close(self, event):
         self.closed = True
 
-    def key_pressed(self, key: str | None):
+    def key_pressed(self, key: str | None, repeat: bool = False):
         pass
 
     def key_released(self, key: str | None):
@@ -56,8 +81,8 @@ class KeyboardController(_FigureKeys):
     Up: throttle = +throttle_limit; Down: throttle = -throttle_limit; Left: steering =
     +steering_limit; Right: steering = -steering_limit. Releasing Up or Down sets the
     throttle to 0, releasing Left or Right the steering. `closed` turns True when the
-    window is closed. `started` turns True at the first arrow key pressed after `arm()`
-    (at once if one is held then); it starts True.
+    window is closed. `started` turns True at the first arrow key pressed anew after
+    `arm()` (a key held then, or its auto-repeat, does not count); it starts True.
     """
 
     def __init__(self, figure, steering_limit: float,
@@ -73,9 +98,9 @@ class KeyboardController(_FigureKeys):
         super().__init__(figure)
 
     def arm(self):
-        """Wait for the driver: `started` is False until an arrow key is pressed, or is
-        True at once if one is held now (a driver who keeps Up down goes on driving)."""
-        self.started = bool(self._held)
+        """Wait for the driver: `started` is False until an arrow key is pressed anew, so a
+        key held through the end of a drive does not start the next one unseen."""
+        self.started = False
 
     @property
     def steering(self) -> float:
@@ -85,10 +110,11 @@ class KeyboardController(_FigureKeys):
     def throttle(self) -> float:
         return self._throttle
 
-    def key_pressed(self, key):
+    def key_pressed(self, key, repeat=False):
         if key in ARROW_KEYS:
+            # A press of a key already down is its auto-repeat where no release comes between.
+            self.started |= not repeat and key not in self._held
             self._held.add(key)
-            self.started = True
         if key == "up":
             self._throttle = self.throttle_limit
         elif key == "down":
@@ -123,7 +149,7 @@ class GoalController(_FigureKeys):
     def goal(self) -> int:
         return self._goal
 
-    def key_pressed(self, key):
+    def key_pressed(self, key, repeat=False):
         if key in self.KEY_GOALS:
             self._goal = min(self.KEY_GOALS[key], self.num_goals - 1)
 
@@ -153,19 +179,22 @@ def keys_text(throttle_keys: bool = True) -> str:
 
 
 class DriverWait:
-    """The pause before each keyboard drive, and what it says.
+    """The pause before each keyboard drive, and what the window says around it.
 
     `wait(drive)` shows which keys do what in the window and draws it, without stepping
-    the world, until the driver presses an arrow key (any arrow starts a drive; one held
-    from the drive before starts it at once). `introduction()` is the same for the
-    terminal, with the number of drives; `remaining(drive)` the line after a drive ends.
-    `episodes` 0 means drives until the window is closed.
+    the world, until the driver presses an arrow key anew (a key still held from the drive
+    before does not start the next). While drive `drive` runs, `show(text)` writes which
+    drive it is and the time `env` has left, above the script's own `text`.
+    `introduction()` is the same for the terminal, with the number of drives;
+    `remaining(drive)` the line after a drive ends. `episodes` 0 means drives until the
+    window is closed.
     """
 
-    def __init__(self, renderer, keyboard: KeyboardController, episodes: int,
+    def __init__(self, env, renderer, keyboard: KeyboardController, episodes: int,
                  throttle_keys: bool = True):
-        self.renderer, self.keyboard = renderer, keyboard
+        self.env, self.renderer, self.keyboard = env, renderer, keyboard
         self.episodes, self.throttle_keys = int(episodes), throttle_keys
+        self.drive = 0
 
     def introduction(self) -> str:
         if self.episodes:
@@ -177,16 +206,36 @@ class DriverWait:
                 f"{count}; each starts when you press an arrow key in the window, and the car "
                 "stands still until then.")
 
+    def _drive_name(self, drive: int) -> str:
+        return f"Drive {drive}{f' of {self.episodes}' if self.episodes else ''}"
+
     def window_text(self, drive: int, note: str | None = None) -> str:
-        of = f" of {self.episodes}" if self.episodes else ""
         keys = (["Up: accelerate   Down: brake", "Left, Right: steer   q: quit"] if self.throttle_keys
                 else ["Left, Right: steer (the throttle is automatic)", "q: quit"])
-        return "\n".join(([note] if note else []) + [f"Drive {drive}{of}: press an arrow key to start"]
-                         + keys)
+        return "\n".join(([note] if note else [])
+                         + [f"{self._drive_name(drive)}: press an arrow key to start"] + keys)
+
+    def drive_text(self, text: str | None = None) -> str:
+        """'Drive 2 of 3: 12.5 s left', then `text`'s lines. The time is simulated: the
+        steps still to come before env's time limit, times dt (the limit lies mid-step: T =
+        19.95 s gives 200 steps, 20 s)."""
+        env = self.env
+        if math.isinf(env.T):
+            clock = "no time limit"
+        else:
+            steps = math.ceil(round((env.T - env.t) / env.dt, 6))  # round: t's float error
+            clock = f"{max(steps, 0) * env.dt:.1f} s left"
+        return "\n".join([f"{self._drive_name(self.drive)}: {clock}"] + ([text] if text else []))
+
+    def show(self, text: str | None = None):
+        """Write in the window which drive runs and its time left, above `text`."""
+        self.renderer.write(self.drive_text(text))
 
     def wait(self, drive: int, note: str | None = None) -> bool:
-        """Hold the car still until the driver presses an arrow key; False if the window
-        was closed first. `note` (the last drive's outcome) is shown above the keys."""
+        """Hold the car still until the driver presses an arrow key anew; False if the
+        window was closed first. `note` (the last drive's outcome) is shown above the keys;
+        once the drive starts, the window says which drive runs and its time left."""
+        self.drive = drive
         self.keyboard.arm()
         self.renderer.write(self.window_text(drive, note))
         if not self.renderer.draw():
@@ -194,7 +243,7 @@ class DriverWait:
         while not self.keyboard.started:  # the car stands still: nothing to draw anew
             if not self.renderer.idle():
                 return False
-        self.renderer.write(None)
+        self.show()
         return not (self.keyboard.closed or self.renderer.closed)
 
     def remaining(self, drive: int) -> str:

@@ -1,7 +1,8 @@
 """Keyboard drives wait for the driver (play.py, intent_inference.py, shared_autonomy.py):
-the car stands still, with the keys written in the window and the terminal, until the
-first arrow key; a drive never started is not counted; closing the window while waiting
-ends the script cleanly.
+the car stands still, with the keys written in the window and the terminal, until an arrow
+key is pressed anew (one held through the end of the drive before, auto-repeating, does not
+count); a drive never started is not counted; while a drive runs the window names it and
+its time left; closing the window while waiting ends the script cleanly.
 
 Headless, a stand-in window (Agg frames, keys pressed at a chosen frame) runs each script
 in-process and counts env.step calls; under Xvfb each script is opened, left alone for
@@ -9,6 +10,7 @@ in-process and counts env.step calls; under Xvfb each script is opened, left alo
 gives from the start (computed here without a window).
 """
 import contextlib
+import functools
 import os
 import re
 import subprocess
@@ -85,16 +87,33 @@ def held_up_assisted(scenario: str, seed: int) -> str:
 
 
 # ---- headless: a stand-in window --------------------------------------------------------
+def send_key(figure, kind: str, key: str, milliseconds: int | None = None):
+    """A key event ('press' or 'release') on `figure` as a window's toolkit gives it,
+    stamped with the window system's time (None: no time, as some toolkits give)."""
+    from types import SimpleNamespace
+
+    from matplotlib.backend_bases import KeyEvent
+
+    name = f"key_{kind}_event"
+    gui = None if milliseconds is None else SimpleNamespace(time=milliseconds)
+    figure.canvas.callbacks.process(name, KeyEvent(name, figure.canvas, key, guiEvent=gui))
+
+
 class ScriptedWindow(WorldRenderer):
     """An Agg renderer standing in for the driving window: at frame `press_at` (a `draw`
-    or an `idle`) it presses `key` (and holds it) or at frame `close_at` closes the
-    window, and it notes at every frame how many env steps have been taken and what the
-    window says."""
+    or an `idle`) it presses `key` and holds it, sending its auto-repeat (a release and a
+    press at one instant, as X does) at every later frame; with `press_anew` it releases
+    the key and presses it again once the window has idled that many frames in a row (a
+    driver asked to start the next drive). At frame `close_at` it closes the window. At
+    every frame it notes how many env steps have been taken and what the window says."""
 
-    def __init__(self, env, press_at=None, close_at=None, key="up"):
+    FRAME_MS = 50  # the window system's clock moves one frame (20 per second) per frame
+
+    def __init__(self, env, press_at=None, close_at=None, key="up", press_anew=None):
         super().__init__(env.world, mode="rgb_array")
         self.keyboard = KeyboardController(self.figure, env.keyboard_steering_limit)
         self.press_at, self.close_at, self.key = press_at, close_at, key
+        self.press_anew, self.idled = press_anew, 0
         self.steps, self.draws = 0, []  # draws: (steps so far, text shown) at each frame
         self.drawn = []  # the frames that drew the picture anew
         step = env.step
@@ -107,17 +126,31 @@ class ScriptedWindow(WorldRenderer):
 
     def draw(self) -> bool:
         self.drawn.append(len(self.draws))
+        self.idled = 0
         return self._frame(super().draw)
 
     def idle(self) -> bool:
+        self.idled += 1
         return self._frame(super().idle)
 
+    def send(self, kind: str, milliseconds: int):
+        send_key(self.figure, kind, self.key, milliseconds)
+
     def _frame(self, show) -> bool:
-        if len(self.draws) + 1 == self.close_at:
+        frame = len(self.draws) + 1
+        now = frame * self.FRAME_MS
+        if frame == self.close_at:
             self.closed = self.keyboard.closed = True
             return False
-        if len(self.draws) + 1 == self.press_at:
-            self.keyboard.key_pressed(self.key)
+        if frame == self.press_at:
+            self.send("press", now)
+        elif self.press_at is not None and frame > self.press_at:
+            if self.idled == self.press_anew:
+                self.send("release", now - self.FRAME_MS // 2)
+                self.send("press", now)
+            else:
+                self.send("release", now)  # the held key's auto-repeat
+                self.send("press", now)
         self.draws.append((self.steps, self._text))
         return show()
 
@@ -191,7 +224,7 @@ def test_play_counts_only_the_drives_started(stand_in_window, capsys):
 def test_intent_inference_waits_and_scores_only_the_drive(stand_in_window, capsys):
     import intent_inference
 
-    windows = stand_in_window(press_at=PRESS_AT)
+    windows = stand_in_window(press_at=PRESS_AT, press_anew=PRESS_AT)
     assert intent_inference.main(["--scenario", "intersection", "--episodes", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     prediction, went = held_up_intent(0)
@@ -243,25 +276,95 @@ def test_shared_autonomy_waits_and_assists_only_the_drive(stand_in_window, capsy
                                        "Left, Right: steer (the throttle is automatic)\nq: quit"}
 
 
-def test_a_held_key_starts_the_next_drive_and_a_new_press_starts_one():
+def lanechange_keyboard():
+    """A KeyboardController on a lanechange window, and send(kind, key, milliseconds) for
+    its key events (`send_key`)."""
     env = carlo.SCENARIOS["lanechange"]("all")
     env.reset(seed=0)
     keyboard = KeyboardController(WorldRenderer(env.world, mode="rgb_array").figure, 0.15)
+    return keyboard, functools.partial(send_key, keyboard.figure)
+
+
+def test_a_key_held_through_the_end_of_a_drive_does_not_start_the_next():
+    keyboard, send = lanechange_keyboard()
     assert keyboard.started  # a controller no script waits on drives at once
-    keyboard.arm()
+    send("press", "down", 1000)
+    keyboard.arm()  # the drive has ended with Down held
     assert not keyboard.started
-    keyboard.key_pressed("q")
-    keyboard.key_pressed("a")
+    send("release", "down", 1500)  # X's auto-repeat: a release and a press at one time
+    send("press", "down", 1500)
+    assert not keyboard.started and keyboard.throttle == -1.5
+    send("press", "down", 1540)  # a toolkit's auto-repeat without the release
+    assert not keyboard.started
+    send("release", "down")  # and one that gives no times
+    send("press", "down")
+    assert not keyboard.started and keyboard.throttle == -1.5
+    send("press", "q", 1600)
+    send("press", "a", 1620)
     assert not keyboard.started  # only the arrows start a drive
-    keyboard.key_pressed("down")
+
+
+def test_a_fresh_press_starts_the_next_drive():
+    keyboard, send = lanechange_keyboard()
+    keyboard.arm()
+    send("press", "down", 1000)  # the first drive's first key
     assert keyboard.started and keyboard.throttle == -1.5
     keyboard.arm()
-    assert keyboard.started  # Down is still held
-    keyboard.key_released("down")
+    send("release", "down", 2000)
+    send("press", "down", 2060)  # Down tapped again: a press of its own
+    assert keyboard.started
     keyboard.arm()
-    assert not keyboard.started
+    send("press", "left", 3000)  # another arrow while Down stays held
+    assert keyboard.started and keyboard.steering == 0.15 and keyboard.throttle == -1.5
+    keyboard.arm()
     keyboard.key_pressed("up")  # in shared autonomy Up only starts the drive
-    assert keyboard.started and keyboard.steering == 0.0
+    assert keyboard.started
+
+
+def test_play_holds_the_next_drive_until_a_fresh_press(stand_in_window, capsys):
+    import play
+
+    anew = 30  # idle frames of the waiting window before the driver presses Up anew
+    windows = stand_in_window(press_at=PRESS_AT, press_anew=anew)
+    assert play.main(["--scenario", "intersection", "--episodes", "2", "--seed",
+                      str(PLAY_SEED)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    first = len(held_up_rows(PLAY_SEED))
+    assert lines[2] == f"episode 1: success (straight) after {first} steps ({first / 10:.1f} s)"
+    assert lines[3] == "1 drive to go: press an arrow key in the window to start the next."
+    assert lines[4].startswith("episode 2: ") and lines[5] == "That was the last of 2 drives."
+    between = [text for steps, text in windows[0].draws if steps == first]
+    # Up held through drive 1's end and auto-repeating: the car stands still until pressed anew
+    assert len(between) >= anew, between[:3]
+    assert set(between[1:anew]) == {"Drive 1: success (straight)\nDrive 2 of 2: press an arrow "
+                                    "key to start\nUp: accelerate   Down: brake\n"
+                                    "Left, Right: steer   q: quit"}
+
+
+def drive_overlays(window) -> list:
+    """(steps taken, the overlay's first line) at each frame of the drive after the key."""
+    return [(steps, text.split("\n")[0]) for steps, text in window.draws[PRESS_AT:]
+            if text and text.startswith("Drive 1 of 1: ")]
+
+
+@pytest.mark.parametrize("script, arguments, first_frame, more_lines", [
+    ("play", ["--scenario", "intersection", "--seed", str(PLAY_SEED)], 0, False),
+    ("intent_inference", ["--scenario", "intersection"], 1, True),
+    ("shared_autonomy", ["--scenario", "lanechange"], 1, True),
+])
+def test_the_window_names_the_drive_and_its_time_left(stand_in_window, capsys, script,
+                                                       arguments, first_frame, more_lines):
+    import importlib
+
+    windows = stand_in_window(press_at=PRESS_AT)
+    assert importlib.import_module(script).main([*arguments, "--episodes", "1"]) == 0
+    capsys.readouterr()
+    window = windows[0]  # 200 steps of 0.1 s: 20 s
+    assert drive_overlays(window) == [(steps, f"Drive 1 of 1: {20 - steps / 10:.1f} s left")
+                                      for steps in range(first_frame, window.steps + 1)]
+    shown = [text for _, text in window.draws[PRESS_AT:] if text and text.startswith("Drive 1 of 1: ")]
+    # the script's own overlay (goal probabilities) stays below the drive's line
+    assert all(("\n" in text) == more_lines for text in shown)
 
 
 # ---- under Xvfb: 10 s without a key, then Up held ---------------------------------------
