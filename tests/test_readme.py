@@ -4,6 +4,8 @@ tests/test_documents.py's check.)"""
 import os
 import re
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -41,3 +43,24 @@ def test_the_scripts_and_benches_the_readme_names_exist():
     missing += sorted(f"bench/{name}.py" for name in benches
                       if not os.path.isfile(os.path.join(ROOT, "bench", f"{name}.py")))
     assert not missing, f"the README names commands whose files are missing: {missing}"
+
+
+def test_the_readme_says_play_runs_at_the_speed_it_shows(monkeypatch, capsys):
+    """play.py's window shows one step of dt each frame, and its frames come 1/fps s apart
+    (WorldRenderer's frame wait; tests/test_play_window.py times it live): dt * fps is
+    the speed, which the README's 'Drive and record' gives."""
+    import play
+    from carlo.rendering import NoDisplayError
+
+    speeds = []
+
+    def open_window(env, title, fps):
+        speeds.append(env.dt * fps)
+        raise NoDisplayError("no window in this test")
+
+    monkeypatch.setattr(play, "open_driving_window", open_window)
+    assert play.main(["--scenario", "lanechange"]) == 2
+    capsys.readouterr()
+    assert speeds == [pytest.approx(2.0)]
+    section = read("README.md").split("\n## Drive and record\n", 1)[1].split("\n## ", 1)[0]
+    assert "Play runs at twice real time" in " ".join(section.split())
