@@ -1,6 +1,6 @@
-"""The README's claims that a test can hold: its results table is the report's, and the
-commands it names exist. (That its figures are the results files' is
-tests/test_documents.py's check.)"""
+"""The README's claims that a test can hold: its results table is the report's, the
+commands it names exist, and play runs at the speed it says. (That its figures are the
+results files' is tests/test_documents.py's check.)"""
 import os
 import re
 
