@@ -82,7 +82,8 @@ class KeyboardController(_FigureKeys):
     +steering_limit; Right: steering = -steering_limit. Releasing Up or Down sets the
     throttle to 0, releasing Left or Right the steering. `closed` turns True when the
     window is closed. `started` turns True at the first arrow key pressed anew after
-    `arm()` (a key held then, or its auto-repeat, does not count); it starts True.
+    `arm()` (a key held then, or its auto-repeat, does not count unless `arm` is told it
+    does); it starts True.
     """
 
     def __init__(self, figure, steering_limit: float,
@@ -94,13 +95,20 @@ class KeyboardController(_FigureKeys):
         self._steering = 0.0
         self._throttle = 0.0
         self._held = set()
-        self.started = True
+        self._pressed_anew, self._held_counts = True, False
         super().__init__(figure)
 
-    def arm(self):
+    def arm(self, held_counts: bool = False):
         """Wait for the driver: `started` is False until an arrow key is pressed anew, so a
-        key held through the end of a drive does not start the next one unseen."""
-        self.started = False
+        key held through the end of a drive does not start the next one unseen. With
+        `held_counts` (the first drive, which no drive's end comes before) an arrow held
+        then, or from then on, starts it (its first press may have gone to another window,
+        and only its auto-repeat come to this one)."""
+        self._pressed_anew, self._held_counts = False, held_counts
+
+    @property
+    def started(self) -> bool:
+        return self._pressed_anew or (self._held_counts and bool(self._held))
 
     @property
     def steering(self) -> float:
@@ -113,7 +121,7 @@ class KeyboardController(_FigureKeys):
     def key_pressed(self, key, repeat=False):
         if key in ARROW_KEYS:
             # A press of a key already down is its auto-repeat where no release comes between.
-            self.started |= not repeat and key not in self._held
+            self._pressed_anew |= not repeat and key not in self._held
             self._held.add(key)
         if key == "up":
             self._throttle = self.throttle_limit
@@ -183,7 +191,7 @@ class DriverWait:
 
     `wait(drive)` shows which keys do what in the window and draws it, without stepping
     the world, until the driver presses an arrow key anew (a key still held from the drive
-    before does not start the next). While drive `drive` runs, `show(text)` writes which
+    before does not start the next; one held before the first starts it). While drive `drive` runs, `show(text)` writes which
     drive it is and the time `env` has left, above the script's own `text`.
     `introduction()` is the same for the terminal, with the number of drives;
     `remaining(drive)` the line after a drive ends. `episodes` 0 means drives until the
@@ -236,7 +244,7 @@ class DriverWait:
         window was closed first. `note` (the last drive's outcome) is shown above the keys;
         once the drive starts, the window says which drive runs and its time left."""
         self.drive = drive
-        self.keyboard.arm()
+        self.keyboard.arm(held_counts=drive == 1)  # a key held since the window opened
         self.renderer.write(self.window_text(drive, note))
         if not self.renderer.draw():
             return False

@@ -302,6 +302,13 @@ def test_a_key_held_through_the_end_of_a_drive_does_not_start_the_next():
     send("press", "q", 1600)
     send("press", "a", 1620)
     assert not keyboard.started  # only the arrows start a drive
+    keyboard.arm(held_counts=True)  # the first drive: Down held since the window opened
+    assert keyboard.started
+    send("release", "down", 1700)
+    keyboard.arm(held_counts=True)
+    send("release", "up", 1800)  # Up's first press went elsewhere: only its auto-repeat comes
+    send("press", "up", 1800)
+    assert keyboard.started
 
 
 def test_a_fresh_press_starts_the_next_drive():

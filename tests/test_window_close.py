@@ -5,7 +5,8 @@ way (its renderer turns `closed`), so q is pressed in play.py's window here and 
 waiting windows of tests/test_keyboard_wait.py.
 
 Where a script's summary is per episode (intent inference, shared autonomy), held keys
-crash the car at once so that the first episode ends; the window is closed in the next.
+crash the car at once so that the first episode ends; the window is closed while the next
+waits for a key pressed anew.
 """
 import os
 import re
