@@ -52,14 +52,13 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 import numpy as np
 
 import carlo
-from carlo.drivers import make_driver
 from hri import intent
 from hri.errors import UserError, reported
 from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
-from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
+from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies
 from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
                         episode_texts, infer_demonstrations, overlay_text,
-                        plot_intents, run_intent_inference, scored_steps)
+                        plot_intents, scored_steps)
 from utils import check_goal_argument, gaussian_log_density, goal_help, goals, scenario_names
 
 
@@ -169,17 +168,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 # ---- the run: arguments, policies, episodes, what they give ------------------------------
 def run_headless(args) -> tuple[IntentResult, np.ndarray]:
     """The `--driver` run of these arguments: (its result, the episodes' seeds)."""
-    plan = plan_episodes(args.scenario, args.episodes, args.seed, args.goal)
-    try:  # before loading TensorFlow: a driver that cannot drive here is said at once
-        driver = make_driver(args.driver, args.scenario, plan.goals, plan.driver_rng)
-    except ValueError as err:
-        raise UserError(f"argument --driver: {err}") from err
-    policies = load_goal_policies(args.scenario, args.policy_dir)
-    try:
-        return run_intent_inference(args.scenario, driver, policies, plan.goals, plan.seeds, args.rule,
-                                    goal_posterior=goal_posterior), plan.seeds
-    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
-        raise UserError(str(err), code=1) from err
+    return intent.run_simulated_drives(args.scenario, args.driver, args.episodes, args.seed, args.goal,
+                                       args.policy_dir, args.rule, goal_posterior)
 
 
 def main(argv=None) -> int:

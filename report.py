@@ -45,13 +45,11 @@ import time
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
 from hri.report import evaluations, figures, markdown, tables, write_text  # noqa: E402
-from hri.report.figures import DEMONSTRATIONS_DRAWN_QUICK  # noqa: E402
+from hri.report.arguments import DEFAULT_EPISODES, QUICK_EPISODES, report_arguments  # noqa: E402
 from hri.report.markdown import SUMMARY_END, SUMMARY_START  # noqa: E402,F401 (the README's markers)
 import intent_inference  # noqa: E402 (the assignment's parts the report hands to the library)
 import shared_autonomy  # noqa: E402
 
-DEFAULT_EPISODES = 1000
-QUICK_EPISODES = 20
 
 
 # ---- progress -----------------------------------------------------------------------------
@@ -67,37 +65,7 @@ class Progress:
 
 # ---- the command line ---------------------------------------------------------------------
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--episodes", type=int, default=None,
-                        help=f"episodes per evaluation (default {DEFAULT_EPISODES}; "
-                             f"{QUICK_EPISODES} with --quick)")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="episode i is seeded seed + i; the drivers' goals and noise derive from it")
-    parser.add_argument("--out", default="reports", help="folder for results.md, results.json and the PNGs")
-    parser.add_argument("--policy-dir", default="policies", help="where the trained policies are")
-    parser.add_argument("--data-dir", default="data", help="where the demonstrations are")
-    parser.add_argument("--bench-dir", default="reports",
-                        help="where the learning-curve and DAgger benches keep their CSVs and "
-                             "figures (default reports, where they write them)")
-    parser.add_argument("--quick", action="store_true",
-                        help=f"a smoke test: {QUICK_EPISODES} episodes and "
-                             f"{DEMONSTRATIONS_DRAWN_QUICK} demonstrations drawn per goal")
-    args = parser.parse_args(argv)
-    if args.episodes is None:
-        args.episodes = QUICK_EPISODES if args.quick else DEFAULT_EPISODES
-    if args.episodes < 1:
-        parser.error(f"argument --episodes: must be at least 1, got {args.episodes}")
-    if args.seed < 0:
-        parser.error(f"argument --seed: must be a non-negative integer, got {args.seed}")
-    # A missing input folder is not an error: its parts of the report say "not trained"
-    # or are left out. It is said at once, in case it is a typo.
-    for option, folder in (("--policy-dir", args.policy_dir), ("--data-dir", args.data_dir)):
-        if not os.path.isdir(folder):
-            print(f"report: warning: {option} {folder!r} is not a folder; the report goes on "
-                  "without it", file=sys.stderr)
-    if os.path.exists(args.out) and not os.path.isdir(args.out):
-        parser.error(f"argument --out: {args.out!r} exists and is not a folder")
-    return args
+    return report_arguments(argv, description=__doc__.split("\n\n")[0])
 
 
 def command_line(args) -> str:

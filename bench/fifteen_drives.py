@@ -14,31 +14,32 @@ from __future__ import annotations
 import argparse
 import csv
 import os
-import shlex
 import sys
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 
 import numpy as np  # noqa: E402
 
-import intent_inference  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
+from hri.intent import run_simulated_drives  # noqa: E402
+from hri.parts import assignment_part  # noqa: E402
 from utils import goals  # noqa: E402
 
 CSV = "reports/fifteen_drives.csv"
 SCENARIO, DRIVES = "intersection", 5
+DRIVER, SEED, POLICY_DIR, RULE = "human", 0, "policies", "posterior"  # the command's defaults
 
 
 def command(goal: str) -> str:
-    return (f"python intent_inference.py --scenario {SCENARIO} --driver human --goal {goal} "
+    return (f"python intent_inference.py --scenario {SCENARIO} --driver {DRIVER} --goal {goal} "
             f"--episodes {DRIVES}")
 
 
 def rows() -> list[dict]:
     found = []
     for goal in goals[SCENARIO]:
-        args = intent_inference.parse_args(shlex.split(command(goal))[2:])
-        result, _ = intent_inference.run_headless(args)
+        result, _ = run_simulated_drives(SCENARIO, DRIVER, DRIVES, SEED, goal, POLICY_DIR, RULE,
+                                         assignment_part("goal_posterior", "intent_inference.py"))
         found.append({"goal": goal, "drives": len(result.goals),
                       "read right": int(np.sum(result.predictions == result.goals)),
                       "command": command(goal)})

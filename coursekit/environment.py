@@ -88,6 +88,9 @@ class ImportGuard(importlib.abc.MetaPathFinder):
 
 
 def guard_imports(tree: str):
-    """From now on, this process imports only what the grader's environment has."""
+    """From now on, this process imports only what the grader's environment has (where
+    the tree says what that is: its requirements.txt)."""
+    if not os.path.isfile(os.path.join(tree, "requirements.txt")):
+        return
     allowed = importable_names(tree) | set(sys.modules)
     sys.meta_path.insert(0, ImportGuard(allowed, requirement_names(os.path.join(tree, "requirements.txt"))))

@@ -185,7 +185,7 @@ def stage_submission(submission: str, out_dir: str, root: str = ROOT) -> Staged:
             raise SubmissionError(f"cannot make the starter to grade on: {err}") from None
     else:  # a student's tree: its library as it is (its own five files come with the submission)
         os.makedirs(out_dir)
-        for name in ("carlo", "hri", "coursekit", "utils.py"):
+        for name in ("carlo", "hri", "coursekit", "utils.py", "requirements.txt"):
             source = os.path.join(root, name)
             if os.path.isdir(source):
                 shutil.copytree(source, os.path.join(out_dir, name),

@@ -469,3 +469,25 @@ def _check_steps(steps, drive, counted, num_drives):
     if not np.all(np.isfinite(steps[counted])):
         raise ValueError("step scores of counted steps are not finite (NaN or infinity)")
     return steps, drive, counted, int(num_drives)
+
+
+def run_simulated_drives(scenario: str, driver_name: str, episodes: int, seed: int, goal: str | None,
+                         policy_dir: str, rule: str, goal_posterior):
+    """`intent_inference.py --driver D`'s run: the simulated driver's seeded episodes read by
+    `goal_posterior` with the ILDIST policies of `policy_dir`; (the result, the seeds).
+    Raises UserError for a driver that cannot drive `scenario` or a policy that fails."""
+    from carlo.drivers import make_driver
+    from hri.errors import UserError
+    from hri.goal_policies import load_goal_policies, plan_episodes
+
+    plan = plan_episodes(scenario, episodes, seed, goal)
+    try:  # before loading TensorFlow: a driver that cannot drive here is said at once
+        driver = make_driver(driver_name, scenario, plan.goals, plan.driver_rng)
+    except ValueError as err:
+        raise UserError(f"argument --driver: {err}") from err
+    policies = load_goal_policies(scenario, policy_dir)
+    try:
+        return run_intent_inference(scenario, driver, policies, plan.goals, plan.seeds, rule,
+                                    goal_posterior=goal_posterior), plan.seeds
+    except ValueError as err:  # e.g. a policy whose covariance is not positive definite
+        raise UserError(str(err), code=1) from err

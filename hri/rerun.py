@@ -38,9 +38,9 @@ class Rerun:
 
 def _report_args():
     """`python report.py`'s arguments, as results.json's rows were measured."""
-    import report
+    from hri.report.arguments import report_arguments
 
-    return report.parse_args([])
+    return report_arguments([])
 
 
 def _quiet(message: str):
@@ -83,11 +83,12 @@ def _drivers() -> dict:
 
 
 def _assistance() -> dict:
-    import shared_autonomy
+    from hri.parts import assignment_part
     from hri.report import evaluations, tables
 
-    runs = evaluations.evaluate_assistance(_report_args(), _quiet, shared_autonomy.goal_posterior,
-                                           shared_autonomy.robot_action)
+    runs = evaluations.evaluate_assistance(_report_args(), _quiet,
+                                           assignment_part("goal_posterior", "shared_autonomy.py"),
+                                           assignment_part("robot_action", "shared_autonomy.py"))
     return _report_rows(assistance=tables.assistance_table(runs))
 
 
