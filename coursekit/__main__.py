@@ -12,6 +12,7 @@ COMMANDS = {
     "check": ("coursekit.check", "run the visible checks on your files: check [PART]"),
     "submit": ("coursekit.submit", "zip the five assignment files and policies/ into submission.zip"),
     "grade": ("coursekit.grade", "grade a submission: grade SUBMISSION --out results.json"),
+    "grade-all": ("coursekit.grade_all", "grade a class: grade-all SUBMISSIONS --out DIR [--jobs N]"),
     "autograder": ("coursekit.autograder", "build Gradescope's autograder: autograder OUT.zip"),
 }
 

@@ -250,28 +250,40 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
                "--sandbox-base", area, "--call-timeout", f"{call_timeout:g}"]
     if select:
         command += ["--select", ",".join(sorted(select))]
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
+    returncode = run_in_group(command, log, part_timeout)
     why = ""
-    with open(log, "wb") as output:
-        process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
-                                   stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
-        try:
-            process.wait(timeout=part_timeout)
-        except subprocess.TimeoutExpired:
-            why = f"not graded: this part's checks took longer than {part_timeout:g} s (stopped)"
-        finally:
-            try:
-                os.killpg(process.pid, signal.SIGKILL)  # the checks' process and its sandboxes
-            except ProcessLookupError:
-                pass
-            process.wait()
+    if returncode is None:
+        why = f"not graded: this part's checks took longer than {part_timeout:g} s (stopped)"
     outcomes = {}
     if os.path.exists(report):
         with open(report, encoding="utf-8") as file:
             outcomes = json.load(file)
     if not why and not outcomes:
-        why = f"not graded: the checks' process ended with code {process.returncode} before any check ran"
+        why = f"not graded: the checks' process ended with code {returncode} before any check ran"
     return outcomes, why
+
+
+def run_in_group(command: list[str], log: str, timeout: float) -> int | None:
+    """Run `command` in ROOT in a session of its own, its output into the file `log`; its
+    exit code, or None where it ran past `timeout` seconds. Whatever it started is killed
+    with it either way (the whole process group), so nothing it left runs on."""
+    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
+    with open(log, "wb") as output:
+        process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
+                                   stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            process.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)  # the process and its sandboxes
+            except ProcessLookupError:
+                pass
+        if process.returncode is None:  # still running at the timeout: killed above
+            process.wait()
+            return None
+    return process.returncode
 
 
 def protect_grader_tree():
