@@ -263,14 +263,18 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
     return outcomes, why
 
 
-def run_in_group(command: list[str], log: str, timeout: float) -> int | None:
+def run_in_group(command: list[str], log: str, timeout: float, started=None) -> int | None:
     """Run `command` in ROOT in a session of its own, its output into the file `log`; its
     exit code, or None where it ran past `timeout` seconds. Whatever it started is killed
-    with it either way (the whole process group), so nothing it left runs on."""
+    with it either way (the whole process group), so nothing it left runs on. `started`, if
+    given, is called with the process (a caller that is interrupted kills it: it is in a
+    session of its own, so the terminal's Ctrl-C does not reach it)."""
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
     with open(log, "wb") as output:
         process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
                                    stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
+        if started is not None:
+            started(process)
         try:
             process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:

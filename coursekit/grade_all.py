@@ -26,6 +26,7 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
 import tempfile
 import time
@@ -133,14 +134,15 @@ def last_line(path: str) -> str:
 
 
 def grade_one(student: str, submission: str, student_dir: str, options: list[str],
-              timeout: float) -> Outcome:
+              timeout: float, started=None) -> Outcome:
     """Grade one submission in a process of its own; its results land in `student_dir` only
     when they are whole and valid, so a failed regrade leaves the earlier ones."""
     start = time.monotonic()
     os.makedirs(student_dir, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="coursekit-grade-all-") as private:
         out, log = os.path.join(private, RESULTS), os.path.join(private, LOG)
-        returncode = grading.run_in_group(grade_command(submission, out, options), log, timeout)
+        returncode = grading.run_in_group(grade_command(submission, out, options), log, timeout,
+                                          started)
         seconds = time.monotonic() - start
         write_atomically(os.path.join(student_dir, LOG), lambda path: shutil.copyfile(log, path))
         results = read_results(out)
@@ -183,20 +185,37 @@ def grade_class(class_submissions: dict[str, str], out_dir: str, options: list[s
             to_grade[student] = path
         else:
             outcomes[student] = Outcome(student, results, not_graded_notes(results), skipped=True)
-    errors = 0
+    errors, running = 0, []
     with progress_bar("grading", len(to_grade)) as bar, \
             concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        tasks = [pool.submit(grade_one, student, path, os.path.join(out_dir, student), options, timeout)
+        tasks = [pool.submit(grade_one, student, path, os.path.join(out_dir, student), options, timeout,
+                             running.append)
                  for student, path in to_grade.items()]
-        for task in concurrent.futures.as_completed(tasks):
-            outcome = task.result()
-            outcomes[outcome.student] = outcome
-            errors += outcome.results is None
-            bar.set_postfix_str(f"{outcome.student}: "
-                                + (f"{outcome.results['score']:g}" if outcome.results else "error")
-                                + (f", {errors} failed" if errors else ""), refresh=False)
-            bar.update()
+        try:
+            for task in concurrent.futures.as_completed(tasks):
+                outcome = task.result()
+                outcomes[outcome.student] = outcome
+                errors += outcome.results is None
+                bar.set_postfix_str(f"{outcome.student}: "
+                                    + (f"{outcome.results['score']:g}" if outcome.results else "error")
+                                    + (f", {errors} failed" if errors else ""), refresh=False)
+                bar.update()
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            stop(running)
+            raise
     return [outcomes[student] for student in sorted(outcomes)]
+
+
+def stop(processes):
+    """Kill the grades still running (each in a session of its own, so Ctrl-C missed them);
+    poll() first, so that a finished one's reused process id is never signalled."""
+    for process in list(processes):
+        if process.poll() is None:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
 
 
 def part_scores(results: dict) -> dict[str, tuple[float, float]]:
@@ -280,6 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         print(f"{PROG}: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
         return 2
+    if args.timeout is not None and not args.timeout > 0:
+        print(f"{PROG}: error: --timeout must be more than 0 s, got {args.timeout:g}", file=sys.stderr)
+        return 2
     try:
         if args.parts:
             grading.selected_groups(args.parts.split(","))
@@ -298,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     options = ["--part-timeout", f"{args.part_timeout:g}", "--call-timeout", f"{args.call_timeout:g}"]
     if args.parts:
         options += ["--parts", args.parts]
-    timeout = args.timeout or grade_timeout(args.part_timeout)
+    timeout = args.timeout if args.timeout is not None else grade_timeout(args.part_timeout)
     try:
         os.makedirs(args.out, exist_ok=True)
         outcomes = grade_class(class_submissions, args.out, options, timeout=timeout, jobs=args.jobs,
@@ -306,6 +328,10 @@ def main(argv: list[str] | None = None) -> int:
         labels = columns(outcomes)
         grades = write_grades(os.path.join(args.out, CSV_NAME), outcomes, labels)
         figure = plot_scores(os.path.join(args.out, FIGURE_NAME), outcomes, labels)
+    except KeyboardInterrupt:
+        print(f"{PROG}: stopped: what was graded is kept in {args.out}; the same command goes on "
+              "from there", file=sys.stderr)
+        return 130
     except OSError as err:
         print(f"{PROG}: error: cannot write in {args.out}: {err.strerror or err}", file=sys.stderr)
         return 2

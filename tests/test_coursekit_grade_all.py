@@ -10,7 +10,10 @@ import csv
 import json
 import os
 import shutil
+import signal
 import sys
+import threading
+import time
 
 import pytest
 
@@ -142,6 +145,28 @@ def test_a_failed_regrade_keeps_the_earlier_results(tmp_path, fake_grades, monke
     assert grade_all.main([str(submissions), "--out", str(out), "--force"]) == 1
     assert (out / "passes" / "results.json").read_bytes() == earlier
     assert "the grader broke" in read_grades(out)[0]["error"]
+
+
+def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, fake_grades, monkeypatch):
+    """The grades run in sessions of their own (the terminal's Ctrl-C misses them): grade-all
+    kills them itself."""
+    submissions, out, pid_file = tmp_path / "submissions", tmp_path / "graded", tmp_path / "pid"
+    for name in ("hangs", "passes"):
+        (submissions / name).mkdir(parents=True)
+    monkeypatch.setitem(FAKE_GRADES, "hangs", f"import os, time; open({str(pid_file)!r}, 'w').write("
+                                              "str(os.getpid())); time.sleep(120)")
+
+    def press_ctrl_c():
+        while not pid_file.exists() or not pid_file.read_text():
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGINT)
+    threading.Thread(target=press_ctrl_c, daemon=True).start()
+    start = time.monotonic()
+    assert grade_all.main([str(submissions), "--out", str(out), "--jobs", "2"]) == 130
+    assert time.monotonic() - start < 30
+    with pytest.raises(ProcessLookupError):
+        os.kill(int(pid_file.read_text()), 0)  # the hanging grade is gone
+    assert not (out / "hangs" / "results.json").exists()
 
 
 # ---- the command line's refusals -----------------------------------------------------------
