@@ -12,10 +12,14 @@ only its own row. It writes, atomically:
     DIR/scores.png               one figure, a panel per part and one for the total: how
                                  many students got each score
 
-A second run grades only what has no valid results.json yet (a grade that failed is tried
-again); --force grades everything again. A regrade that fails keeps the earlier results.json
-and reports the error in its row. The class's grader check runs once, before any grade
-(class_preflight).
+A progress bar on stderr counts the grades. --jobs N grades N submissions at once (default
+1: each grade already runs two groups of checks at a time, for two cores); --parts,
+--part-timeout and --call-timeout are handed to every grade. A second run grades only what
+has no valid results.json yet (a grade that failed is tried again), whatever the options:
+--force grades everything again (after a change to the checks or to --parts). A regrade
+that fails keeps the earlier results.json and reports the error in its row. The class's
+grader check runs once, before any grade (class_preflight). Ctrl-C kills the grades in
+progress; what was graded stays, and the same command goes on from there.
 """
 from __future__ import annotations
 
@@ -42,6 +46,7 @@ RESULTS, LOG, CSV_NAME, FIGURE_NAME = "results.json", "grade.log", "grades.csv",
 # timeout, plus staging and the imports.
 SETUP_SECONDS = 120.0
 ERROR_CHARACTERS = 300  # of a failed grade's last line, in its row
+MOST_BARS = 20  # a histogram's bars, at most
 
 
 def grade_timeout(part_timeout: float) -> float:
@@ -267,13 +272,16 @@ def plot_scores(path: str, outcomes: list[Outcome], labels: dict[str, float]) ->
         axes = figure.add_subplot(math.ceil(len(panels) / width), width, index + 1)
         values = [total if label == "total" else scores[label][0]
                   for scores, total in graded if label == "total" or label in scores]
-        axes.hist(values, bins=min(20, max(1, math.ceil(most))), range=(0, max(most, 1e-9)),
-                  color="tab:blue", edgecolor="white")
+        # a bar per point, centred on it, where a part has few; 20 bars across the total
+        edges = ([point - 0.5 for point in range(math.ceil(most) + 2)] if most <= MOST_BARS
+                 else [most * index / MOST_BARS for index in range(MOST_BARS + 1)])
+        axes.hist(values, bins=edges, color="tab:blue", edgecolor="white")
         axes.set_title(f"{label} (of {most:g})", fontsize=9)
-        axes.set_xlim(0, max(most, 1e-9))
+        axes.set_xlim(edges[0], edges[-1])
         axes.tick_params(labelsize=8)
         if index % width == 0:
             axes.set_ylabel("students", fontsize=8)
+        axes.xaxis.get_major_locator().set_params(integer=True)
         axes.yaxis.get_major_locator().set_params(integer=True)
     figure.suptitle(f"Scores of {len(graded)} graded students", fontsize=10)
     return save_figure(figure, path)
