@@ -98,9 +98,12 @@ def main(argv=None) -> int:
     try:
         kinds = make_class(work)
         submissions = grade_all.submissions(os.path.join(work, "submissions"), os.path.join(work, "graded"))
-        start = time.monotonic()
-        outcomes = grade_all.grade_class(submissions, os.path.join(work, "graded"), [], jobs=args.jobs,
-                                         timeout=grade_all.grade_timeout(PART_TIMEOUT))
+        start = time.monotonic()  # the class's time: grade-all's check of the grader included
+        reason = grade_all.class_preflight()
+        if reason:
+            raise SystemExit(f"bench.grade_class: error: the grader cannot grade here: {reason}")
+        outcomes = grade_all.grade_class(submissions, os.path.join(work, "graded"), ["--no-preflight"],
+                                         jobs=args.jobs, timeout=grade_all.grade_timeout(PART_TIMEOUT))
         total = time.monotonic() - start
         labels = grade_all.columns(outcomes)
         grade_all.write_grades(os.path.join(work, "graded", grade_all.CSV_NAME), outcomes, labels)

@@ -325,6 +325,20 @@ def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
     return isolation or "bwrap", []
 
 
+def check_grader(isolation: str | None = None) -> str:
+    """The preflight on its own, for a grade of many submissions: on a tree staged from an
+    empty submission (the starter, or a student's library). Returns the isolation it
+    passed with; raises PreflightFailed."""
+    isolation, _ = choose_isolation(isolation)
+    with tempfile.TemporaryDirectory(prefix="coursekit-preflight-", ignore_cleanup_errors=True) as area:
+        os.chmod(area, 0o711)
+        empty = os.path.join(area, "empty")
+        os.mkdir(empty)
+        staged = stage_submission(empty, os.path.join(area, "tree"))
+        return preflight(staged.tree, isolation=isolation, base=area,
+                         grader_root=ROOT if is_solution() else None)
+
+
 def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: float = CALL_TIMEOUT,
           jobs: int = JOBS, selectors: list[str] | None = None, hidden: bool = True,
           isolation: str | None = None, check_first: bool = True) -> Grade:
@@ -455,6 +469,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--parts", default=None, metavar="P,Q",
                         help="grade only these parts: ids, problems (2(ii)), files or 'policies'")
     add_isolation_option(parser)
+    parser.add_argument("--no-preflight", action="store_true",
+                        help="skip the grader's check of itself (grade-all runs it once for a class)")
     args = parser.parse_args(argv)
     if not os.path.exists(args.submission):
         print(f"{PROG}: error: no submission at {args.submission}: give a folder or a .zip",
@@ -468,7 +484,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         result = grade(args.submission, part_timeout=args.part_timeout, call_timeout=args.call_timeout,
-                       jobs=args.jobs, selectors=selectors, hidden=is_solution(), isolation=args.isolation)
+                       jobs=args.jobs, selectors=selectors, hidden=is_solution(), isolation=args.isolation,
+                       check_first=not args.no_preflight)
     except PreflightFailed as err:
         print(f"{PROG}: error: not graded: {err}", file=sys.stderr)
         return 3

@@ -162,18 +162,15 @@ def grade_one(student: str, submission: str, student_dir: str, options: list[str
     return Outcome(student, None, error, seconds)
 
 
-def class_preflight() -> str | None:
-    """The grader's check of itself, run once for the class before any submission is graded:
-    the reason it cannot grade, or None. It is coursekit.grade's preflight() where this kit
-    has one (it raises or returns the reason); each grade process may run it again."""
-    check = getattr(grading, "preflight", None)
-    if check is None:
-        return None
+def class_preflight(isolation: str | None = None) -> str | None:
+    """The grader's check of itself (coursekit.grade.check_grader), run once for the class
+    before any submission is graded: the reason it cannot grade, or None. The grades then
+    skip their own (--no-preflight)."""
     try:
-        reason = check()
-    except Exception as err:  # noqa: BLE001: whatever stops the grader is the reason to say
-        reason = str(err) or type(err).__name__
-    return reason or None
+        grading.check_grader(isolation)
+    except grading.PreflightFailed as err:
+        return str(err)
+    return None
 
 
 def grade_class(class_submissions: dict[str, str], out_dir: str, options: list[str], *,
@@ -303,6 +300,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--timeout", type=float, default=None, metavar="S",
                         help="seconds one submission's grade may take (default: what its groups "
                              "may take, two at a time, and 120 s)")
+    grading.add_isolation_option(parser)
     args = parser.parse_args(argv)
     if args.jobs < 1:
         print(f"{PROG}: error: --jobs must be at least 1, got {args.jobs}", file=sys.stderr)
@@ -321,11 +319,14 @@ def main(argv: list[str] | None = None) -> int:
     except ClassError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    reason = class_preflight()
+    reason = class_preflight(args.isolation)
     if reason:
         print(f"{PROG}: error: the grader cannot grade here, nothing was graded: {reason}", file=sys.stderr)
-        return 2
-    options = ["--part-timeout", f"{args.part_timeout:g}", "--call-timeout", f"{args.call_timeout:g}"]
+        return 3
+    options = ["--part-timeout", f"{args.part_timeout:g}", "--call-timeout", f"{args.call_timeout:g}",
+               "--no-preflight"]
+    if args.isolation:
+        options += ["--isolation", args.isolation]
     if args.parts:
         options += ["--parts", args.parts]
     timeout = args.timeout if args.timeout is not None else grade_timeout(args.part_timeout)

@@ -102,8 +102,10 @@ FAKE_GRADES = {  # what each fake grade process does, by the submission's name
 
 @pytest.fixture
 def fake_grades(monkeypatch):
-    """grade-all's grade process replaced by FAKE_GRADES; the list of submissions graded."""
+    """grade-all's grade process replaced by FAKE_GRADES, and its check of the grader by a
+    note of it ("preflight" first in the list); the list of submissions graded."""
     started = []
+    monkeypatch.setattr(grade_all.grading, "check_grader", lambda isolation=None: started.append("preflight"))
 
     def fake_command(submission, out, options):
         name = os.path.basename(submission).removesuffix(".zip")
@@ -133,7 +135,7 @@ def test_a_grade_that_crashes_hangs_or_garbles_is_its_students_row_alone(tmp_pat
     # the next run tries again only what failed
     fake_grades.clear()
     assert grade_all.main([str(submissions), "--out", str(out), "--timeout", "2"]) == 1
-    assert sorted(fake_grades) == ["crashes", "garbles", "hangs"]
+    assert sorted(fake_grades) == ["crashes", "garbles", "hangs", "preflight"]
 
 
 def test_a_failed_regrade_keeps_the_earlier_results(tmp_path, fake_grades, monkeypatch):
@@ -196,12 +198,22 @@ def test_a_class_that_cannot_be_graded_is_one_line_and_exit_2(tmp_path, capsys, 
 
 
 def test_the_class_preflight_refuses_before_any_grade(tmp_path, fake_grades, monkeypatch, capsys):
-    """Where coursekit.grade has a preflight, it runs once, and a failure grades nothing."""
+    """The grader's check of itself runs once for the class, and a failure grades nothing."""
     (tmp_path / "submissions" / "passes").mkdir(parents=True)
 
-    def preflight():
-        raise RuntimeError("the sandbox cannot load a shipped policy: install bubblewrap")
-    monkeypatch.setattr(grade_all.grading, "preflight", preflight, raising=False)
-    assert grade_all.main([str(tmp_path / "submissions"), "--out", str(tmp_path / "graded")]) == 2
+    def refuse(isolation=None):
+        raise grade_all.grading.PreflightFailed("the sandbox cannot load a shipped policy: install bubblewrap")
+    monkeypatch.setattr(grade_all.grading, "check_grader", refuse)
+    assert grade_all.main([str(tmp_path / "submissions"), "--out", str(tmp_path / "graded")]) == 3
     assert "install bubblewrap" in capsys.readouterr().err
     assert fake_grades == []
+
+
+def test_the_class_is_checked_once_and_its_grades_skip_their_own(tmp_path, fake_grades, monkeypatch):
+    for name in ("passes", "crashes"):
+        (tmp_path / "submissions" / name).mkdir(parents=True)
+    monkeypatch.setattr(grade_all, "grade_command", lambda submission, out, options: (
+        fake_grades.append(options) or [sys.executable, "-c", FAKE_GRADES["passes"], out]))
+    grade_all.main([str(tmp_path / "submissions"), "--out", str(tmp_path / "graded")])
+    assert fake_grades[0] == "preflight" and fake_grades.count("preflight") == 1
+    assert all("--no-preflight" in options for options in fake_grades[1:]) and len(fake_grades) == 3
