@@ -136,6 +136,7 @@ NOT_RERUN = {
     "learning_curves.csv": "three trainings per row, 18 rows a figure (python -m bench.learning_curves)",
     "dagger.csv": "DAgger rounds with their trainings (python -m bench.dagger_vs_bc)",
     "grade_time.csv": "wall-clock seconds, which vary from run to run",
+    "grade_class.csv": "wall-clock seconds of grading a class (python -m bench.grade_class, ~15 min)",
 }
 
 
