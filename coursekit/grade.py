@@ -162,6 +162,7 @@ class Staged:
     submitted: list[str] = field(default_factory=list)  # the assignment files it held
     missing: list[str] = field(default_factory=list)  # those it did not hold
     policy_files: int = 0
+    changed: list[str] = field(default_factory=list)  # files not as the starter has them: code to run
 
 
 def is_solution(root: str = ROOT) -> bool:
@@ -193,11 +194,17 @@ def stage_submission(submission: str, out_dir: str, root: str = ROOT) -> Staged:
             else:
                 shutil.copy2(source, os.path.join(out_dir, name))
     shutil.rmtree(os.path.join(out_dir, POLICIES_FOLDER), ignore_errors=True)
+    changed = []  # the submitted files that are not the starter's own
     for target, data in sorted(files.items()):
         path = os.path.join(out_dir, *target.split("/"))
         os.makedirs(os.path.dirname(path), exist_ok=True)
         if os.path.lexists(path):
+            with open(path, "rb") as file:
+                if file.read() != data:
+                    changed.append(target)
             os.remove(path)
+        else:
+            changed.append(target)
         with open(path, "wb") as file:
             file.write(data)
     for folder, dirs, names in os.walk(out_dir):
@@ -208,7 +215,7 @@ def stage_submission(submission: str, out_dir: str, root: str = ROOT) -> Staged:
                 os.chmod(path, 0o644)
     submitted = [name for name in ASSIGNMENT_FILES if name in files]
     return Staged(out_dir, submitted, [n for n in ASSIGNMENT_FILES if n not in files],
-                  sum(1 for name in files if name.startswith(POLICIES_FOLDER + "/")))
+                  sum(1 for name in files if name.startswith(POLICIES_FOLDER + "/")), changed)
 
 
 # ---- the checks, group by group -----------------------------------------------------------
@@ -369,7 +376,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
             notes.append(f"not graded: {err}")
             outcomes = {c["nodeid"]: {"passed": False, "output": notes[-1]} for c in catalog}
         else:
-            if check_first:
+            if check_first and staged.changed:  # nothing of the starter's own runs in a sandbox
                 preflight(staged.tree, isolation=isolation, base=area,
                           grader_root=ROOT if is_solution() else None,
                           tensorflow=any(module not in NUMPY_GROUPS for _, _, module in groups))

@@ -269,3 +269,13 @@ def locked_python(folder) -> tuple[str, list[str]] | None:
     script = f'mount --bind "{prefix}" "{python}" && exec "$@"'
     command = ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh"]
     return os.path.join(python, os.path.relpath(os.path.realpath(sys.executable), prefix)), command
+
+
+def mutated(tree, name: str, old: str, new: str):
+    """Replace `old`, which must appear once, by `new` in the file `name` of `tree`."""
+    path = os.path.join(tree, name)
+    with open(path, encoding="utf-8") as file:
+        text = file.read()
+    assert text.count(old) == 1, (name, old)
+    with open(path, "w", encoding="utf-8") as file:
+        file.write(text.replace(old, new))

@@ -72,23 +72,6 @@ def test_a_class_gets_its_results_its_grades_and_their_figure(klass):
     assert (out / "scores.png").read_bytes().startswith(PNG_MAGIC)
 
 
-@pytest.mark.slow
-def test_a_second_run_grades_nothing_and_force_grades_again(klass, capsys):
-    submissions, out, _ = klass
-    before = mtimes(out, ["alice", "bob", "carol"])
-    capsys.readouterr()
-    assert grade_all.main([str(submissions), "--out", str(out), "--parts", PARTS]) == 0
-    assert "graded 0, already graded 3, failed 0 of 3" in capsys.readouterr().out
-    assert mtimes(out, before) == before
-    assert [row["total"] for row in read_grades(out)] == ["15", "0", "0"]
-    assert grade_all.main([str(submissions), "--out", str(out), "--parts", PARTS, "--force",
-                           "--jobs", "2"]) == 0
-    assert "graded 3, already graded 0" in capsys.readouterr().out
-    after = mtimes(out, before)
-    assert all(after[student] > before[student] for student in before)
-    assert [row["total"] for row in read_grades(out)] == ["15", "0", "0"]
-
-
 # ---- a grader that fails on one submission -------------------------------------------------
 FAKE_GRADES = {  # what each fake grade process does, by the submission's name
     "crashes": "raise SystemExit('the grader broke on this one')",
@@ -113,6 +96,27 @@ def fake_grades(monkeypatch):
         return [sys.executable, "-c", FAKE_GRADES[name], out]
     monkeypatch.setattr(grade_all, "grade_command", fake_command)
     return started
+
+
+def test_a_second_run_grades_nothing_and_force_grades_again(tmp_path, fake_grades, monkeypatch, capsys):
+    submissions, out = tmp_path / "submissions", tmp_path / "graded"
+    for name in ("alice", "bob"):
+        (submissions / name).mkdir(parents=True)
+        monkeypatch.setitem(FAKE_GRADES, name, FAKE_GRADES["passes"])
+    assert grade_all.main([str(submissions), "--out", str(out)]) == 0
+    before = mtimes(out, ["alice", "bob"])
+    fake_grades.clear()
+    capsys.readouterr()
+    assert grade_all.main([str(submissions), "--out", str(out)]) == 0
+    assert "graded 0, already graded 2, failed 0 of 2" in capsys.readouterr().out
+    assert fake_grades == ["preflight"] and mtimes(out, before) == before
+    assert [row["total"] for row in read_grades(out)] == ["2", "2"]
+    fake_grades.clear()
+    assert grade_all.main([str(submissions), "--out", str(out), "--force", "--jobs", "2"]) == 0
+    assert "graded 2, already graded 0" in capsys.readouterr().out
+    assert sorted(fake_grades) == ["alice", "bob", "preflight"]
+    after = mtimes(out, before)
+    assert all(after[student] > before[student] for student in before)
 
 
 def test_a_grade_that_crashes_hangs_or_garbles_is_its_students_row_alone(tmp_path, fake_grades, capsys):
