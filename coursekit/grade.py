@@ -332,18 +332,24 @@ def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
     return isolation or "bwrap", []
 
 
-def check_grader(isolation: str | None = None) -> str:
-    """The preflight on its own, for a grade of many submissions: on a tree staged from an
-    empty submission (the starter, or a student's library). Returns the isolation it
-    passed with; raises PreflightFailed."""
+def uses_tensorflow(groups) -> bool:
+    """Whether grading `groups` starts the TensorFlow worker."""
+    return any(module not in NUMPY_GROUPS for _, _, module in groups)
+
+
+def check_grader(isolation: str | None = None, selectors: list[str] | None = None) -> str:
+    """The preflight on its own, for a grade of many submissions (of the parts `selectors`
+    names, all by default): on a tree staged from an empty submission (the starter, or a
+    student's library). Returns the isolation it passed with; raises PreflightFailed."""
     isolation, _ = choose_isolation(isolation)
+    groups, _ = selected_groups(selectors)
     with tempfile.TemporaryDirectory(prefix="coursekit-preflight-", ignore_cleanup_errors=True) as area:
         os.chmod(area, 0o711)
         empty = os.path.join(area, "empty")
         os.mkdir(empty)
         staged = stage_submission(empty, os.path.join(area, "tree"))
         return preflight(staged.tree, isolation=isolation, base=area,
-                         grader_root=ROOT if is_solution() else None)
+                         grader_root=ROOT if is_solution() else None, tensorflow=uses_tensorflow(groups))
 
 
 def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: float = CALL_TIMEOUT,
@@ -379,7 +385,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
             if check_first and staged.changed:  # nothing of the starter's own runs in a sandbox
                 preflight(staged.tree, isolation=isolation, base=area,
                           grader_root=ROOT if is_solution() else None,
-                          tensorflow=any(module not in NUMPY_GROUPS for _, _, module in groups))
+                          tensorflow=uses_tensorflow(groups))
             if staged.missing:
                 notes.append(f"not in the submission (graded as the starter's): {', '.join(staged.missing)}")
             if not staged.policy_files:

@@ -162,12 +162,12 @@ def grade_one(student: str, submission: str, student_dir: str, options: list[str
     return Outcome(student, None, error, seconds)
 
 
-def class_preflight(isolation: str | None = None) -> str | None:
+def class_preflight(isolation: str | None = None, selectors: list[str] | None = None) -> str | None:
     """The grader's check of itself (coursekit.grade.check_grader), run once for the class
     before any submission is graded: the reason it cannot grade, or None. The grades then
     skip their own (--no-preflight)."""
     try:
-        grading.check_grader(isolation)
+        grading.check_grader(isolation, selectors)
     except grading.PreflightFailed as err:
         return str(err)
     return None
@@ -319,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     except ClassError as err:
         print(f"{PROG}: error: {err}", file=sys.stderr)
         return 2
-    reason = class_preflight(args.isolation)
+    reason = class_preflight(args.isolation, args.parts.split(",") if args.parts else None)
     if reason:
         print(f"{PROG}: error: the grader cannot grade here, nothing was graded: {reason}", file=sys.stderr)
         return 3

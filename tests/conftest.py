@@ -279,3 +279,14 @@ def mutated(tree, name: str, old: str, new: str):
     assert text.count(old) == 1, (name, old)
     with open(path, "w", encoding="utf-8") as file:
         file.write(text.replace(old, new))
+
+
+@pytest.fixture(scope="module")
+def workspace():
+    """A folder of the test module's own that the sandbox user may pass through (0755)."""
+    import tempfile
+
+    path = tempfile.mkdtemp(prefix="coursekit-test-")
+    os.chmod(path, 0o755)
+    yield path
+    shutil.rmtree(path, ignore_errors=True)

@@ -4,8 +4,6 @@ answers score nothing."""
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 
 import pytest
 
@@ -14,14 +12,6 @@ from coursekit.checks import training
 from coursekit.sandbox import CallFailed, Sandbox
 from coursekit.starter import make_starter
 from hri.parts import PART_IDS
-
-
-@pytest.fixture(scope="module")
-def workspace():
-    path = tempfile.mkdtemp(prefix="coursekit-checks-test-")
-    os.chmod(path, 0o755)
-    yield path
-    shutil.rmtree(path, ignore_errors=True)
 
 
 # ---- the checks, called through a sandbox (no grade: fast) ----------------------------------

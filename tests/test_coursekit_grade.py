@@ -114,14 +114,6 @@ def digest(path) -> str:
 
 # ---- the grades, made once ----------------------------------------------------------------
 @pytest.fixture(scope="module")
-def workspace():
-    path = tempfile.mkdtemp(prefix="coursekit-test-")
-    os.chmod(path, 0o755)
-    yield path
-    shutil.rmtree(path, ignore_errors=True)
-
-
-@pytest.fixture(scope="module")
 def grader(workspace):
     """The grader's tree, as Gradescope gets it: the autograder zip, unpacked."""
     archive = os.path.join(workspace, "autograder.zip")
@@ -429,12 +421,8 @@ def test_the_worked_examples_hold_the_reference_answers():
     np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
 
 
-def test_the_autograder_zip_holds_what_gradescope_runs(tmp_path):
-    from coursekit.autograder import build
-
-    archive = tmp_path / "autograder.zip"
-    build(str(archive))
-    with zipfile.ZipFile(archive) as zipped:
+def test_the_autograder_zip_holds_what_gradescope_runs(grader, workspace):
+    with zipfile.ZipFile(os.path.join(workspace, "autograder.zip")) as zipped:  # the grader's own
         names = set(zipped.namelist())
         modes = {info.filename: info.external_attr >> 16 for info in zipped.infolist()}
         pins = zipped.read("requirements-pinned.txt").decode()

@@ -88,7 +88,7 @@ def fake_grades(monkeypatch):
     """grade-all's grade process replaced by FAKE_GRADES, and its check of the grader by a
     note of it ("preflight" first in the list); the list of submissions graded."""
     started = []
-    monkeypatch.setattr(grade_all.grading, "check_grader", lambda isolation=None: started.append("preflight"))
+    monkeypatch.setattr(grade_all.grading, "check_grader", lambda isolation=None, selectors=None: started.append("preflight"))
 
     def fake_command(submission, out, options):
         name = os.path.basename(submission).removesuffix(".zip")
@@ -205,7 +205,7 @@ def test_the_class_preflight_refuses_before_any_grade(tmp_path, fake_grades, mon
     """The grader's check of itself runs once for the class, and a failure grades nothing."""
     (tmp_path / "submissions" / "passes").mkdir(parents=True)
 
-    def refuse(isolation=None):
+    def refuse(isolation=None, selectors=None):
         raise grade_all.grading.PreflightFailed("the sandbox cannot load a shipped policy: install bubblewrap")
     monkeypatch.setattr(grade_all.grading, "check_grader", refuse)
     assert grade_all.main([str(tmp_path / "submissions"), "--out", str(tmp_path / "graded")]) == 3

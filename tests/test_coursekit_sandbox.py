@@ -77,7 +77,7 @@ def goal_posterior(actions, means, covariances):
             if pid == 0:
                 block = bytearray(1536 * 2 ** 20)
                 block[::4096] = b"x" * len(block[::4096])
-                time.sleep(2)
+                time.sleep(0.5)
                 os._exit(0)
             children.append(pid)
         return [[float(sum(os.waitpid(pid, 0)[1] == 0 for pid in children))]]
