@@ -137,6 +137,7 @@ NOT_RERUN = {
     "dagger.csv": "DAgger rounds with their trainings (python -m bench.dagger_vs_bc)",
     "grade_time.csv": "wall-clock seconds, which vary from run to run",
     "grade_class.csv": "wall-clock seconds of grading a class (python -m bench.grade_class, ~15 min)",
+    "suite_time.csv": "wall-clock seconds of the test suite (python -m bench.suite_time)",
 }
 
 
