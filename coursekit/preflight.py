@@ -11,6 +11,7 @@ sandbox that cannot load a policy file would charge every student for the grader
 """
 from __future__ import annotations
 
+import concurrent.futures
 import os
 import shutil
 import sys
@@ -18,6 +19,7 @@ import sys
 import numpy as np
 
 from coursekit.checks import support
+from coursekit.engine import bwrap_problem
 from coursekit.sandbox import Sandbox, SandboxError
 
 PREFLIGHT_FOLDER = ".preflight"  # in the staged tree: no submission's file can be there
@@ -63,32 +65,42 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
         shutil.copyfile(os.path.join(grader_root, SHIPPED_POLICY), os.path.join(tree, policy))
         os.chmod(os.path.join(tree, PREFLIGHT_FOLDER), 0o755)
         os.chmod(os.path.join(tree, policy), 0o644)
-    options = {} if start_timeout is None else {"start_timeout": start_timeout}
-    box = None
-    try:
-        with Sandbox(tree, tensorflow=False, isolation=isolation, base=base, **options) as box:
-            _, (factor,) = box.call("preflight", [obs.astype(np.float64)], replies=1)
-            _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
-                                 rtol=1e-6, atol=1e-8), "a NumPy factorization", box.isolation)
-        if not tensorflow:
-            return box.isolation
-        with Sandbox(tree, tensorflow=True, isolation=isolation, base=base, **options) as box:
-            _, results = box.call("preflight", [obs, targets.astype(np.float32), *weights],
-                                  replies=3 if policy else 2, policy=policy)
-    except SandboxError as err:
-        used = box.isolation if box is not None else isolation or "?"
-        raise PreflightFailed(f"the grader's own work failed in its sandbox ({used}): {err}; "
-                              f"{_fix(str(err), used)}") from None
+    options = dict(isolation=isolation, base=base)
+    if start_timeout is not None:
+        options["start_timeout"] = start_timeout
+
+    def numpy_work():
+        with Sandbox(tree, tensorflow=False, **options) as box:
+            return box.isolation, box.call("preflight", [obs.astype(np.float64)], replies=1)[1]
+
+    def tensorflow_work():
+        with Sandbox(tree, tensorflow=True, **options) as box:
+            return box.isolation, box.call("preflight", [obs, targets.astype(np.float32), *weights],
+                                           replies=3 if policy else 2, policy=policy)[1]
+
+    # both workers at once: their starts (TensorFlow's import) are most of the preflight's time
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        tasks = [pool.submit(numpy_work)] + ([pool.submit(tensorflow_work)] if tensorflow else [])
+        try:
+            (used, (factor,)), *rest = [task.result() for task in tasks]
+        except SandboxError as err:
+            used = isolation or ("bwrap" if bwrap_problem() is None else "setuid")
+            raise PreflightFailed(f"the grader's own work failed in its sandbox ({used}): {err}; "
+                                  f"{_fix(str(err), used)}") from None
+    _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
+                         rtol=1e-6, atol=1e-8), "a NumPy factorization", used)
+    if not tensorflow:
+        return used
+    (_, results), = rest
     expected = support.reference_actions([w.astype(np.float64) for w in weights], obs.astype(np.float64))
     _require(np.allclose(results[0], expected, rtol=1e-4, atol=1e-5),
-             "the grader's network, saved and loaded back", box.isolation)
+             "the grader's network, saved and loaded back", used)
     if policy:
         _require(results[1].shape == (len(obs), 2) and np.all(np.isfinite(results[1])),
-                 f"the shipped {SHIPPED_POLICY}", box.isolation)
+                 f"the shipped {SHIPPED_POLICY}", used)
     before = float(np.mean(np.sum((expected - targets) ** 2, axis=1)))
-    _require(np.isclose(results[-1][0], before, rtol=1e-3, atol=1e-5), "one step of Keras' training",
-             box.isolation)
-    return box.isolation
+    _require(np.isclose(results[-1][0], before, rtol=1e-3, atol=1e-5), "one step of Keras' training", used)
+    return used
 
 
 def _require(condition: bool, what: str, isolation: str):
