@@ -25,12 +25,13 @@ from hri.policy_files import policy_name
 # 0.01 lies below the scripted experts' noise.
 MIN_STD = 0.01
 # A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
-# and by 0.019-0.034 on a turning one (../shared/course-human-data.md). The floor sits at
-# the top of that range, so that no goal's network claims a released key more tightly than
-# people hold it: below it the straight network, trained on drives that never press,
-# out-votes a turn's network at every step before the turn begins (docs/human_driving.md;
-# `python -m bench.human_recipe --kinds ILDIST --intent --extra="--min-std 0.01"`). The car
-# is driven with the mean, which the floor hardly moves.
+# and by 0.019-0.034 on a turning one (the course's human drives, whose statistics
+# hri/human_statistics.py holds). The floor sits at the top of that range, so that no goal's
+# network claims a released key more tightly than people hold it: below it the straight
+# network, trained on drives that never press, out-votes a turn's network at every step
+# before the turn begins (docs/human_driving.md; `python -m bench.human_recipe --kinds
+# ILDIST --intent --extra="--min-std 0.01"`). The car is driven with the mean, which the
+# floor hardly moves.
 KEYBOARD_MIN_STD = 0.03
 
 
@@ -158,8 +159,8 @@ def main(argv=None):
     x_train, y_train = data["x_train"], data["y_train"]
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves. Batches twice IL's 4096 (spec section 8): the likelihood's
-    # gradient is noisier. ----
+    # csv log, atomic saves. Batches twice IL's 4096 (the course's ILDIST batch is larger):
+    # the likelihood's gradient is noisier. ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario,
                         policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)

@@ -159,7 +159,7 @@ def load_data(scenario: str, goal: str, data_dir: str = "data") -> dict:
 
 
 # ---- intent inference and shared autonomy (Problem 4) -------------------------------------
-ROBOT_STEERING_LIMIT = 0.05  # spec section 8: the robot may add at most this much steering
+ROBOT_STEERING_LIMIT = 0.05  # as in the course: the robot may add at most this much steering
 ROBOT_THROTTLE_LIMIT = 0.0  # ... and no throttle: the speed stays the human's (the expert's)
 
 

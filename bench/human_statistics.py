@@ -3,13 +3,13 @@
     python -m bench.human_statistics [--data-dir data] [--csv reports/human_statistics.csv]
 
 reads `<data-dir>/intersection_{left,straight,right}.npy` and prints, section by section
-and row for row in the order of /work/shared/course-human-data.md, each statistic that
-document gives: ours, the course's figure, and whether ours lands within the course's
-spread ("ok") or not ("OFF"). The same rows go to the CSV (default
-reports/human_statistics.csv): section, statistic, goal, ours (as printed), course (the
-document's figure), within (the window ours must lie in), verdict (ok or OFF), and ours as
-numbers (ours_value, and ours_value_high for a range). The figures and the rule for a
-row's verdict are in `hri.human_statistics`.
+and row for row in the order of the course's figures (the table FIGURES of
+hri/human_statistics.py), each statistic: ours, the course's figure, and whether ours
+lands within the course's spread ("ok") or not ("OFF"). The same rows go to the CSV
+(default reports/human_statistics.csv): section, statistic, goal, ours (as printed),
+course (the course's figure), within (the window ours must lie in), verdict (ok or OFF),
+and ours as numbers (ours_value, and ours_value_high for a range). The figures and the
+rule for a row's verdict are in `hri.human_statistics`.
 """
 from __future__ import annotations
 

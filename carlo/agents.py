@@ -1,4 +1,4 @@
-"""The things a CARLO world is made of (spec section 1)."""
+"""The things a CARLO world is made of, with the course simulator's sizes and frictions."""
 from __future__ import annotations
 
 from .entities import CircleEntity, RectangleEntity, RingEntity

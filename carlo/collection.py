@@ -20,7 +20,7 @@ from .vector import CarloVectorEnv
 MAX_ATTEMPTS_FACTOR = 5  # give up when this many times the episodes asked for have been tried
 
 # Who drives by default: the course's demonstrators, a person at the keyboard in the
-# intersection and the scripted drivers (spec sections 5 and 6) elsewhere.
+# intersection and the scripted drivers of carlo/experts.py elsewhere.
 DEFAULT_DRIVERS = {"intersection": "human", "lanechange": "expert", "circularroad": "expert"}
 
 

@@ -16,7 +16,8 @@ its formulas:
 - `step` clips the action, ticks the world, then computes the observation, the reward
   (which tests for a collision) and the episode end (which tests again), in that order.
 
-Numbers are the spec's (`../shared/carlo-spec.md`, sections 1-4).
+Numbers are the course simulator's, as carlo/agents.py and carlo/scenarios/intersection.py
+state them.
 """
 from __future__ import annotations
 

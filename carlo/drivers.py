@@ -40,7 +40,7 @@ from .scenarios.intersection import LANE_OFFSET, RIGHT_LANE_X, IntersectionScena
 # the course): the steering human drives these, and shared autonomy assists in them.
 STEERING_ONLY_SCENARIOS = ("lanechange", "circularroad")
 
-# The keyboard (spec section 3): an arrow key gives the scenario's limit.
+# The keyboard, as in the course's simulator: an arrow key gives the scenario's limit.
 KEY_STEERING = BANG_STEERING  # +-0.15 in lanechange and circularroad
 KEY_STEERING_INTERSECTION = 0.5  # +-0.5 in the intersection
 KEY_THROTTLE = KEYBOARD_THROTTLE_LIMIT  # +-1.5

@@ -1,4 +1,4 @@
-"""Entities and the kinematic bicycle model (spec section 1).
+"""Entities and the kinematic bicycle model, as the course's simulator has them.
 
 `bicycle_step` is the one implementation of the dynamics: `Entity.tick` calls it on
 floats, the scenario environments call it on arrays of a thousand cars.

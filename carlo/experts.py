@@ -11,8 +11,8 @@ With `noise=False` an expert returns its noise-free action, which is also the me
 its noisy actions (for the intersection expert, up to the clipping at the action
 limits): the `m(g, o)` and `E[a | o, g]` that shared autonomy uses.
 
-- `lanechange_expert`, `circularroad_expert`: the course's scripted drivers (spec
-  sections 5 and 6), bang-bang steering of +-0.15 towards an aim point.
+- `lanechange_expert`, `circularroad_expert`: the course's scripted drivers of
+  those scenarios, bang-bang steering of +-0.15 towards an aim point.
 - `intersection_expert`: one path tracker per goal (left, straight, right) on a
   lane-centre path of straight lines and circular arcs, with a speed profile.
 
@@ -103,7 +103,7 @@ def _course_throttle(speed: np.ndarray, low_speed_throttle: float, z: np.ndarray
 
 
 def lanechange_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
-    """The course's lanechange driver (spec section 5). obs = [x, speed, heading].
+    """The course's lanechange driver. obs = [x, speed, heading].
 
     Aims at `(lane_x, y + 3 speed)`, lane_x 37.55 (left, goal 0) or 42.45 (right, goal 1);
     the observation has no y, and none is needed: the aim point lies 3*speed ahead.
@@ -119,7 +119,7 @@ def lanechange_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
 
 
 def circularroad_expert(obs, goal, rng=None, noise: bool = True) -> np.ndarray:
-    """The course's circularroad driver (spec section 6). obs = [r, angle, speed, heading].
+    """The course's circularroad driver. obs = [r, angle, speed, heading].
 
     Throttle as in lanechange but 0.6 + 0.1 N below 10 m/s; steering +-0.15 + 0.05 N
     towards the point CIRCULARROAD_LOOK_AHEAD metres ahead (counter-clockwise) on the goal

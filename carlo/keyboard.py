@@ -1,4 +1,4 @@
-"""Driving with the arrow keys, on matplotlib key events (spec sections 3 and 8).
+"""Driving with the arrow keys, on matplotlib key events, as the course's scripts did.
 
 `KeyboardController` gives steering and throttle as the course's controller did: a held
 arrow sets its control to the limit, releasing it sets that control back to 0.

@@ -1,4 +1,4 @@
-"""A CARLO world: entities, a clock, and collision queries (spec section 2)."""
+"""A CARLO world: entities, a clock, and collision queries."""
 from __future__ import annotations
 
 from .entities import Entity

@@ -35,7 +35,7 @@ SCENARIOS = STEERING_ONLY_SCENARIOS  # lanechange, circularroad: the human only 
 # What the shipped models of the human learnt from (README, "Reproduce from nothing").
 SHIPPED_MODELS = {os.path.join("policies", "human"): "data/human: the simulated keyboard human's driving",
                   "policies": "data: the scripted expert's demonstrations; the handout's set-up"}
-POSTERIOR_WINDOW = 100  # steps: P_g is the mean of the last 100 posteriors (spec section 8)
+POSTERIOR_WINDOW = 100  # steps: P_g is the mean of the last 100 posteriors, as in the course
 
 
 def models_line(policy_dir: str) -> str:

@@ -196,7 +196,7 @@ def has_targets(scenario: str) -> bool:
 
 # ---- command lines ------------------------------------------------------------------------
 def evaluation_parser(description: str, goal_default: str | None = None) -> argparse.ArgumentParser:
-    """The options the three test scripts share (spec section 8 and issue 4)."""
+    """The options the three test scripts share: the course's command lines (and issue 4)."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--scenario", type=str, required=True, choices=scenario_names,
                         help="the driving scenario")

@@ -10,7 +10,7 @@ from carlo.scenarios import SCENARIOS
 from carlo.scenarios.circularroad import CircularroadScenario
 from carlo.scenarios.intersection import RIGHT_LANE_X, IntersectionScenario
 
-# Action ranges from the simulator's clipping (spec section 3): steering [-0.5, 0.5],
+# Action ranges from the simulator's clipping (carlo/scenarios/base.py): steering [-0.5, 0.5],
 # throttle [-2.0, 1.5]. Losses divide each action error by its range so that the two
 # dimensions count alike although throttle spans 3.5 times as much as steering.
 STEERING_RANGE = 1.0
@@ -27,10 +27,9 @@ def action_scale():
     with tf.init_scope():
         return tf.constant([1.0 / STEERING_RANGE, 1.0 / THROTTLE_RANGE])
 
-# Entries of each observation that are angles (spec sections 4-6; each scenario's
-# angle_observations): they wrap at 2 pi (a right turn ends at heading 0 = 2 pi, the ring's
-# angle goes all the way round), so the networks see them as (cos, sin) pairs, which are
-# continuous.
+# Entries of each observation that are angles (each scenario's angle_observations): they
+# wrap at 2 pi (a right turn ends at heading 0 = 2 pi, the ring's angle goes all the way
+# round), so the networks see them as (cos, sin) pairs, which are continuous.
 ANGLE_COLUMNS = {name: tuple(cls.column(angle) for angle in cls.angle_observations)
                  for name, cls in SCENARIOS.items()}
 # Angle differences the networks also see as (cos, sin). The ring road looks the same all

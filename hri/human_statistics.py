@@ -3,8 +3,8 @@ drives, and whether each lands within the course's spread (`python -m
 bench.human_statistics` prints them; the tests of the keyboard human and of its variants
 read them).
 
-The course's figures, as /work/shared/course-human-data.md prints them, are one table,
-FIGURES. `measure(drives_by_goal)` gives every statistic of it, `drive_statistics` the
+The course's figures, as the course's document of its human drives prints them, are one
+table, FIGURES. `measure(drives_by_goal)` gives every statistic of it, `drive_statistics` the
 rows (ours, the course's figure, the window, the verdict), `load_drives` a folder's drives.
 
 When a row lands (all in `verdict`):
@@ -50,7 +50,7 @@ EXITS = {"left": lambda x, y: x < 4.2, "straight": lambda x, y: y > 115.0,
          "right": lambda x, y: x > 75.0}
 PATH_X = {"left": 20.0, "right": 60.0}  # where the paths are cut after each turn
 
-# ---- the course's figures, as /work/shared/course-human-data.md prints them ---------------
+# ---- the course's figures, as the course's document of its human drives prints them -----
 # (section, statistic, goal, course figure, spread). A figure "a .. b" is a range. The
 # spread is the one the document prints for that very figure, where it prints one (the
 # comment on each row says where it comes from); None where it gives a single number (the

@@ -58,7 +58,8 @@ KNOWS_EARLY = 5.0  # m: "knows early" is knowing the goal at least this far befo
 # ---- which steps count, and where they are -----------------------------------------------
 def scored_steps(scenario: str, obs: np.ndarray) -> np.ndarray:
     """Which observations count towards the overall prediction: in the intersection those
-    approaching it (spec section 4); the other scenarios have none, so every step counts."""
+    approaching it (approaching_intersection); the other scenarios have none, so every step
+    counts."""
     if scenario == "intersection":
         return approaching_intersection(*IntersectionScenario.entries(
             np.asarray(obs), "x", "y", "intersection_y"))

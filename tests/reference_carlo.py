@@ -1,7 +1,7 @@
 """Independent references for the simulator tests, written without carlo's code.
 
-- `reference_tick`: the spec's bicycle model (section 1), written plainly with `math`
-  on floats, one line per equation.
+- `reference_tick`: the course's bicycle model (carlo/entities.py), written plainly with
+  `math` on floats, one line per equation.
 - `CourseIntersection`: the course's intersection env re-created in pure Python
   (`carlo.course_reference`, which imports nothing else of carlo), with Point objects,
   edge-crossing collisions and float32 corners as the original did it.
@@ -15,14 +15,15 @@ from carlo.course_reference import CourseIntersection  # the course's step
 __all__ = ["reference_tick", "CourseIntersection", "CAR_LR", "CAR_FRICTION", "PEDESTRIAN_LR",
            "PEDESTRIAN_FRICTION"]
 
-# Spec section 1: lr = lf = max(length, width) / 2 for a rectangle, the radius for a circle.
+# As in the course's simulator: lr = lf = max(length, width) / 2 for a rectangle, the radius
+# for a circle.
 CAR_LR, CAR_FRICTION = 4.0 / 2, 0.06
 PEDESTRIAN_LR, PEDESTRIAN_FRICTION = 0.5, 0.2
 
 
 def reference_tick(x, y, heading, vx, vy, steering, acceleration, *, lr, friction,
                    min_speed=0.0, max_speed=math.inf, dt=0.1):
-    """One tick of the spec's kinematic bicycle model; returns (x, y, heading, vx, vy)."""
+    """One tick of the course's kinematic bicycle model; returns (x, y, heading, vx, vy)."""
     v = math.sqrt(vx * vx + vy * vy)
     lf = lr
     beta = math.atan(lr / (lf + lr) * math.tan(steering))

@@ -1,4 +1,4 @@
-"""The kinematic bicycle model (spec section 1) against hand-worked cases, an independent
+"""The kinematic bicycle model (carlo/entities.py) against hand-worked cases, an independent
 reference, and the course's step; its invariants; and state assignment taking effect."""
 import math
 

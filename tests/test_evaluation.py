@@ -15,7 +15,7 @@ from hri.errors import UserError, exit_on
 from hri.evaluation import gaussian_actions, rollout, summary_lines, wilson_interval
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-LANE_X = 42.45  # the intersection's right-hand lane (spec section 4)
+LANE_X = 42.45  # the intersection's right-hand lane (RIGHT_LANE_X)
 CRUISE_THROTTLE, SPEED_GAIN = 1.5, 1 / 8  # throttle 1.5 - speed/8 settles near 11 m/s
 
 

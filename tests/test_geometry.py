@@ -1,4 +1,4 @@
-"""Overlap and distance (spec section 2): symmetric, checked against brute-force sampling,
+"""Overlap and distance: symmetric, checked against brute-force sampling,
 containment and touching count, distance 0 inside and to the nearest edge outside, and
 the array functions agree with the object API."""
 import itertools

@@ -1,5 +1,5 @@
-"""The three scenarios (spec sections 3-6): starts, episode ends, actions, goals,
-attributes, and CARLO-style World code."""
+"""The three scenarios (their rules: each env's docstring): starts, episode ends, actions,
+goals, attributes, and CARLO-style World code."""
 import math
 import re
 
@@ -11,7 +11,7 @@ from gymnasium.utils import seeding
 import carlo
 from carlo import Car, Painting, Pedestrian, Point, RectangleBuilding, World
 
-# Spec constants, written here from the spec rather than imported.
+# The course simulator's constants, written here by hand rather than imported.
 DT = 0.1
 BW = (80 - 2 * 2.0 - 2 * 4.4 - 0.5) / 2  # 33.35
 TOP, BOT = 113.35, -6.65
@@ -79,7 +79,7 @@ def test_circularroad_reset_ranges():
 
 
 def expected_start(scenario, seed):
-    """The spec's draws, by hand from the env's generator, in the spec's order."""
+    """The course's start draws, by hand from the env's generator, in the course's order."""
     rng = seeding.np_random(seed)[0]
     if scenario == "intersection":
         iy = 30 + 60 * rng.random()

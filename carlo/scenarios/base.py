@@ -1,4 +1,5 @@
-"""What the three scenarios share: the rules of spec section 3 and the batched step.
+"""What the three scenarios share: the common rules (action limits, episode ends, targets,
+keyboard limits) and the batched step.
 
 Every scenario is written once, batched: its state is a set of arrays over N cars, and a
 scenario class supplies a few array functions (`draw_start`, `layout_geometry`,

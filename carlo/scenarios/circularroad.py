@@ -1,4 +1,4 @@
-"""The circularroad scenario (spec section 6)."""
+"""The circularroad scenario; its rules are CircularroadScenario's docstring."""
 from __future__ import annotations
 
 import numpy as np

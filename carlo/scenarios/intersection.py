@@ -1,4 +1,4 @@
-"""The intersection scenario (spec section 4)."""
+"""The intersection scenario; its rules are IntersectionScenario's docstring."""
 from __future__ import annotations
 
 import numpy as np
@@ -160,7 +160,8 @@ class IntersectionScenario(CarloScenario):
 
 
 def approaching_intersection(x, y, intersection_y) -> np.ndarray:
-    """Spec section 4: the stretch below and inside the crossing, between the buildings."""
+    """The course's "approaching the intersection": the stretch below and inside the
+    crossing, between the buildings."""
     y_min = BOTTOM_BUILDING_HEIGHT + intersection_y - 5
     y_max = MAP_HEIGHT - (TOP_BUILDING_HEIGHT - intersection_y) - SIDEWALK_WIDTH - LANE_WIDTH
     return (y_min < y) & (y < y_max) & (BUILDING_WIDTH < x) & (x < MAP_WIDTH - BUILDING_WIDTH)

@@ -1,4 +1,4 @@
-"""The lanechange scenario (spec section 5)."""
+"""The lanechange scenario; its rules are LanechangeScenario's docstring."""
 from __future__ import annotations
 
 import numpy as np
