@@ -337,6 +337,24 @@ def uses_tensorflow(groups) -> bool:
     return any(module not in NUMPY_GROUPS for _, _, module in groups)
 
 
+def runs_submission_code(staged: Staged, groups, selection: set[str] | None) -> bool:
+    """Whether grading `groups` (of the part ids `selection`, all where None) starts a
+    worker: a selected part whose functions are written (not the starter's raise, read off
+    the file), or submitted policies to drive. Where none is, no sandbox runs and the
+    grader needs no check of it."""
+    from coursekit.sandbox import unwritten_function
+    from hri.parts import PARTS
+
+    if not staged.changed:
+        return False
+    numbers = {number for number, _, _ in groups}
+    if staged.policy_files and "policies" in numbers:
+        return True
+    return any(part.number in numbers and (selection is None or part.id in selection)
+               and any(unwritten_function(staged.tree, part.file, name) is None for name in part.functions)
+               for part in PARTS)
+
+
 def check_grader(isolation: str | None = None, selectors: list[str] | None = None) -> str:
     """The preflight on its own, for a grade of many submissions (of the parts `selectors`
     names, all by default): on a tree staged from an empty submission (the starter, or a
@@ -382,7 +400,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
             notes.append(f"not graded: {err}")
             outcomes = {c["nodeid"]: {"passed": False, "output": notes[-1]} for c in catalog}
         else:
-            if check_first and staged.changed:  # nothing of the starter's own runs in a sandbox
+            if check_first and runs_submission_code(staged, groups, selection):
                 preflight(staged.tree, isolation=isolation, base=area,
                           grader_root=ROOT if is_solution() else None,
                           tensorflow=uses_tensorflow(groups))
