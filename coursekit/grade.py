@@ -273,11 +273,11 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
 
 
 def run_in_group(command: list[str], log: str, timeout: float, started=None) -> int | None:
-    """Run `command` in ROOT in a session of its own, its output into the file `log`; its
-    exit code, or None where it ran past `timeout` seconds. Whatever it started is killed
-    with it either way (the whole process group), so nothing it left runs on. `started`, if
-    given, is called with the process (a caller that is interrupted kills it: it is in a
-    session of its own, so the terminal's Ctrl-C does not reach it)."""
+    """Run `command` in ROOT as the leader of a new process group (start_new_session), its
+    output into the file `log`; its exit code, or None where it ran past `timeout` seconds.
+    Whatever it started is killed with it either way (the whole group), so nothing it left
+    runs on. `started`, if given, is called with the process (a caller that is interrupted
+    kills it: apart from the terminal, it does not get the terminal's Ctrl-C)."""
     env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
     with open(log, "wb") as output:
         process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
