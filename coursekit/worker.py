@@ -200,8 +200,11 @@ class Worker:
             try:
                 model = keras.models.load_model(path, compile=False, safe_mode=True)
             except Exception as err:
+                from hri.policy_files import file_problem
+
+                why = file_problem(path, keras.__version__) or type(err).__name__
                 raise ValueError(f"policies/{name}.keras does not load as the test scripts load it "
-                                 f"(keras.models.load_model, safe mode): {type(err).__name__}") from None
+                                 f"(keras.models.load_model, safe mode): {why}") from None
             self.policies[name] = (model, None)
         model, forward = self.policies[name]
         info = {"inputs": [list(t.shape) for t in model.inputs],

@@ -110,6 +110,16 @@ def load_policy(path: str, with_optimizer: bool = False):
 KERAS_MEMBERS = ("metadata.json", "config.json", "model.weights.h5")  # what a .keras zip holds
 
 
+def file_problem(path: str, installed_keras: str) -> str | None:
+    """Why the file at `path` may not load, as far as the file itself tells: not a Keras
+    file, a zip cut short, or saved by a Keras newer than `installed_keras`; None where it
+    looks whole (for a caller whose load failed, to say more than Keras does)."""
+    problem = _not_a_keras_file(path)
+    if problem is None and (newer := _newer_keras(path, installed_keras)):
+        problem = f"it was saved by Keras {newer}, newer than the grader's Keras {installed_keras}"
+    return problem
+
+
 def _not_a_keras_file(path: str) -> str | None:
     """What keeps the file at `path` from being a Keras file, as far as its zip archive
     tells (None if the archive is whole and holds KERAS_MEMBERS)."""

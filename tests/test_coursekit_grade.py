@@ -292,6 +292,8 @@ def test_mutations_lose_points_on_their_part_and_no_other(tricky, solution_resul
     assert "goal_posterior of shared_autonomy.py took longer than 10 s" in outputs
     assert "ended during train_step of train_ildist.py" in outputs  # os._exit
     assert "off by the constant" in outputs and "is not in the submission" in outputs
+    assert ("policies/intersection_left_IL.keras does not load as the test scripts load it "
+            "(keras.models.load_model, safe mode): it is not a Keras file") in outputs
     assert "u = 0 (left) and u = 1 (straight) give the same action" in outputs
     assert "the batch twice over costs" in outputs
 
