@@ -210,8 +210,9 @@ def grade_class(class_submissions: dict[str, str], out_dir: str, options: list[s
 
 
 def stop(processes):
-    """Kill the grades still running (each in a session of its own, so Ctrl-C missed them);
-    poll() first, so that a finished one's reused process id is never signalled."""
+    """Kill the grades still running (each leads a process group apart from the terminal, so
+    Ctrl-C missed them); poll() first, so that a finished one's reused process id is never
+    signalled."""
     for process in list(processes):
         if process.poll() is None:
             try:

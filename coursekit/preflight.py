@@ -87,6 +87,8 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
             used = isolation or ("bwrap" if bwrap_problem() is None else "setuid")
             raise PreflightFailed(f"the grader's own work failed in its sandbox ({used}): {err}; "
                                   f"{_fix(str(err), used)}") from None
+        finally:  # the solution's network leaves the tree before any submission's code runs
+            shutil.rmtree(os.path.join(tree, PREFLIGHT_FOLDER), ignore_errors=True)
     _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
                          rtol=1e-6, atol=1e-8), "a NumPy factorization", used)
     if not tensorflow:
