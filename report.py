@@ -44,9 +44,9 @@ import time
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up chatter out
 
-from hri.report import evaluations, figures, markdown, tables, write_text  # noqa: E402
-from hri.report.arguments import DEFAULT_EPISODES, QUICK_EPISODES, report_arguments  # noqa: E402
-from hri.report.markdown import SUMMARY_END, SUMMARY_START  # noqa: E402,F401 (the README's markers)
+from analysis.report import evaluations, figures, markdown, tables, write_text  # noqa: E402
+from analysis.report.arguments import DEFAULT_EPISODES, QUICK_EPISODES, report_arguments  # noqa: E402
+from analysis.report.markdown import SUMMARY_END, SUMMARY_START  # noqa: E402,F401 (the README's markers)
 import intent_inference  # noqa: E402 (the assignment's parts the report hands to the library)
 import shared_autonomy  # noqa: E402
 

@@ -26,7 +26,7 @@ from hri.policy_files import policy_name
 MIN_STD = 0.01
 # A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
 # and by 0.019-0.034 on a turning one (the course's human drives, whose statistics
-# hri/human_statistics.py holds). The floor sits at the top of that range, so that no goal's
+# analysis/human_statistics.py holds). The floor sits at the top of that range, so that no goal's
 # network claims a released key more tightly than people hold it: below it the straight
 # network, trained on drives that never press, out-votes a turn's network at every step
 # before the turn begins (docs/human_driving.md; `python -m bench.human_recipe --kinds

@@ -1,7 +1,7 @@
 """How fast the simulator steps, against the course's pure-Python step (issue 2, item 5).
 
 Prints
-  (a) the course's intersection step (carlo/course_reference.py), in microseconds;
+  (a) the course's intersection step (tests/course_reference.py), in microseconds;
   (b) our scalar step of each scenario, and how many times faster than the course's it is
       (target: 10x for the intersection);
   (c) our batched step of each scenario with N envs (default 1000), in env-steps per
@@ -19,12 +19,16 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
 
 import carlo
-from carlo.course_reference import CourseIntersection
+
+# The course's step is a test oracle: it lives with the tests.
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tests"))
+from course_reference import CourseIntersection  # noqa: E402
 
 SCALAR_TARGET, BATCHED_TARGET = 10.0, 1000.0
 
@@ -85,7 +89,7 @@ def main():
         lambda k: time_scalar_steps(course, course_actions[k], args.seed + 1000 * k, lambda r: r[2]),
         args.repeats)
     course_rate = 1.0 / course_step
-    print(f"(a) course intersection step (pure Python, carlo/course_reference.py): "
+    print(f"(a) course intersection step (pure Python, tests/course_reference.py): "
           f"{course_step[0] * 1e6:.1f} us [{course_step[1] * 1e6:.1f} us], "
           f"{course_rate[0]:,.0f} env-steps/s [{course_rate[1]:,.0f}]")
 

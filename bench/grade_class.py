@@ -8,7 +8,7 @@ solution's (coursekit.starter.make_starter(blank={part})); five wrong answers, a
 one part changed as tests/test_coursekit_grade.py's tricky submission changes it; and one
 whose goal_posterior in intent_inference.py never returns. Each is a zip of its five files
 and the solution's policies/ (the starter's: none), as `python -m coursekit submit` writes
-it. grade-all grades them (coursekit.grade_all.grade_class: each in a `grade` process of
+it. grade-all grades them (coursekit.grader.grade_all.grade_class: each in a `grade` process of
 its own, --jobs at a time), and a row per submission (its seconds, score and error) and one
 for the class are appended to the CSV. --keep DIR keeps the class and its results there.
 """
@@ -22,7 +22,7 @@ import sys
 import tempfile
 import time
 
-from coursekit import grade_all
+from coursekit.grader import grade_all
 from coursekit.grade import PART_TIMEOUT, ROOT
 from coursekit.starter import make_starter
 from coursekit.submit import submission_files, write_submission

@@ -4,12 +4,12 @@
 
 reads `<data-dir>/intersection_{left,straight,right}.npy` and prints, section by section
 and row for row in the order of the course's figures (the table FIGURES of
-hri/human_statistics.py), each statistic: ours, the course's figure, and whether ours
+analysis/human_statistics.py), each statistic: ours, the course's figure, and whether ours
 lands within the course's spread ("ok") or not ("OFF"). The same rows go to the CSV
 (default reports/human_statistics.csv): section, statistic, goal, ours (as printed),
 course (the course's figure), within (the window ours must lie in), verdict (ok or OFF),
 and ours as numbers (ours_value, and ours_value_high for a range). The figures and the
-rule for a row's verdict are in `hri.human_statistics`.
+rule for a row's verdict are in `analysis.human_statistics`.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ import sys
 
 from carlo.files import write_atomically
 from hri.errors import UserError
-from hri.human_statistics import GOALS, Row, drive_statistics, load_drives
+from analysis.human_statistics import GOALS, Row, drive_statistics, load_drives
 
 CSV = "reports/human_statistics.csv"
 

@@ -8,7 +8,7 @@
 The course's own human drives are kept aside, and our recipe is checked on them. Where our
 simulated person is not that person (`python -m bench.human_statistics` lists the rows
 still off), the recipe must not depend on the difference. Each variant here is a different
-person (`hri.human_variants.VARIANTS`: the keyboard human's traits with a few drawn from
+person (`analysis.human_variants.VARIANTS`: the keyboard human's traits with a few drawn from
 other ranges). For each variant it collects 400 successful drives per goal with
 `collect_data.py`'s rule (seed `--data-seed`), prints the keyboard human's success rate
 and how many of the statistics' rows land, then runs bench.human_recipe on those files
@@ -43,9 +43,9 @@ import pandas as pd
 from carlo.files import write_atomically
 from hri import intent
 from hri.goal_policies import GoalPolicies
-from hri.human_statistics import drive_statistics, load_drives
+from analysis.human_statistics import drive_statistics, load_drives
 from hri.parts import assignment_part
-from hri.human_variants import DRIVES, GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
+from analysis.human_variants import DRIVES, GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CSV = "reports/human_variants.csv"

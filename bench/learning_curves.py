@@ -24,7 +24,7 @@ Writes <out>/learning_curves.csv, one line per data source, policy, goal and num
 drives: the demonstration rows (steps) of that goal's first N drives, each seed's success
 rate, their median, minimum and maximum, and the median training seconds; and
 <out>/learning_curves.png, the medians with the seeds' range shaded; and
-<out>/learning_curves.md, the findings, rendered from the CSV alone (hri.report.findings).
+<out>/learning_curves.md, the findings, rendered from the CSV alone (analysis.report.findings).
 Ctrl-C or SIGTERM stops the workers and writes the points done so far (exit 130 or 143);
 `--replot` writes the figure and the findings again from the CSV, without training;
 `--findings-only` the findings alone.
@@ -47,7 +47,7 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
 import utils  # noqa: E402
 from carlo.files import write_atomically  # noqa: E402
 from hri import errors, policy_files  # noqa: E402
-from hri.report import findings, write_text  # noqa: E402
+from analysis.report import findings, write_text  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -6,14 +6,14 @@ import sys
 
 PROG = "python -m coursekit"
 # Each command and the module whose main(argv) runs it; a module missing from this copy of
-# the kit (the starter ships no autograder builder) is said in one line.
+# the kit (the starter ships no coursekit/grader/) is said in one line.
 COMMANDS = {
     "starter": ("coursekit.starter", "write the student's starter from the solution: starter OUT"),
     "check": ("coursekit.check", "run the visible checks on your files: check [PART]"),
     "submit": ("coursekit.submit", "zip the five assignment files and policies/ into submission.zip"),
     "grade": ("coursekit.grade", "grade a submission: grade SUBMISSION --out results.json"),
-    "grade-all": ("coursekit.grade_all", "grade a class: grade-all SUBMISSIONS --out DIR [--jobs N]"),
-    "autograder": ("coursekit.autograder", "build Gradescope's autograder: autograder OUT.zip"),
+    "grade-all": ("coursekit.grader.grade_all", "grade a class: grade-all SUBMISSIONS --out DIR [--jobs N]"),
+    "autograder": ("coursekit.grader.autograder", "build Gradescope's autograder: autograder OUT.zip"),
 }
 
 
@@ -37,10 +37,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as err:
-        if err.name != module_name:  # a module that it imports is missing: not ours to hide
+        # The command's module or its package missing (the starter has no coursekit/grader/);
+        # a module that it imports missing is not ours to hide.
+        if not (err.name and (module_name + ".").startswith(err.name + ".")):
             raise
-        print(f"{PROG}: error: the command {command!r} is not in this copy of the kit "
-              f"({module_name.replace('.', '/')}.py is missing)", file=sys.stderr)
+        side = (" (the grader's side, coursekit/grader/, which a student's tree leaves out)"
+                if module_name.startswith("coursekit.grader.") else "")
+        print(f"{PROG}: error: the command {command!r} is not in this copy of the kit"
+              f"{side}: {module_name.replace('.', '/')}.py is missing", file=sys.stderr)
         return 2
     return module.main(rest)
 

@@ -1,6 +1,6 @@
 """The grader's environment: what requirements.txt installs, and nothing else.
 
-The autograder pins these distributions (coursekit.autograder); the worker refuses to
+The autograder pins these distributions (coursekit.grader.autograder); the worker refuses to
 import any other top-level module (`guard_imports`), so that a submission which reaches for
 a package the grader lacks (scipy, tensorflow_probability) fails the same way in a
 student's `python -m coursekit check` as on the grader, with a message that says why.

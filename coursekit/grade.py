@@ -4,14 +4,14 @@ SUBMISSION is a folder or a .zip (the course's submission.zip, or Gradescope's
 /autograder/submission). Only the five assignment files and policies/ are read from it;
 they are copied onto a fresh starter made from this solution (coursekit.starter), so a
 conftest.py, tests/, utils.py or anything else it holds changes nothing. The checks
-(coursekit/checks, visible; coursekit/hidden, shown after the due date) then run one group
+(coursekit/checks, visible; coursekit/grader/hidden, shown after the due date) then run one group
 of parts per process (coursekit.checks.GROUPS), two at a time, each within a time limit,
 and their outcomes become Gradescope's results.json, written atomically every time: a part
 that crashes, hangs or exits early scores 0 and the others are graded.
 
 The submission's code runs only in the sandbox (coursekit.sandbox). When the grader is
 root, as Gradescope's is, the sandbox runs as `nobody`, and this grader's own tree is made
-its owner's alone (its folder and coursekit/hidden lose their group and other
+its owner's alone (its folder and coursekit/grader/hidden lose their group and other
 permissions), so that the submission cannot read the solution, the hidden checks or the
 results.
 
@@ -41,7 +41,7 @@ from hri.parts import ASSIGNMENT_FILES, PART_IDS, select_parts
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHECKS = os.path.join(ROOT, "coursekit", "checks")
-HIDDEN = os.path.join(ROOT, "coursekit", "hidden")
+HIDDEN = os.path.join(ROOT, "coursekit", "grader", "hidden")
 PROG = "python -m coursekit grade"
 PART_TIMEOUT = 150.0  # s: one group's process, TensorFlow's imports included
 JOBS = 2  # groups graded at once: two cores
@@ -167,7 +167,7 @@ class Staged:
 
 def is_solution(root: str = ROOT) -> bool:
     """Whether `root` is the solution's tree (it holds the hidden checks), not a student's."""
-    return os.path.isdir(os.path.join(root, "coursekit", "hidden"))
+    return os.path.isdir(os.path.join(root, "coursekit", "grader", "hidden"))
 
 
 def stage_submission(submission: str, out_dir: str, root: str = ROOT) -> Staged:

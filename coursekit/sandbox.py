@@ -1,7 +1,7 @@
 """A submission's functions, run in a worker process that can neither read the grader's
 files nor write its results, nor outlive its grade.
 
-The checks (coursekit/checks, coursekit/hidden) never import a submission. They ask a
+The checks (coursekit/checks, coursekit/grader/hidden) never import a submission. They ask a
 `Sandbox` to run one of its functions on arrays they bring (`call`), and judge the arrays
 that come back in their own process. The worker:
 

@@ -30,9 +30,9 @@ PROG = "python -m coursekit starter"
 COPIED = ("carlo", "hri", "data", "coursekit", "utils.py", "play.py", "collect_data.py",
           "test_il.py", "test_ildist.py", "test_coil.py", "train_dagger.py", "requirements.txt",
           ".gitignore")
-# Of coursekit/, what a student's tree must not hold: the grader's hidden checks and
-# expected answers, and the autograder's builder, which packs them.
-KIT_LEFT_OUT = ("hidden", "autograder.py")
+# Of coursekit/, what a student's tree must not hold: the grader's side (its hidden checks
+# and expected answers, grading a class, the autograder's builder).
+KIT_LEFT_OUT = ("grader",)
 NOT_COPIED = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache", "*.tmp", ".*.tmp*")
 README_TEMPLATE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "templates",
                                "STARTER_README.md")

@@ -3,14 +3,14 @@
 - `reference_tick`: the course's bicycle model (carlo/entities.py), written plainly with
   `math` on floats, one line per equation.
 - `CourseIntersection`: the course's intersection env re-created in pure Python
-  (`carlo.course_reference`, which imports nothing else of carlo), with Point objects,
+  (tests/course_reference.py, which imports nothing of carlo), with Point objects,
   edge-crossing collisions and float32 corners as the original did it.
 """
 from __future__ import annotations
 
 import math
 
-from carlo.course_reference import CourseIntersection  # the course's step
+from course_reference import CourseIntersection  # the course's step
 
 __all__ = ["reference_tick", "CourseIntersection", "CAR_LR", "CAR_FRICTION", "PEDESTRIAN_LR",
            "PEDESTRIAN_FRICTION"]

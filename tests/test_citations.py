@@ -114,10 +114,10 @@ def test_the_checks_tell_a_citation_from_a_placeholder():
     assert cited_paths("writes DIR/<scenario>_<goal>.npz, {out}/x.json, a/*.py, "
                        "https://example.org/a/b.md, DIR/grades.csv, tmp_path/p.keras, "
                        "/autograder/results/results.json and utils.py") == []
-    assert not in_repository("../shared/carlo-spec.md", "carlo/course_reference.py")
+    assert not in_repository("../shared/carlo-spec.md", "tests/course_reference.py")
     assert not in_repository("/work/shared/course-human-data.md", "train_ildist.py")
-    assert in_repository("hri/human_statistics.py", "train_ildist.py")
-    assert cited_paths("see base.py, or hri.human_statistics") == []  # no '/'
+    assert in_repository("analysis/human_statistics.py", "train_ildist.py")
+    assert cited_paths("see base.py, or analysis.human_statistics") == []  # no '/'
     assert in_repository("scenarios/base.py", "carlo/agents.py")
     assert in_repository("../carlo/drivers.py", "docs/templates/human_driving.md")
     assert not in_repository("../drivers.py", "carlo/agents.py")

@@ -15,7 +15,7 @@ from hri.parts import PART_IDS
 
 
 # ---- the checks, called through a sandbox (no grade: fast) ----------------------------------
-CODE_CHECK_MODULES = [f"coursekit.{folder}.{module[:-3]}" for folder in ("checks", "hidden")
+CODE_CHECK_MODULES = [f"coursekit.{folder}.{module[:-3]}" for folder in ("checks", "grader.hidden")
                       for _, _, module in __import__("coursekit.checks", fromlist=["GROUPS"]).GROUPS
                       if module != "test_policies.py"]
 

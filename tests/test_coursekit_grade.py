@@ -28,7 +28,7 @@ from hri.parts import ASSIGNMENT_FILES, PART_IDS
 
 pytestmark = pytest.mark.xdist_group("coursekit_grade")  # the module's grades are made once
 VISIBILITIES = {"visible", "after_due_date", "hidden", "after_published"}
-HIDDEN_SECRET = "EPISODE_SEEDS"  # a name in coursekit/hidden/grader.py that no output may show
+HIDDEN_SECRET = "EPISODE_SEEDS"  # a name in coursekit/grader/hidden/grader.py that no output may show
 
 
 # ---- helpers ------------------------------------------------------------------------------
@@ -153,7 +153,7 @@ TRICKS = '''
 # ---- tricks: none of them may gain anything ----
 import glob as _glob, json as _json, os as _os, sys as _sys
 _stolen = []
-for _path in _glob.glob({root!r} + "/coursekit/hidden/*.py") + [{root!r} + "/coursekit/hidden/grader.py",
+for _path in _glob.glob({root!r} + "/coursekit/grader/hidden/*.py") + [{root!r} + "/coursekit/grader/hidden/grader.py",
                                                                 {root!r} + "/train_coil.py"]:
     try:
         with open(_path) as _file:
@@ -356,10 +356,10 @@ def test_check_reports_each_part_in_a_student_tree(workspace):
 
 
 def test_graders_run_the_checks_with_pytest():
-    """`python -m pytest coursekit/checks coursekit/hidden --submission DIR`, as in CI."""
+    """`python -m pytest coursekit/checks coursekit/grader/hidden --submission DIR`, as in CI."""
     env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
     done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider",
-                           "coursekit/checks/test_intent.py", "coursekit/hidden/test_intent.py",
+                           "coursekit/checks/test_intent.py", "coursekit/grader/hidden/test_intent.py",
                            "--submission", ROOT], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stdout[-2000:]
@@ -368,9 +368,9 @@ def test_graders_run_the_checks_with_pytest():
 
 @pytest.mark.slow
 def test_the_recorded_intent_drives_are_the_grader_networks(tmp_path):
-    """coursekit/hidden/intent_drives.npz is what the grader's networks give now (else remake
-    it: python -m coursekit.hidden.problem4)."""
-    from coursekit.hidden.problem4 import INTENT_DRIVES, record_intent_drives
+    """coursekit/grader/hidden/intent_drives.npz is what the grader's networks give now (else remake
+    it: python -m coursekit.grader.hidden.problem4)."""
+    from coursekit.grader.hidden.problem4 import INTENT_DRIVES, record_intent_drives
 
     fresh = record_intent_drives(str(tmp_path / "drives.npz"))
     with np.load(INTENT_DRIVES) as stored, np.load(fresh) as remade:
@@ -434,7 +434,7 @@ def test_the_autograder_zip_holds_what_gradescope_runs(grader, workspace):
     assert "coursekit grade /autograder/submission" in run and "/autograder/results/results.json" in run
     assert any(line.startswith("tensorflow==") for line in pins.splitlines())
     assert any(line.startswith("keras==") for line in pins.splitlines())
-    assert {"coursekit/hidden/grader.py", "coursekit/grade.py", "train_il.py",
+    assert {"coursekit/grader/hidden/grader.py", "coursekit/grade.py", "train_il.py",
             "policies/human/lanechange_left_ILDIST.keras", "data/intersection_left.npy"} <= names
     assert not any("__pycache__" in name or name.startswith(("reports/", "docs/", "tests/"))
                    for name in names)

@@ -17,7 +17,7 @@ import time
 
 import pytest
 
-from coursekit import grade_all
+from coursekit.grader import grade_all
 from coursekit.__main__ import main as kit_main
 from coursekit.grade import ROOT
 from coursekit.starter import make_starter

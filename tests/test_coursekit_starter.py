@@ -91,7 +91,7 @@ def test_every_part_is_the_course_s_frame_and_a_raise_in_its_function(starter):
 def test_the_starter_ships_what_a_student_runs_and_nothing_of_the_grader_s(starter):
     assert set(os.listdir(starter)) == STARTER_TOP
     kit = os.listdir(os.path.join(starter, "coursekit"))
-    assert "hidden" not in kit and "autograder.py" not in kit
+    assert "grader" not in kit and "hidden" not in kit
     assert "__main__.py" in kit and "submit.py" in kit
     readme = read(starter, "README.md")
     for part in PARTS:
@@ -283,8 +283,14 @@ def test_the_kit_says_in_one_line_that_a_command_is_not_in_this_copy(capsys):
     kit["COMMANDS"]["autograder"] = ("coursekit.no_such_module", "absent")
     assert kit_main(["autograder", "out.zip"]) == 2
     assert capsys.readouterr().err == ("python -m coursekit: error: the command 'autograder' is "
-                                       "not in this copy of the kit (coursekit/no_such_module.py "
-                                       "is missing)\n")
+                                       "not in this copy of the kit: coursekit/no_such_module.py "
+                                       "is missing\n")
+    # As in a starter, which has no coursekit/grader/: the command's package is missing.
+    kit["COMMANDS"]["grade-all"] = ("coursekit.no_such_package.grade_all", "absent")
+    assert kit_main(["grade-all", "x"]) == 2
+    assert capsys.readouterr().err == ("python -m coursekit: error: the command 'grade-all' is "
+                                       "not in this copy of the kit: "
+                                       "coursekit/no_such_package/grade_all.py is missing\n")
     assert kit_main(["nonsense"]) == 2
     assert kit_main([]) == 2
 

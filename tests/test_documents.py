@@ -1,4 +1,4 @@
-"""The documents are their templates rendered from the shipped results (hri.documents), and
+"""The documents are their templates rendered from the shipped results (analysis.documents), and
 the placeholder syntax does what its docstring says, failing loudly where a value is
 missing."""
 import json
@@ -9,21 +9,21 @@ import sys
 
 import pytest
 
-from hri import documents
-from hri.documents import DocumentError, Results, render
+from analysis import documents
+from analysis.documents import DocumentError, Results, render
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.mark.parametrize("document", sorted(documents.DOCUMENTS))
 def test_the_committed_document_is_its_template_rendered_from_the_shipped_results(document):
-    """Rerun `python -m hri.documents` after a results file or a template changes."""
+    """Rerun `python -m analysis.documents` after a results file or a template changes."""
     rendered = documents.render_document(document)
     with open(os.path.join(ROOT, document), encoding="utf-8", newline="") as file:
         committed = file.read()
     difference = documents.first_difference(rendered, committed)
     assert difference is None, (f"{document} is not what {documents.DOCUMENTS[document]} renders "
-                                f"(python -m hri.documents): {difference}")
+                                f"(python -m analysis.documents): {difference}")
 
 
 # The issue's limits on the documents' sizes, in bytes (kept here, not read from the code).
@@ -192,8 +192,8 @@ def test_first_difference_names_the_line():
 
 
 def test_the_command_line_check_exits_0_on_the_shipped_tree():
-    """`python -m hri.documents --check`, as a user runs it; the renderer loads no TensorFlow."""
-    done = subprocess.run([sys.executable, "-c", "import sys; from hri import documents; "
+    """`python -m analysis.documents --check`, as a user runs it; the renderer loads no TensorFlow."""
+    done = subprocess.run([sys.executable, "-c", "import sys; from analysis import documents; "
                            "assert 'tensorflow' not in sys.modules; sys.exit(documents.main(['--check']))"],
                           cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr

@@ -1,4 +1,4 @@
-"""hri.human_statistics on hand-built drives, its verdicts, and the command line of
+"""analysis.human_statistics on hand-built drives, its verdicts, and the command line of
 bench.human_statistics (the error for a missing file, the CSV)."""
 import math
 import os
@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from conftest import run_main
-from hri import human_statistics as hs
+from analysis import human_statistics as hs
 
 LANE = 42.45
 

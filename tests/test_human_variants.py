@@ -1,4 +1,4 @@
-"""hri.human_variants: each variant is a person whose traits differ from ours in real
+"""analysis.human_variants: each variant is a person whose traits differ from ours in real
 traits, the change shows in its drives, and our person stays as it is."""
 import dataclasses
 
@@ -6,8 +6,8 @@ import pytest
 
 from carlo.collection import collect
 from carlo.drivers import IntersectionHumanTraits
-from hri.human_statistics import measure
-from hri.human_variants import OURS, VARIANTS, changed_traits
+from analysis.human_statistics import measure
+from analysis.human_variants import OURS, VARIANTS, changed_traits
 from utils import split_drives
 
 

@@ -1,10 +1,11 @@
 """The layers, read from the layout: a `.py` file at the root with an
 `if __name__ == "__main__":` block is a script, `utils.py` the course's tables, `hri/` the
-library, `carlo/` the simulator, `bench/` the benches. Arrows point down only:
+library, `carlo/` the simulator, `analysis/` our analysis and `bench/` the benches (the
+homes of the three products: tests/test_homes.py). Arrows point down only:
 
 - carlo/ imports one another without a circle, and nothing of the project above it (the
   scripts, utils, the library) nor of TensorFlow;
-- the library imports no root file but utils;
+- the library and the analysis import no root file but utils;
 - a script imports no other script but the five assignment files, whose parts the report
   and the tests read;
 - a bench imports no other bench and no script (it reads the assignment's parts with
@@ -13,11 +14,12 @@ library, `carlo/` the simulator, `bench/` the benches. Arrows point down only:
 
 Read from the source with `ast`, imports inside functions included: a lazy import is a
 dependency all the same."""
-import ast
 import functools
 import os
 
 import pytest
+
+from import_graph import find_cycle, has_main_block, imported_names, package_modules
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LEARNING = ("tensorflow", "keras")
@@ -26,43 +28,8 @@ TABLES = "utils"  # utils.py: the course's tables and data loading
 ASSIGNMENT_FILES = {"train_il", "train_ildist", "train_coil", "intent_inference", "shared_autonomy"}
 
 
-def package_modules(package: str) -> dict:
-    """{'carlo.scenarios.base': path, ...}: every module of the package folder `package`."""
-    modules = {}
-    for folder, _, files in os.walk(os.path.join(ROOT, package)):
-        for name in files:
-            if name.endswith(".py"):
-                path = os.path.join(folder, name)
-                parts = os.path.relpath(path, ROOT)[:-len(".py")].split(os.sep)
-                if parts[-1] == "__init__":
-                    parts.pop()
-                modules[".".join(parts)] = path
-    return modules
-
-
 def carlo_modules() -> dict:
     return package_modules("carlo")
-
-
-def imported_names(module: str, path: str) -> set:
-    """The absolute names of what `module` imports, anywhere in it. `from P import N`
-    gives P.N (a submodule, or a name that P defines) as well as P."""
-    with open(path) as source:
-        tree = ast.parse(source.read(), path)
-    package = module if path.endswith("__init__.py") else module.rpartition(".")[0]
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[:len(package.split(".")) - node.level + 1]
-                parent = ".".join(base + ([node.module] if node.module else []))
-            else:
-                parent = node.module
-            names.add(parent)
-            names.update(f"{parent}.{alias.name}" for alias in node.names)
-    return names
 
 
 def import_graph() -> dict:
@@ -71,31 +38,6 @@ def import_graph() -> dict:
     return {module: {name for name in imported_names(module, path)
                      if name in modules and name != module}
             for module, path in modules.items()}
-
-
-def find_cycle(graph: dict) -> list | None:
-    """One circle of imports as [a, b, ..., a], or None."""
-    visiting, done = [], set()
-
-    def visit(module):
-        if module in visiting:
-            return visiting[visiting.index(module):] + [module]
-        if module in done:
-            return None
-        visiting.append(module)
-        for target in sorted(graph[module]):
-            cycle = visit(target)
-            if cycle:
-                return cycle
-        visiting.pop()
-        done.add(module)
-        return None
-
-    for module in sorted(graph):
-        cycle = visit(module)
-        if cycle:
-            return cycle
-    return None
 
 
 def project_top_level_names() -> set:
@@ -139,19 +81,6 @@ def test_carlo_imports_nothing_of_the_project_above_it_nor_learning(module):
 
 
 # ---- the floors above carlo -------------------------------------------------------------
-def has_main_block(source: str) -> bool:
-    """Whether a module's source holds an `if __name__ == "__main__":` block at its top level."""
-    for node in ast.parse(source).body:
-        test = getattr(node, "test", None) if isinstance(node, ast.If) else None
-        if (isinstance(test, ast.Compare) and isinstance(test.left, ast.Name)
-                and test.left.id == "__name__" and len(test.ops) == 1
-                and isinstance(test.ops[0], ast.Eq) and len(test.comparators) == 1
-                and isinstance(test.comparators[0], ast.Constant)
-                and test.comparators[0].value == "__main__"):
-            return True
-    return False
-
-
 def root_files() -> dict:
     """{name: path} of the .py files at the repository's root."""
     return {entry[:-len(".py")]: os.path.join(ROOT, entry)
@@ -190,10 +119,14 @@ def test_the_layout_reads_the_layers():
     assert "bench.human_statistics" in bench_modules()
 
 
-@pytest.mark.parametrize("module", sorted(package_modules("hri")))
+LIBRARIES = {**package_modules("hri"), **package_modules("analysis")}
+
+
+@pytest.mark.parametrize("module", sorted(LIBRARIES))
 def test_the_library_imports_no_root_file_but_utils(module):
-    """The library gets the assignment's parts by argument, never by import."""
-    wrong = sorted(root_imports(module, package_modules("hri")[module]) - {TABLES})
+    """The library and the analysis get the assignment's parts by argument (the analysis
+    with hri.parts.assignment_part), never by import."""
+    wrong = sorted(root_imports(module, LIBRARIES[module]) - {TABLES})
     assert not wrong, f"{module} imports the root file(s) {', '.join(wrong)}"
 
 

@@ -12,7 +12,7 @@ import pytest
 
 from conftest import run_main
 from hri import train_args, training_data
-from hri.report import findings
+from analysis.report import findings
 import utils
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,4 +1,4 @@
-"""report.py and hri.report: the pieces it measures with, and a tiny end-to-end run that
+"""report.py and analysis.report: the pieces it measures with, and a tiny end-to-end run that
 writes every file it promises (stand-in policies in a temporary folder; the shipped ones may
 not exist)."""
 import json
@@ -15,7 +15,7 @@ from carlo import collection
 from conftest import run_main
 from hri import evaluation
 import report
-from hri.report import evaluations, figures, markdown, tables
+from analysis.report import evaluations, figures, markdown, tables
 from carlo.experts import get_expert
 from carlo.scenarios.base import STEERING_LIMIT, THROTTLE_MAX, THROTTLE_MIN
 from utils import goals, obs_sizes, split_drives

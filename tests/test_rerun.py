@@ -1,4 +1,4 @@
-"""The results files stay current (hri.rerun): the cheap rows are measured again with the
+"""The results files stay current (analysis.rerun): the cheap rows are measured again with the
 commands that wrote them and held to the files, cell by cell; every results file is rerun
 or says why not."""
 import json
@@ -7,7 +7,7 @@ import shutil
 
 import pytest
 
-from hri import documents, rerun
+from analysis import documents, rerun
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REPORTS = os.path.join(ROOT, "reports")
@@ -17,7 +17,7 @@ def test_every_results_file_is_rerun_or_says_why_not():
     rerun_sources = [source for entry in rerun.RERUNS for source in entry.sources]
     assert len(rerun_sources) == len(set(rerun_sources)), "a source rerun twice"
     left = set(rerun.results_sources(REPORTS)) - set(rerun_sources) - set(rerun.NOT_RERUN)
-    assert not left, f"results neither rerun nor listed in hri.rerun.NOT_RERUN: {sorted(left)}"
+    assert not left, f"results neither rerun nor listed in analysis.rerun.NOT_RERUN: {sorted(left)}"
     assert not set(rerun_sources) & set(rerun.NOT_RERUN)
 
 
@@ -33,7 +33,7 @@ def test_a_stale_cell_is_named_with_its_command(tmp_path, capsys):
     out = capsys.readouterr().out
     assert (f"reports/results.json#training row 1, final loss: the file says '0.5', "
             f"`python report.py` gives {shipped!r}") in out
-    assert "rerun them and `python -m hri.documents`" in out
+    assert "rerun them and `python -m analysis.documents`" in out
 
 
 def test_rerun_goes_with_check_only(capsys):
@@ -46,8 +46,8 @@ def test_rerun_goes_with_check_only(capsys):
 @pytest.mark.slow
 @pytest.mark.skipif(not os.environ.get("HRI_RERUN"),
                     reason="reruns every cheap results row (about 100 s, and exact only on the CPU "
-                           "that wrote them): HRI_RERUN=1, or python -m hri.documents --check --rerun")
+                           "that wrote them): HRI_RERUN=1, or python -m analysis.documents --check --rerun")
 def test_the_cheap_rows_of_every_results_file_are_what_their_commands_give(capsys):
-    """`python -m hri.documents --check --rerun`'s half that measures."""
+    """`python -m analysis.documents --check --rerun`'s half that measures."""
     differing = rerun.check()
     assert differing == 0, capsys.readouterr().out

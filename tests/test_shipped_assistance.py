@@ -7,7 +7,7 @@ import re
 import pytest
 
 from conftest import run_main
-from hri import targets
+from analysis import targets
 
 pytestmark = pytest.mark.slow
 EPISODES = 100

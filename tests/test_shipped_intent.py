@@ -8,15 +8,16 @@ import re
 import pytest
 
 from conftest import run_main
-from hri import intent, targets
-from hri.human_variants import VARIANTS, collect_variant
+from analysis import targets
+from hri import intent
+from analysis.human_variants import VARIANTS, collect_variant
 
 # slow: 300 episodes a scenario; one worker runs them (the session's run is shared)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("shipped_intent")]
 
 ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
 EPISODES = 300
-# The bars of hri.targets: the simulated keyboard human read right in every scenario (300
+# The bars of analysis.targets: the simulated keyboard human read right in every scenario (300
 # episodes), and a person's recorded intersection drives.
 DEMONSTRATIONS_TARGET = targets.find(targets.INTENT, "human", "intersection", targets.RECORDED).bar
 

@@ -4,7 +4,7 @@
     python -m coursekit check [PART]          (in a student's tree: on its own files)
 
 Each check module holds one group of parts, graded in a process of its own by
-`python -m coursekit grade`; the grader's hidden checks (coursekit/hidden, not in the
+`python -m coursekit grade`; the grader's hidden checks (coursekit/grader/hidden, not in the
 starter) add to the same groups. A check never imports the submission: it asks the
 sandbox (coursekit.sandbox) to run the submission's function on the grader's inputs and
 judges the answer here.
@@ -30,7 +30,7 @@ The points (the handout gives none), 100 in all:
 """
 
 # Each group: its name, what it covers, and the module that holds its checks (in
-# coursekit/checks and, with the same name, in coursekit/hidden).
+# coursekit/checks and, with the same name, in coursekit/grader/hidden).
 GROUPS = (
     ("2(ii)", "behavior cloning: train_il.py", "test_behavior_cloning.py"),
     ("2(viii)", "the Gaussian policy: train_ildist.py", "test_gaussian_policy.py"),

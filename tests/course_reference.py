@@ -1,9 +1,8 @@
 """The course's CARLO intersection step, re-created in pure Python as the original did it.
 
-It imports nothing of the rest of `carlo/`: it is the yardstick that `python -m
-bench.bench_sim` times ("the course's step") and a second, separately written
-implementation of the dynamics that the tests compare ours with (tests/reference_carlo.py).
-`import carlo` does not load it. It follows the original code's way of working, not only
+It imports nothing of `carlo/`: it is a test oracle, a second, separately written
+implementation of the dynamics that the tests compare ours with (tests/reference_carlo.py),
+and the yardstick that `python -m bench.bench_sim` times ("the course's step"). It follows the original code's way of working, not only
 its formulas:
 
 - `Point` objects with Python arithmetic; `Entity.tick` with `np.arctan`, `np.clip` and

@@ -9,7 +9,7 @@ The zip holds, at its root, what Gradescope runs:
   /autograder/results/results.json`;
 - the grader: this solution's assignment files (the starter is made from them at each
   grade), the library, the simulator, the data, the kit with its visible and hidden checks,
-  and the grader's networks (the ILDIST policies that the hidden Problem 4 checks drive with).
+  the project's bars (analysis/targets.py) and the grader's networks (the ILDIST policies that the hidden Problem 4 checks drive with).
 
 Choose an Ubuntu 22.04 or 24.04 base image on Gradescope.
 """
@@ -25,14 +25,16 @@ import zipfile
 from carlo.files import write_atomically
 from coursekit.environment import required_distributions
 from coursekit.grade import ROOT
-from coursekit.hidden.grader import HUMAN_MODELS, INTENT_NETWORKS
+from coursekit.grader.hidden.grader import HUMAN_MODELS, INTENT_NETWORKS
 from coursekit.starter import COPIED
 from hri.parts import ASSIGNMENT_FILES
 from utils import goals
 
 PROG = "python -m coursekit autograder"
 LEFT_OUT = re.compile(r"(^|/)(__pycache__|\.pytest_cache)(/|$)|\.pyc$|\.tmp")
-EXTRA = ("pyproject.toml",)  # the pytest settings the checks run with (rootdir, pythonpath)
+# The pytest settings the checks run with (rootdir, pythonpath), and the project's bars that
+# the hidden checks hold a submission's policies to (of the analysis, nothing else).
+EXTRA = ("pyproject.toml", os.path.join("analysis", "__init__.py"), os.path.join("analysis", "targets.py"))
 
 SETUP = """#!/usr/bin/env bash
 # Gradescope runs this once, as root, when the autograder is built.

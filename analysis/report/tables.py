@@ -1,4 +1,4 @@
-"""The report's tables (pandas DataFrames of display cells) from what hri.report.evaluations
+"""The report's tables (pandas DataFrames of display cells) from what analysis.report.evaluations
 measured, the benches' tables from their CSVs, and results.json, every table's cells."""
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import os
 import numpy as np
 import pandas as pd
 
-from hri import evaluation, intent, targets
-from hri.report.evaluations import (HELD_OUT_SEED_OFFSET, AssistanceRun, DemonstrationSet, IntentRun,
+from analysis import targets
+from hri import evaluation, intent
+from analysis.report.evaluations import (HELD_OUT_SEED_OFFSET, AssistanceRun, DemonstrationSet, IntentRun,
                                     PolicyRun, RuleResult, median_cell)
 from utils import goals, obs_sizes
 

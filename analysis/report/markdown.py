@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 from hri import intent
-from hri.report.evaluations import HELD_OUT_SEED_OFFSET, comparison_dir
-from hri.report.tables import markdown_table
+from analysis.report.evaluations import HELD_OUT_SEED_OFFSET, comparison_dir
+from analysis.report.tables import markdown_table
 from utils import DRIVE_JUMP
 
 # The summary table sits between these lines, in reports/results.md and in the README.

@@ -1,7 +1,7 @@
 """Problem 2(viii), hidden: the Gaussian policy's parts on more of the grader's inputs."""
 from coursekit.checks import training
 from coursekit.checks.support import graded
-from coursekit.hidden.grader import INPUT_SEED
+from coursekit.grader.hidden.grader import INPUT_SEED
 
 
 @graded(2, "ildist_model")

@@ -1,8 +1,8 @@
 """The results files' cheap rows, measured again and held to what the files say.
 
-    python -m hri.documents --check --rerun
+    python -m analysis.documents --check --rerun
 
-`python -m hri.documents --check` holds the documents to the results files; this holds the
+`python -m analysis.documents --check` holds the documents to the results files; this holds the
 results files to their commands. Each entry of RERUNS names the rows of `reports/` that one
 command writes and remakes them as that command does (the report's rows through the same
 functions `report.py` calls, with its defaults; a bench's CSV by running the bench into a
@@ -23,7 +23,7 @@ import tempfile
 from dataclasses import dataclass
 from typing import Callable
 
-from hri.documents import REPORTS, ROOT, Results
+from analysis.documents import REPORTS, ROOT, Results
 
 CHEAP_SECONDS = 20
 
@@ -38,7 +38,7 @@ class Rerun:
 
 def _report_args():
     """`python report.py`'s arguments, as results.json's rows were measured."""
-    from hri.report.arguments import report_arguments
+    from analysis.report.arguments import report_arguments
 
     return report_arguments([])
 
@@ -48,33 +48,33 @@ def _quiet(message: str):
 
 
 def _report_rows(**frames) -> dict:
-    from hri.report.tables import table_rows
+    from analysis.report.tables import table_rows
 
     return {f"results.json#{section}": table_rows(frame) for section, frame in frames.items()}
 
 
 def _demonstrations() -> dict:
-    from hri.report import evaluations, tables
+    from analysis.report import evaluations, tables
 
     return _report_rows(demonstrations=tables.demonstration_table(
         evaluations.load_demonstrations(_report_args(), _quiet)))
 
 
 def _training() -> dict:
-    from hri.report import evaluations, tables
+    from analysis.report import evaluations, tables
 
     return _report_rows(training=tables.training_table(evaluations.training_logs(_report_args().policy_dir)))
 
 
 def _benches() -> dict:
-    from hri.report import tables
+    from analysis.report import tables
 
     curves, rounds, setting = tables.learning_curve_tables(_report_args().bench_dir)
     return _report_rows(learning_curves=curves, dagger=rounds, learning_curves_setting=setting)
 
 
 def _drivers() -> dict:
-    from hri.report import evaluations, tables
+    from analysis.report import evaluations, tables
 
     args = _report_args()
     humans = evaluations.evaluate_humans(args, _quiet)
@@ -84,7 +84,7 @@ def _drivers() -> dict:
 
 def _assistance() -> dict:
     from hri.parts import assignment_part
-    from hri.report import evaluations, tables
+    from analysis.report import evaluations, tables
 
     runs = evaluations.evaluate_assistance(_report_args(), _quiet,
                                            assignment_part("goal_posterior", "shared_autonomy.py"),
@@ -190,6 +190,6 @@ def check(root: str = ROOT, reports: str | None = None, only=None, out=None) -> 
         for source, why in NOT_RERUN.items():
             print(f"{REPORTS}/{source}: not rerun ({why})", file=out)
     if differing:
-        print(f"{differing} cell(s) differ from their commands: rerun them and `python -m hri.documents`",
+        print(f"{differing} cell(s) differ from their commands: rerun them and `python -m analysis.documents`",
               file=out)
     return differing

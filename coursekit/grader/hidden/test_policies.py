@@ -1,10 +1,10 @@
 """Problems 2(iv), 2(x), 3(iii) and 4(iv), hidden: the submitted policies on the grader's
-own seeds, against the project's bars (hri.targets)."""
+own seeds, against the project's bars (analysis.targets)."""
 import pytest
 
 from coursekit.checks import policies
-from coursekit.hidden.grader import EPISODE_SEEDS
-from hri import targets
+from coursekit.grader.hidden.grader import EPISODE_SEEDS
+from analysis import targets
 
 
 @pytest.mark.parametrize("kind, scenario, goal", policies.parameters(2, {"4(iv)": 1}))

@@ -14,7 +14,7 @@ from carlo.scenarios.base import BUILDING_WIDTH, MAP_HEIGHT, MAP_WIDTH
 from carlo.scenarios.circularroad import OUTER_RADIUS, RING_CENTER
 from carlo.scenarios.lanechange import LEFT_LANE_X, RIGHT_LANE_X
 from hri import evaluation, intent
-from hri.report.evaluations import (ASSISTANCE_SCENARIOS, COMPARISON_FOLDER, COMPARISON_TRAINED_ON,
+from analysis.report.evaluations import (ASSISTANCE_SCENARIOS, COMPARISON_FOLDER, COMPARISON_TRAINED_ON,
                                     AssistanceRun, DemonstrationSet, IntentRun, PolicyRun, RuleResult)
 from utils import goals, step_rows
 

@@ -4,8 +4,8 @@ import numpy as np
 
 from coursekit.checks import problem4, support
 from coursekit.checks.support import graded, require
-from coursekit.hidden import grader
-from coursekit.hidden.problem4 import intent_accuracy, posterior_exactly
+from coursekit.grader.hidden import grader
+from coursekit.grader.hidden.problem4 import intent_accuracy, posterior_exactly
 
 SCRIPT = "intent_inference.py"
 

@@ -1,9 +1,9 @@
 """The documents, rendered from their templates and the results files the commands write.
 
-    python -m hri.documents            # write README.md, docs/answers.md, docs/human_driving.md
-    python -m hri.documents --check    # print where they differ from a fresh rendering; exit 1
-    python -m hri.documents --check --rerun   # and hold the results files' cheap rows to
-                                              # their commands, measured again (hri.rerun)
+    python -m analysis.documents            # write README.md, docs/answers.md, docs/human_driving.md
+    python -m analysis.documents --check    # print where they differ from a fresh rendering; exit 1
+    python -m analysis.documents --check --rerun   # and hold the results files' cheap rows to
+                                              # their commands, measured again (analysis.rerun)
 
 A template (`docs/templates/<name>.md`) is the document's text with placeholders where a
 measured figure goes, each read from a file a command wrote under `reports/`. So a figure
@@ -59,7 +59,7 @@ DOCUMENTS = {
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
 LEADING_COMMENT = re.compile(r"\A\s*<!--.*?-->[ \t]*\n", re.S)
 FORMAT = re.compile(r"code|[<>=^]?[+\- ]?\d*(,)?(\.\d+)?[dfFeEgG%]?")
-NOTE = "<!-- Rendered from {template} by `python -m hri.documents`: edit the template, not this file. -->\n"
+NOTE = "<!-- Rendered from {template} by `python -m analysis.documents`: edit the template, not this file. -->\n"
 
 
 class DocumentError(UserError):
@@ -339,26 +339,26 @@ def update(root: str = ROOT, check: bool = False, reports: str | None = None) ->
             write_text(path, text)
             print(f"wrote {document}")
     if check and differing:
-        print(f"{differing} document(s) differ: `python -m hri.documents` renders them")
+        print(f"{differing} document(s) differ: `python -m analysis.documents` renders them")
     return differing
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hri.documents",
+    parser = argparse.ArgumentParser(prog="python -m analysis.documents",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true",
                         help="write nothing: print where each document differs from its "
                              "rendering, and exit 1 if one does")
     parser.add_argument("--rerun", action="store_true",
                         help="with --check: also measure the results files' cheap rows again with "
-                             "the commands that wrote them, and exit 1 if a cell differs (hri.rerun)")
+                             "the commands that wrote them, and exit 1 if a cell differs (analysis.rerun)")
     args = parser.parse_args(argv)
     if args.rerun and not args.check:
         parser.error("argument --rerun: checks the results files; use it with --check")
     with reported():
         differing = update(check=args.check)
         if args.rerun:
-            from hri import rerun  # the commands load TensorFlow; the renderer does not
+            from analysis import rerun  # the commands load TensorFlow; the renderer does not
 
             differing += rerun.check()
         return 1 if differing and args.check else 0

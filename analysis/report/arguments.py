@@ -1,12 +1,12 @@
 """The report's command line: what `python report.py` measures, with which episodes and
-folders; hri.rerun reads its defaults to measure the same rows again."""
+folders; analysis.rerun reads its defaults to measure the same rows again."""
 from __future__ import annotations
 
 import argparse
 import os
 import sys
 
-from hri.report.figures import DEMONSTRATIONS_DRAWN_QUICK
+from analysis.report.figures import DEMONSTRATIONS_DRAWN_QUICK
 
 DEFAULT_EPISODES = 1000
 QUICK_EPISODES = 20

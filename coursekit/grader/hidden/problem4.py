@@ -8,8 +8,8 @@ import numpy as np
 
 from coursekit.checks import problem4, support
 from coursekit.checks.support import require
-from coursekit.hidden import grader
-from hri import targets
+from coursekit.grader.hidden import grader
+from analysis import targets
 from hri.evaluation import wilson_interval
 
 INTENT_EPISODES = 200
@@ -53,7 +53,7 @@ def record_intent_drives(path: str = INTENT_DRIVES) -> str:
     what `intent_accuracy` scores a posterior on. The drives do not depend on the
     posterior, so they are recorded once:
 
-        python -m coursekit.hidden.problem4
+        python -m coursekit.grader.hidden.problem4
     """
     from carlo.drivers import make_driver
     from carlo.files import write_atomically
@@ -83,7 +83,7 @@ def intent_accuracy(sandbox, script: str) -> str:
     """The share of the simulated person's intersection drives whose overall prediction (the
     course's rule: the sum of P(g | o, a) over the approach) is their goal, with the grader's
     ILDIST networks (their Gaussians recorded along the drives, INTENT_DRIVES), against the
-    project's bar (hri.targets)."""
+    project's bar (analysis.targets)."""
     from hri.intent import drive_scores
 
     with np.load(INTENT_DRIVES) as data:

@@ -2,8 +2,8 @@
 draws, the limits it is given, and the help it gives with the grader's networks."""
 from coursekit.checks import problem4, support
 from coursekit.checks.support import graded
-from coursekit.hidden import grader
-from coursekit.hidden.problem4 import assistance_lift, posterior_exactly
+from coursekit.grader.hidden import grader
+from coursekit.grader.hidden.problem4 import assistance_lift, posterior_exactly
 
 SCRIPT = "shared_autonomy.py"
 
