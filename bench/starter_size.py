@@ -3,9 +3,9 @@
     python -m bench.starter_size [--root TREE ...] [--out reports/starter_size.csv]
 
 Each TREE (default: this checkout) builds its starter with its own kit (`python -m
-coursekit starter`, run in TREE) into a temporary folder; the CSV has a row a tree: the
-commit, the Python files and lines, the lines under each top-level folder, and the
-megabytes of every file. The last line printed is this checkout's Python lines.
+coursekit starter`, run in TREE) into a temporary folder; the CSV has a row a tree: its
+commit, the starter's Python files and lines, the lines under each top-level folder, and
+the megabytes of every file. A line is printed a tree, in the order given.
 """
 from __future__ import annotations
 
@@ -32,8 +32,7 @@ def measure(tree: str) -> dict:
                                capture_output=True, text=True)
         if built.returncode != 0:
             raise SystemExit(f"the starter of {tree} did not build: {built.stderr.strip()}")
-        row = {"tree": os.path.relpath(tree, ROOT) if tree != ROOT else ".", "commit": commit,
-               "python_files": 0, "python_lines": 0, "megabytes": 0.0}
+        row = {"commit": commit, "python_files": 0, "python_lines": 0, "megabytes": 0.0}
         row.update({f"lines_{folder}": 0 for folder in FOLDERS + ("root",)})
         for folder, _, files in os.walk(out):
             for name in files:
@@ -66,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
             writer.writerows(rows)
     write_atomically(args.out, write, ".csv")
     for row in rows:
-        print(f"{row['tree']} ({row['commit']}): {row['python_files']} Python files, "
+        print(f"the starter of {row['commit']}: {row['python_files']} Python files, "
               f"{row['python_lines']} lines, {row['megabytes']} MB")
     return 0
 
