@@ -410,6 +410,7 @@ def test_only_the_five_files_and_policies_are_read(tmp_path):
 
 def test_the_worked_examples_hold_the_reference_answers():
     from coursekit.checks.test_gaussian_policy import WORKED_NLL, WORKED_SEED
+    from coursekit.hidden.grader import nll_reference
     from hri.parts import assignment_part
 
     posterior = assignment_part("goal_posterior", "intent_inference.py")
@@ -419,7 +420,7 @@ def test_the_worked_examples_hold_the_reference_answers():
                                problem4.POSTERIOR_TWO_GOALS_EXPECTED, atol=1e-9)
     robot = assignment_part("robot_action", "shared_autonomy.py")
     np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT)), problem4.ROBOT_EXPECTED, atol=1e-12)
-    expected = [training.nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
+    expected = [nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
     np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
 
 

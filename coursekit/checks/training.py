@@ -3,8 +3,10 @@ for IL, ILDIST and CoIL; the check modules (visible and hidden) call them.
 
 Each runs the submission's function in the sandbox on the grader's inputs and judges the
 answer here: the network on the grader's observations; the loss by the properties any
-right answer has (squared errors) or against the Gaussian likelihood (ILDIST); the step on
-the grader's own network and loss, so that no part leans on another being right.
+right answer has (squared errors) or against the Gaussian likelihood (ILDIST: the
+visible checks state the negative log-likelihood of their worked batches as numbers; the
+hidden checks compute it on the grader's side); the step on the grader's own network and
+loss, so that no part leans on another being right.
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import numpy as np
 from coursekit.checks import support
 from coursekit.checks.support import require
 from hri.evaluation import POLICY_OUTPUTS
-from utils import gaussian_log_density, goals
+from utils import goals
 
 BATCH = 64
 
@@ -164,12 +166,6 @@ def squared_error_mean(sandbox, kind: str, seed: int):
 
 
 # ---- loss_fn: the Gaussian negative log-likelihood (ILDIST) ---------------------------------
-def nll_reference(y_true, y_pred) -> float:
-    """-mean log N(a | mu, Sigma), in float64 (utils.gaussian_log_density)."""
-    y_true, y_pred = np.asarray(y_true, np.float64), np.asarray(y_pred, np.float64)
-    return float(-np.mean(gaussian_log_density(y_true, y_pred[:, :2], y_pred[:, 2:6])))
-
-
 def gaussian_batches(seed: int, batches: int, rows: int):
     """(y_true (rows, 2), y_pred (rows, 6)) pairs: actions near Gaussians of the networks' sizes."""
     rng = np.random.default_rng(seed)

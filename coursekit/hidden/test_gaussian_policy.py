@@ -1,6 +1,7 @@
 """Problem 2(viii), hidden: the Gaussian policy's parts on more of the grader's inputs."""
 from coursekit.checks import training
 from coursekit.checks.support import graded
+from coursekit.hidden import grader
 from coursekit.hidden.grader import INPUT_SEED
 
 
@@ -21,7 +22,7 @@ def test_network_reads_each_observation(sandbox):
 def test_loss_is_the_likelihood_on_grader_batches(sandbox):
     """loss_fn is the negative log-likelihood on 400 grader rows (correlated, narrow and wide)"""
     pairs = training.gaussian_batches(INPUT_SEED, 8, 50)
-    expected = [training.nll_reference(y, p) for y, p in pairs]
+    expected = [grader.nll_reference(y, p) for y, p in pairs]
     training.nll_matches(training.nll_values(sandbox, pairs), expected, exactly=True,
                          where="the grader's batches")
 
