@@ -420,6 +420,8 @@ def test_the_worked_examples_hold_the_reference_answers():
                                problem4.POSTERIOR_TWO_GOALS_EXPECTED, atol=1e-9)
     robot = assignment_part("robot_action", "shared_autonomy.py")
     np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT)), problem4.ROBOT_EXPECTED, atol=1e-12)
+    np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT_INSIDE)), problem4.ROBOT_INSIDE_EXPECTED,
+                               atol=1e-12)
     expected = [nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
     np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
 

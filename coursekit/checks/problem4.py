@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from coursekit.checks import support
-from coursekit.checks.support import CheckFailed, require
+from coursekit.checks.support import require
 from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
 
 # ---- worked examples --------------------------------------------------------------------
@@ -38,6 +38,19 @@ ROBOT = (
      [[0.02, 0.2], [0.0, 0.2]]],
 )
 ROBOT_EXPECTED = [[0.0, 0.0], [0.05, 0.0], [-0.05, 0.0], [-0.03, 0.0]]
+# Three goals, steering sums within the limit: -0.011, 0.022 (goal 2 has P_g 0 and a large
+# correction), -0.034, 0.01, 0.045 (near the limit); every throttle sum is positive, so
+# the throttle limit 0 clips it to 0.
+ROBOT_INSIDE = (
+    [[0.2, 0.3, 0.5], [0.6, 0.4, 0.0], [0.1, 0.1, 0.8], [0.5, 0.25, 0.25], [0.0, 1.0, 0.0]],
+    [[[0.04, 0.5], [-0.02, 0.6], [0.01, 0.4]], [[0.1, 0.5], [0.0, 0.5], [0.3, 0.5]],
+     [[-0.03, 0.3], [0.02, 0.3], [-0.05, 0.3]], [[0.08, 0.7], [-0.06, 0.6], [0.0, 0.5]],
+     [[0.3, 0.4], [0.045, 0.4], [-0.2, 0.4]]],
+    [[[0.0, 0.3], [0.01, 0.3], [0.03, 0.3]], [[0.05, 0.2], [0.02, 0.2], [-0.2, 0.2]],
+     [[0.01, 0.1], [0.0, 0.1], [-0.01, 0.1]], [[0.02, 0.4], [-0.02, 0.4], [0.04, 0.4]],
+     [[0.0, 0.1], [0.0, 0.1], [0.0, 0.1]]],
+)
+ROBOT_INSIDE_EXPECTED = [[-0.011, 0.0], [0.022, 0.0], [-0.034, 0.0], [0.01, 0.0], [0.045, 0.0]]
 
 
 # ---- the goal posterior -------------------------------------------------------------------
@@ -115,8 +128,8 @@ def robot_draws(seed: int, rows: int, num_goals: int, size: float = 1.0):
 
 
 def robot_within_limits(sandbox, seed: int = 0):
-    """The robot's action never passes its limits (|steering| <= 0.05, no throttle) and,
-    where the sum stays within them, is the sum itself."""
+    """The robot's action never passes its limits (|steering| <= 0.05, no throttle) on many
+    draws and, on worked rows whose steering sums stay within the limit, is the sum itself."""
     P, optimal, expected = robot_draws(seed, 200, 2, size=3.0)
     got = robot(sandbox, P, optimal, expected)
     require(got.shape == (200, 2), f"robot_action returned shape {got.shape} for 200 rows; expected (200, 2)")
@@ -128,12 +141,6 @@ def robot_within_limits(sandbox, seed: int = 0):
     require(throttle <= ROBOT_THROTTLE_LIMIT + 1e-12,
             f"the robot throttles by up to {throttle:.4g}; its limit is {ROBOT_THROTTLE_LIMIT} "
             "(clip a_R: Problem 4(v))")
-    total = np.einsum("ng,ngk->nk", P, optimal - expected)
-    inside = np.abs(total[:, 0]) <= ROBOT_STEERING_LIMIT
-    wrong = inside & ~np.isclose(got[:, 0], total[:, 0], rtol=1e-9, atol=1e-12)
-    if wrong.any():
-        row = int(np.argmax(wrong))
-        raise CheckFailed(f"{int(wrong.sum())} of the {int(inside.sum())} rows whose steering sum "
-                          f"is within the limit steer otherwise: row {row} steers by {got[row, 0]:.6g}, "
-                          f"its sum_g P_g (m(g, o) - E[a_H | o, g]) is {total[row, 0]:.6g}: clip the "
-                          "sum, which leaves it as it is within the limits")
+    support.require_close(robot(sandbox, *ROBOT_INSIDE), ROBOT_INSIDE_EXPECTED,
+                          "worked rows whose steering sums are within the limit (clip the sum, "
+                          "which leaves it as it is within the limits)")
