@@ -20,6 +20,7 @@ How the steps add up, `--rule` (the functions are in hri/intent.py):
 - `loglik`: the score of g is the sum of log P(a | o, g), the log of the Bayes posterior of
   a goal that stays fixed through the drive (uniform prior, steps independent given the
   goal), up to a constant shared by the goals. A telling step weighs more than a vague one.
+  It reads log P(a | o, g) with train_ildist.py's gaussian_nll (Problem 2(viii)).
 
 Who drives:
 - you, with the arrow keys (no --driver, no --demonstrations): in the intersection you
@@ -99,6 +100,17 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     # END SOLUTION
 
 
+def loglik_density(rule: str):
+    """What `rule` reads log P(a | o, g) with: for 'loglik', train_ildist.py's gaussian_nll
+    (Problem 2(viii): the per-sample -log N(y | mean, cov)); None for 'posterior', which
+    reads goal_posterior alone."""
+    if rule != "loglik":
+        return None
+    from train_ildist import gaussian_nll  # here, not above: the default rule needs no part of Problem 2
+
+    return gaussian_nll
+
+
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times
 HEADLESS_EPISODES = 100
 
@@ -169,7 +181,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 def run_headless(args) -> tuple[IntentResult, np.ndarray]:
     """The `--driver` run of these arguments: (its result, the episodes' seeds)."""
     return intent.run_simulated_drives(args.scenario, args.driver, args.episodes, args.seed, args.goal,
-                                       args.policy_dir, args.rule, goal_posterior)
+                                       args.policy_dir, args.rule, goal_posterior,
+                                       loglik_density(args.rule))
 
 
 def main(argv=None) -> int:
@@ -212,7 +225,8 @@ def report_demonstrations(args) -> int:
     policies = load_goal_policies(scenario, args.policy_dir)
     try:
         result = infer_demonstrations(scenario, policies, data, drive, true_goals, files, args.rule,
-                                      goal_posterior=goal_posterior)
+                                      goal_posterior=goal_posterior,
+                                      gaussian_nll=loglik_density(args.rule))
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         raise UserError(str(err), code=1) from err
     read = ", ".join(f"{count} from {path}" for path, count in files.items())
@@ -240,6 +254,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     except NoDisplayError as err:
         raise UserError(f"{err}; or run without a window: --driver expert") from err
     scripted_throttle = get_expert(scenario)
+    gaussian_nll = loglik_density(args.rule)
     rng = np.random.default_rng(args.seed)
     drives = DriverWait(env, renderer, keyboard, args.episodes,
                         throttle_keys=scenario == "intersection")
@@ -262,7 +277,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                 counting = bool(scored_steps(scenario, obs[None])[0])
                 if counting:
                     score += intent.step_scores(action[None], means, covariances, args.rule,
-                                                goal_posterior)[0]
+                                                goal_posterior, gaussian_nll)[0]
                 counted |= counting
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated

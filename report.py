@@ -49,6 +49,7 @@ from hri.report.arguments import DEFAULT_EPISODES, QUICK_EPISODES, report_argume
 from hri.report.markdown import SUMMARY_END, SUMMARY_START  # noqa: E402,F401 (the README's markers)
 import intent_inference  # noqa: E402 (the assignment's parts the report hands to the library)
 import shared_autonomy  # noqa: E402
+import train_ildist  # noqa: E402 (its gaussian_nll: the 'loglik' rule's log P(a | o, g))
 
 
 
@@ -127,13 +128,15 @@ def main(argv=None) -> int:
     sections["demonstration_figures"] = figures.plot_demonstrations(demos, args.out, args.quick)
     progress("drew the drivers and the demonstrations")
 
-    intents = evaluations.evaluate_intents(args, progress, intent_inference.goal_posterior)
+    intents = evaluations.evaluate_intents(args, progress, intent_inference.goal_posterior,
+                                           train_ildist.gaussian_nll)
     sections["intent"] = tables.intent_table(intents)
     sections["intent_confusions"] = [(run, tables.confusion_table(run)) for run in intents
                                      if run.result is not None]
     simulated = evaluations.simulated_rule_results(intents)
     recorded = evaluations.evaluate_intent_demonstrations(args, progress,
-                                                           intent_inference.goal_posterior)
+                                                           intent_inference.goal_posterior,
+                                                           train_ildist.gaussian_nll)
     sections["rules_simulated"] = tables.rule_table(simulated)
     sections["rules_recorded"] = tables.rule_table(recorded)
     sections["rule_confusions"] = [(e, tables.confusion_table(e)) for e in recorded

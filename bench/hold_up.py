@@ -52,7 +52,8 @@ def main(argv=None) -> int:
         actions = np.repeat(HELD[None, :], len(seen), axis=0)
         counted = intent.scored_steps(SCENARIO, seen)
         means, covariances = policies.gaussians(seen[counted].astype(np.float32))
-        log_likelihood = intent.log_likelihoods(actions[counted], means, covariances)
+        log_likelihood = intent.log_likelihoods(actions[counted], means, covariances,
+                                                assignment_part("gaussian_nll"))
         posterior = assignment_part("goal_posterior")(actions[counted], means, covariances)
         print(f"episode seed {seed}: posterior sums "
               + ", ".join(f"{n} {v:.1f}" for n, v in zip(names, posterior.sum(axis=0)))

@@ -120,7 +120,8 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
         plan = plan_episodes(SCENARIO, episodes, 0)
         result = intent.run_intent_inference(SCENARIO, make_driver(driver, SCENARIO, plan.goals, plan.driver_rng),
                                              policies, plan.goals, plan.seeds,
-                                             goal_posterior=assignment_part("goal_posterior"))
+                                             goal_posterior=assignment_part("goal_posterior"),
+                                             gaussian_nll=assignment_part("gaussian_nll"))
         found[driver] = result.accuracy
         if driver == "human":  # the other rule on the same steps
             found["human loglik"] = float(np.mean(result.predictions_by("loglik") == result.goals))
@@ -128,7 +129,8 @@ def intent_accuracies(policy_dir: str, data_dir: str, episodes: int) -> dict:
     for rule in intent.RULES:
         found[f"recorded {rule}"] = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals,
                                                                 files, rule,
-                                                                goal_posterior=assignment_part("goal_posterior")).accuracy
+                                                                goal_posterior=assignment_part("goal_posterior"),
+                                                                gaussian_nll=assignment_part("gaussian_nll")).accuracy
     found["hold Up straight"] = held_up_straight(policies)
     return found
 

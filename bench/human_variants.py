@@ -65,7 +65,8 @@ def shipped_reading(data_dir: str, policies) -> dict:
     found = {}
     for rule in intent.RULES:
         result = intent.infer_demonstrations(SCENARIO, policies, data, drive, true_goals, files, rule,
-                                             goal_posterior=assignment_part("goal_posterior"))
+                                             goal_posterior=assignment_part("goal_posterior"),
+                                             gaussian_nll=assignment_part("gaussian_nll"))
         right = {goal: int(((true_goals == g) & (result.predictions == g)).sum()) for g, goal in enumerate(GOALS)}
         drives = {goal: int((true_goals == g).sum()) for g, goal in enumerate(GOALS)}
         found[rule] = (result.accuracy, right, drives)

@@ -2,9 +2,11 @@
 
 `intent_inference.py` and the report both call these; no TensorFlow is imported here (the
 goals' policies come in as an object with a `gaussians(obs)` method,
-`goal_policies.GoalPolicies`), and the goal posterior P(g | o, a) is not computed here
-either: the caller hands in its `goal_posterior(actions, means, covariances)` (the
-script's, `intent_inference.goal_posterior`).
+`goal_policies.GoalPolicies`), and neither the goal posterior P(g | o, a) nor a density is
+computed here: the caller hands in its `goal_posterior(actions, means, covariances)` (the
+script's, `intent_inference.goal_posterior`) and, for the `loglik` rule, its
+`gaussian_nll(y, mean, cov)`, the per-sample -log N(y | mean, cov) of Problem 2(viii)
+(`train_ildist.gaussian_nll`).
 
 The rules sum per-step scores `steps`, an (N, G) array with what step t adds to goal g
 (`step_scores`), together with `drive`, the (N,) index of the drive (episode) each step
@@ -42,7 +44,7 @@ import carlo
 from carlo.files import save_figure
 from carlo.scenarios.base import DT
 from carlo.scenarios.intersection import IntersectionScenario, approaching_intersection
-from utils import gaussian_log_density, goals, obs_sizes, read_demonstration_file, split_drives
+from utils import goals, obs_sizes, read_demonstration_file, split_drives
 
 PLOT_EPISODES = 4  # Problem 4's --plot draws this many episodes
 REPLAY_EPISODES = 3  # ... and its --visualize replays this many
@@ -77,19 +79,34 @@ def crossing_offsets(scenario: str, obs: np.ndarray) -> np.ndarray:
 
 
 # ---- per-step log-likelihoods ------------------------------------------------------------
-def log_likelihoods(actions, means, covariances) -> np.ndarray:
-    """(N, G) log P(a_n | o_n, g): actions (N, 2), means (N, G, 2), covariances (N, G, 2, 2)."""
-    actions = np.asarray(actions, dtype=np.float64)
-    return gaussian_log_density(actions[:, None, :], means, covariances)
+def log_likelihoods(actions, means, covariances, gaussian_nll) -> np.ndarray:
+    """(N, G) log P(a_n | o_n, g) = -gaussian_nll(a_n, mu_ng, S_ng): actions (N, 2), means
+    (N, G, 2), covariances (N, G, 2, 2). `gaussian_nll(y, mean, cov)` is the caller's
+    per-sample negative log-density (train_ildist.gaussian_nll), called once on the N * G
+    rows as float64 NumPy arrays y (N G, 2), mean (N G, 2), cov (N G, 2, 2). A value that is
+    not finite (a covariance that is not positive definite) is a ValueError."""
+    _check_nll(gaussian_nll)
+    means = np.asarray(means, dtype=np.float64)
+    covariances = np.asarray(covariances, dtype=np.float64)
+    n, num_goals = means.shape[:2]
+    rows = np.broadcast_to(np.asarray(actions, dtype=np.float64)[:, None, :], means.shape)
+    nll = gaussian_nll(rows.reshape(-1, 2), means.reshape(-1, 2), covariances.reshape(-1, 2, 2))
+    result = -np.asarray(nll, dtype=np.float64).reshape(n, num_goals)
+    if not np.all(np.isfinite(result)):
+        raise ValueError("log P(a | o, g) is not finite for some steps: is every covariance "
+                         "positive definite, every action and mean finite?")
+    return result
 
 
-def step_scores(actions, means, covariances, rule: str, goal_posterior=None) -> np.ndarray:
+def step_scores(actions, means, covariances, rule: str, goal_posterior=None,
+                gaussian_nll=None) -> np.ndarray:
     """(N, G) what each step adds to its drive's score under `rule`: for 'posterior'
     P(g | o, a), `goal_posterior(actions, means, covariances)`; for 'loglik' log P(a | o, g),
-    `log_likelihoods`. actions (N, 2), means (N, G, 2), covariances (N, G, 2, 2)."""
+    `log_likelihoods` with `gaussian_nll`. actions (N, 2), means (N, G, 2), covariances
+    (N, G, 2, 2)."""
     _check_rule(rule)
     if rule == "loglik":
-        return log_likelihoods(actions, means, covariances)
+        return log_likelihoods(actions, means, covariances, gaussian_nll)
     if goal_posterior is None:
         raise ValueError("rule 'posterior' needs goal_posterior(actions, means, covariances), "
                          "the function that gives P(g | o, a)")
@@ -97,7 +114,7 @@ def step_scores(actions, means, covariances, rule: str, goal_posterior=None) -> 
 
 
 def counted_step_scores(gaussians, obs, actions, counted, num_goals: int, rules=RULES,
-                        goal_posterior=None) -> dict:
+                        goal_posterior=None, gaussian_nll=None) -> dict:
     """{rule: (N, G) `step_scores` of the counted rows, 0 elsewhere (never read by the
     rules)} for each of `rules`.
 
@@ -112,7 +129,7 @@ def counted_step_scores(gaussians, obs, actions, counted, num_goals: int, rules=
         means, covariances = gaussians(obs[counted])
         for rule in rules:
             result[rule][counted] = step_scores(np.asarray(actions)[counted], means, covariances,
-                                                rule, goal_posterior)
+                                                rule, goal_posterior, gaussian_nll)
     return result
 
 
@@ -275,9 +292,13 @@ class IntentResult:
 
     def step_scores(self, rule: str | None = None) -> np.ndarray:
         """(steps, N, G) what each step adds under `rule` (default the result's): the
-        posteriors for 'posterior', the log-likelihoods for 'loglik'."""
+        posteriors for 'posterior', the log-likelihoods for 'loglik' (kept by a run handed
+        `gaussian_nll`; a ValueError otherwise)."""
         rule = rule or self.rule
         _check_rule(rule)
+        if rule == "loglik" and self.log_likelihoods is None:
+            raise ValueError("this run kept no log-likelihoods: run_intent_inference scores "
+                             "rule 'loglik' when it is handed gaussian_nll")
         return self.posteriors if rule == "posterior" else self.log_likelihoods
 
     def predictions_by(self, rule: str) -> np.ndarray:
@@ -297,12 +318,17 @@ class IntentResult:
 
 
 def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
-                         rule: str = "posterior", *, goal_posterior) -> IntentResult:
+                         rule: str = "posterior", *, goal_posterior,
+                         gaussian_nll=None) -> IntentResult:
     """Drive N episodes with `driver` in lockstep, episode i seeded seeds[i] with goal
     episode_goals[i], inferring each step's P(g | o, a) by `goal_posterior(actions, means,
     covariances)` from the Gaussians of `policies` (goal_policies.GoalPolicies); the
-    overall prediction by `rule` (RULES) over the counted steps."""
+    overall prediction by `rule` (RULES) over the counted steps. With `gaussian_nll`
+    (`log_likelihoods`) each step's log P(a | o, g) is kept too, so that the run can be
+    scored by either rule; rule 'loglik' needs it."""
     _check_rule(rule)
+    if rule == "loglik":
+        _check_nll(gaussian_nll)
     episode_goals, seeds = np.asarray(episode_goals), np.asarray(seeds)
     n, num_goals = len(episode_goals), len(goals[scenario])
     env = carlo.CarloVectorEnv(scenario, num_envs=n, goal=episode_goals)
@@ -314,7 +340,8 @@ def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
     while running.any():
         actions = driver.act(obs)
         means, covariances = policies.gaussians(obs)
-        per_step.append(log_likelihoods(actions, means, covariances))
+        if gaussian_nll is not None:
+            per_step.append(log_likelihoods(actions, means, covariances, gaussian_nll))
         posteriors.append(step_scores(actions, means, covariances, "posterior", goal_posterior))
         scored.append(running & scored_steps(scenario, obs))
         offsets.append(crossing_offsets(scenario, obs))
@@ -324,7 +351,8 @@ def run_intent_inference(scenario: str, driver, policies, episode_goals, seeds,
         ended = running & (terminated | truncated)
         reached[ended] = info["reached_goal"][ended]
         running &= ~ended
-    per_step, posteriors, scored = np.array(per_step), np.array(posteriors), np.array(scored)
+    per_step = np.array(per_step) if gaussian_nll is not None else None
+    posteriors, scored = np.array(posteriors), np.array(scored)
     summed = posteriors if rule == "posterior" else per_step
     score, predictions = drive_scores(summed.reshape(-1, num_goals),
                                       np.tile(np.arange(n), len(scored)), scored.reshape(-1), n)
@@ -350,15 +378,17 @@ class DemonstrationResult:
 
 def infer_demonstrations(scenario: str, policies, data: np.ndarray,
                          drive: np.ndarray, true_goals: np.ndarray, files: dict,
-                         rule: str = "posterior", *, goal_posterior=None) -> DemonstrationResult:
+                         rule: str = "posterior", *, goal_posterior=None,
+                         gaussian_nll=None) -> DemonstrationResult:
     """The goal of every recorded drive (rows `data`, drive index `drive`): the counted rows
     of all drives go through the policies together, one call per goal. Rule 'posterior'
-    needs `goal_posterior(actions, means, covariances)`, P(g | o, a)."""
+    needs `goal_posterior(actions, means, covariances)`, P(g | o, a); rule 'loglik'
+    `gaussian_nll(y, mean, cov)`, -log N(y | mean, cov) (`log_likelihoods`)."""
     n_obs = obs_sizes[scenario]
     obs, actions = data[:, :n_obs], data[:, n_obs:]
     counted = scored_steps(scenario, obs)
     steps = counted_step_scores(policies.gaussians, obs, actions, counted, len(goals[scenario]),
-                                (rule,), goal_posterior)[rule]
+                                (rule,), goal_posterior, gaussian_nll)[rule]
     scores, predictions = drive_scores(steps, drive, counted, len(true_goals))
     knowing = knowing_positions(steps, drive, true_goals, crossing_offsets(scenario, obs), counted)
     return DemonstrationResult(scenario, true_goals, predictions, scores, knowing, files, rule)
@@ -450,6 +480,12 @@ def _check_rule(rule: str):
         raise ValueError(f"unknown rule {rule!r}: choose one of {', '.join(RULES)}")
 
 
+def _check_nll(gaussian_nll):
+    if gaussian_nll is None:
+        raise ValueError("rule 'loglik' needs gaussian_nll(y, mean, cov), the per-sample "
+                         "negative log-density -log N(y | mean, cov) (train_ildist.gaussian_nll)")
+
+
 def _check_steps(steps, drive, counted, num_drives):
     steps = np.asarray(steps, dtype=np.float64)
     if steps.ndim != 2:
@@ -473,9 +509,10 @@ def _check_steps(steps, drive, counted, num_drives):
 
 
 def run_simulated_drives(scenario: str, driver_name: str, episodes: int, seed: int, goal: str | None,
-                         policy_dir: str, rule: str, goal_posterior):
+                         policy_dir: str, rule: str, goal_posterior, gaussian_nll=None):
     """`intent_inference.py --driver D`'s run: the simulated driver's seeded episodes read by
-    `goal_posterior` with the ILDIST policies of `policy_dir`; (the result, the seeds).
+    `goal_posterior` (and, for rule 'loglik', `gaussian_nll`) with the ILDIST policies of
+    `policy_dir`; (the result, the seeds).
     Raises UserError for a driver that cannot drive `scenario` or a policy that fails."""
     from carlo.drivers import make_driver
     from hri.errors import UserError
@@ -489,6 +526,7 @@ def run_simulated_drives(scenario: str, driver_name: str, episodes: int, seed: i
     policies = load_goal_policies(scenario, policy_dir)
     try:
         return run_intent_inference(scenario, driver, policies, plan.goals, plan.seeds, rule,
-                                    goal_posterior=goal_posterior), plan.seeds
+                                    goal_posterior=goal_posterior,
+                                    gaussian_nll=gaussian_nll), plan.seeds
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         raise UserError(str(err), code=1) from err

@@ -11,7 +11,7 @@ import shared_autonomy
 from conftest import ROOT, SHIPPED_POLICIES, make_standin_policies, run_main, run_script, shipped
 from hri import intent
 from intent_inference import goal_posterior
-from utils import gaussian_log_density, goals, split_drives
+from utils import goals, split_drives
 
 SHIPPED_DATA = os.path.join(ROOT, "data")
 # The handout asks for the posterior in both Problem 4 files; each has its own.
@@ -29,16 +29,32 @@ def reference_log_density(action, mean, covariance):
     return -0.5 * (d @ np.linalg.solve(covariance, d) + log_det + len(d) * np.log(2 * np.pi))
 
 
-def test_gaussian_log_density_matches_the_textbook_formula():
+def reference_nll(y, mean, cov):
+    """-log N(y_n | mean_n, cov_n) per row (N,), the tests' own copy on purpose (slogdet,
+    solve; not the solution's closed form): what the tests hand hri.intent where the script
+    hands train_ildist.gaussian_nll, without TensorFlow."""
+    d = np.asarray(y, float) - np.asarray(mean, float)
+    sign, log_det = np.linalg.slogdet(cov)
+    assert np.all(sign > 0)
+    quadratic = np.einsum("ni,ni->n", d, np.linalg.solve(cov, d[..., None])[..., 0])
+    return 0.5 * (quadratic + log_det) + np.log(2 * np.pi)
+
+
+def reference_log_likelihoods(actions, means, covariances):
+    """(N, G) log N(a_n | mu_ng, S_ng) by reference_log_density, one pair at a time."""
+    return np.array([[reference_log_density(a, m, c) for m, c in zip(row_means, row_covariances)]
+                     for a, row_means, row_covariances in zip(actions, means, covariances)])
+
+
+def test_the_tests_reference_densities_agree():
     rng = np.random.default_rng(1)
     factors = rng.normal(size=(20, 2, 2)) * 0.3
     covariances = factors @ np.swapaxes(factors, -1, -2) + 1e-3 * np.eye(2)
     means, actions = rng.normal(size=(20, 2)), rng.normal(size=(20, 2))
     expected = [reference_log_density(a, m, c) for a, m, c in zip(actions, means, covariances)]
-    assert gaussian_log_density(actions, means, covariances) == pytest.approx(expected, rel=1e-10)
-    # the networks' flattened row-major (N, 4) covariances give the same numbers
-    flat = gaussian_log_density(actions, means, covariances.reshape(20, 4))
-    assert flat == pytest.approx(expected, rel=1e-10)
+    assert -reference_nll(actions, means, covariances) == pytest.approx(expected, rel=1e-10)
+    # the standard normal at its mean: -log(2 pi)
+    assert reference_log_density([0.0, 0.0], [0.0, 0.0], np.eye(2)) == pytest.approx(-np.log(2 * np.pi))
 
 
 @POSTERIORS
@@ -216,13 +232,19 @@ def test_step_scores_are_the_posterior_handed_in_or_the_log_likelihoods():
     np.testing.assert_array_equal(
         intent.step_scores(actions, means, covariances, "posterior", goal_posterior),
         goal_posterior(actions, means, covariances))
-    # 'loglik': log P(a | o, g), whose normalized exponentials are that posterior
-    loglik = intent.step_scores(actions, means, covariances, "loglik")
-    np.testing.assert_array_equal(loglik, gaussian_log_density(actions[:, None], means, covariances))
+    # 'loglik': log P(a | o, g) = -gaussian_nll handed in, whose normalized exponentials are
+    # that posterior
+    loglik = intent.step_scores(actions, means, covariances, "loglik", gaussian_nll=reference_nll)
+    assert loglik == pytest.approx(reference_log_likelihoods(actions, means, covariances), rel=1e-12)
     assert reference_steps(loglik, "posterior") == pytest.approx(goal_posterior(actions, means, covariances),
                                                                   rel=1e-12)
     with pytest.raises(ValueError, match="goal_posterior"):  # the library has none of its own
         intent.step_scores(actions, means, covariances, "posterior")
+    with pytest.raises(ValueError, match="gaussian_nll"):  # ... nor a density
+        intent.step_scores(actions, means, covariances, "loglik", goal_posterior)
+    with pytest.raises(ValueError, match="not finite"):  # a covariance that is not positive definite
+        intent.step_scores(actions, means, -covariances, "loglik",
+                           gaussian_nll=lambda y, mean, cov: np.full(len(y), np.nan))
     with pytest.raises(ValueError, match="rule"):
         intent.step_scores(actions, means, covariances, "vote", goal_posterior)
 
@@ -318,7 +340,8 @@ def test_recorded_drives_go_through_the_policies_in_one_batch():
     for rule in intent.RULES:
         policies = LinearPolicies()
         result = intent.infer_demonstrations("intersection", policies, data, drive_index,
-                                             true_goals, {"x": 5}, rule, goal_posterior=goal_posterior)
+                                             true_goals, {"x": 5}, rule, goal_posterior=goal_posterior,
+                                             gaussian_nll=reference_nll)
         assert policies.calls == 1
         for i, rows in enumerate(drives):
             counted = intent.scored_steps("intersection", rows)
@@ -327,7 +350,7 @@ def test_recorded_drives_go_through_the_policies_in_one_batch():
             if rule == "posterior":
                 expected = goal_posterior(rows[counted, 5:], means, covariances).sum(axis=0)
             else:
-                expected = gaussian_log_density(rows[counted, None, 5:], means, covariances).sum(axis=0)
+                expected = reference_log_likelihoods(rows[counted, 5:], means, covariances).sum(axis=0)
             assert result.scores[i] == pytest.approx(expected, rel=1e-12)
         assert result.predictions.tolist() == np.argmax(result.scores, axis=1).tolist()
         assert result.knowing.shape == (5,)
@@ -347,7 +370,7 @@ def test_simulated_episodes_score_by_either_rule():
         driver = make_driver("expert", "intersection", episode_goals, np.random.default_rng(1))
         results[rule] = intent.run_intent_inference(
             "intersection", driver, LinearPolicies(), episode_goals, seeds, rule,
-            goal_posterior=goal_posterior)
+            goal_posterior=goal_posterior, gaussian_nll=reference_nll)
     posterior, loglik = results["posterior"], results["loglik"]
     np.testing.assert_array_equal(posterior.log_likelihoods, loglik.log_likelihoods)
     flat = posterior.log_likelihoods.reshape(-1, 3)  # each step's P(g | o, a), by Bayes' rule
@@ -365,6 +388,17 @@ def test_simulated_episodes_score_by_either_rule():
     np.testing.assert_array_equal(loglik.predictions_by("posterior"), posterior.predictions)
     texts = intent.episode_texts(loglik, 0)
     assert len(texts) == loglik.steps[0] + 1
+    # Without gaussian_nll a run keeps the posteriors alone: rule 'loglik' says what it lacks.
+    driver = make_driver("expert", "intersection", episode_goals, np.random.default_rng(1))
+    alone = intent.run_intent_inference("intersection", driver, LinearPolicies(), episode_goals,
+                                        seeds, goal_posterior=goal_posterior)
+    assert alone.log_likelihoods is None
+    np.testing.assert_array_equal(alone.predictions, posterior.predictions)
+    with pytest.raises(ValueError, match="gaussian_nll"):
+        alone.predictions_by("loglik")
+    with pytest.raises(ValueError, match="gaussian_nll"):
+        intent.run_intent_inference("intersection", driver, LinearPolicies(), episode_goals, seeds,
+                                    "loglik", goal_posterior=goal_posterior)
 
 
 # ---- --demonstrations, end to end --------------------------------------------------------

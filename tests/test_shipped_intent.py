@@ -7,6 +7,7 @@ import re
 
 import pytest
 
+import train_ildist
 from conftest import run_main
 from hri import intent, targets
 from hri.human_variants import VARIANTS, collect_variant
@@ -44,6 +45,9 @@ def simulated_human_runs():
         kept = []
 
         def keep(*args, **kwargs):
+            # the script hands gaussian_nll for --rule loglik alone; the run here keeps both
+            # rules' scores, as the report's does
+            kwargs["gaussian_nll"] = kwargs.get("gaussian_nll") or train_ildist.gaussian_nll
             kept.append(run(*args, **kwargs))
             return kept[-1]
 

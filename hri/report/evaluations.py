@@ -214,10 +214,11 @@ class IntentRun:
     result: object = None
 
 
-def evaluate_intents(args, progress, goal_posterior) -> list[IntentRun]:
+def evaluate_intents(args, progress, goal_posterior, gaussian_nll) -> list[IntentRun]:
     """intent_inference.py --driver D --episodes N --seed S, for each run: goals drawn per
     episode from default_rng(seed), the driver's noise from default_rng([seed, 1]).
-    `goal_posterior` is intent_inference.py's."""
+    `goal_posterior` is intent_inference.py's, `gaussian_nll` train_ildist.py's (each step's
+    log P(a | o, g) is kept, so that the run is scored by both rules)."""
     from carlo.drivers import make_driver
     from hri.goal_policies import goal_policies_status, plan_episodes
 
@@ -230,7 +231,8 @@ def evaluate_intents(args, progress, goal_posterior) -> list[IntentRun]:
             simulated = make_driver(driver, scenario, plan.goals, plan.driver_rng)
             try:
                 run.result = intent.run_intent_inference(scenario, simulated, policies, plan.goals,
-                                                         plan.seeds, goal_posterior=goal_posterior)
+                                                         plan.seeds, goal_posterior=goal_posterior,
+                                                         gaussian_nll=gaussian_nll)
                 progress(f"intent {scenario} {driver}: accuracy {run.result.accuracy:.3f}")
             except ValueError as err:
                 run.status = f"failed: {err}"
@@ -286,12 +288,13 @@ def median_cell(median: float) -> str:
     return "never (most drives)" if np.isinf(median) else f"{median:+.2f} m"
 
 
-def evaluate_intent_demonstrations(args, progress, goal_posterior) -> list[RuleResult]:
+def evaluate_intent_demonstrations(args, progress, goal_posterior, gaussian_nll) -> list[RuleResult]:
     """`intent_inference.py --scenario intersection --demonstrations DIR [--rule R]` over the
     intersection drives of --data-dir and <data-dir>/expert, with the shipped ILDIST
     networks and those trained on the path tracker's drives (<policy-dir>/expert), by
     every rule: intent.read_demonstrations, then one pass of the counted rows through the
-    networks per pair, and each rule's sum of them."""
+    networks per pair, and each rule's sum of them. `goal_posterior` is intent_inference.py's,
+    `gaussian_nll` train_ildist.py's."""
     from hri.goal_policies import goal_policies_status
 
     scenario = "intersection"
@@ -321,7 +324,7 @@ def evaluate_intent_demonstrations(args, progress, goal_posterior) -> list[RuleR
                 try:
                     steps = intent.counted_step_scores(policies.gaussians, obs, actions, counted,
                                                        len(goals[scenario]), intent.RULES,
-                                                       goal_posterior)
+                                                       goal_posterior, gaussian_nll)
                     status = "ok"
                 except ValueError as err:  # e.g. a covariance that is not positive definite
                     status = f"failed: {err}"
