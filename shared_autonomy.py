@@ -58,8 +58,8 @@ from hri.evaluation import END_PAUSE_FRAMES, GIF_DIR, PLAYBACK_FPS, replay
 from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies, plan_episodes
 from hri.intent import PLOT_EPISODES, REPLAY_EPISODES
 from hri.policy_files import policy_path
-from utils import (ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT, check_goal_argument,
-                   gaussian_log_density, goal_help, goals, scenario_names)
+from utils import (ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT, check_goal_argument, goal_help,
+                   goals, scenario_names)
 
 
 # ---- the assignment's parts (Problem 4(vi)): the goal posterior, the robot's action ------
@@ -73,9 +73,10 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     log-sum-exp, so it stays a proper distribution when every density underflows (an action
     far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
     Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
-    NumPy is enough: utils.gaussian_log_density(a, mu, Sigma) is log N(a | mu, Sigma) (the
-    grader's environment has requirements.txt's packages only: no scipy, so no
-    scipy.stats.multivariate_normal, and no tensorflow_probability).
+    The density P(a | o, g) = N(a | mu, Sigma) is the bivariate Gaussian of Problem 2(vii).
+    The course pointed to scipy.stats.multivariate_normal for it; the grader's environment
+    has requirements.txt's packages only (no scipy, no tensorflow_probability), so write its
+    log in NumPy (np.linalg works on stacks of matrices).
     """
     # BEGIN SOLUTION 4(vi) sa_posterior
     actions = np.asarray(actions, dtype=np.float64)
@@ -91,7 +92,21 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     if means.shape[-1:] != (2,) or covariances.shape != means.shape + (2,):
         raise ValueError(f"means {means.shape} and covariances {covariances.shape}: expected "
                          "(N, G, 2) and (N, G, 2, 2)")
-    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)
+    if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covariances))):
+        raise ValueError("means or covariances hold values that are not finite (NaN or infinity)")
+    # log N(a | mu, S) in closed form for a 2x2 S, with d = a - mu:
+    #   -0.5 (d^T S^-1 d + log det S) - log(2 pi),  det S = S11 S22 - S12 S21,
+    #   d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S
+    d1, d2 = actions[:, None, 0] - means[..., 0], actions[:, None, 1] - means[..., 1]  # (N, G)
+    s11, s12, s21, s22 = (covariances[..., i, j] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    determinant = s11 * s22 - s12 * s21
+    positive = (s11 > 0) & (determinant > 0)
+    if not np.all(positive):
+        bad = tuple(np.argwhere(~positive)[0].tolist())
+        raise ValueError(f"covariance {covariances[bad].tolist()} at index {bad} is not positive "
+                         "definite: a Gaussian needs variances > 0 and a determinant > 0")
+    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / determinant
+    log_likelihood = -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)  # (N, G)
     largest = log_likelihood.max(axis=1, keepdims=True)
     log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
     posterior = np.exp(log_likelihood - log_evidence)

@@ -103,7 +103,7 @@ def loss_fn(y_true, y_pred):
 
 def gaussian_nll(y, mean, cov):
     """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow
-    (`utils.gaussian_log_density` is the NumPy log-density).
+    (intent_inference.py --rule loglik calls it too, on float64 NumPy arrays).
 
     y, mean: (N, 2); cov: (N, 2, 2), positive definite. Returns (N,). In closed form for
     the 2x2 case, with d = y - mu:

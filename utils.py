@@ -163,42 +163,6 @@ ROBOT_STEERING_LIMIT = 0.05  # as in the course: the robot may add at most this 
 ROBOT_THROTTLE_LIMIT = 0.0  # ... and no throttle: the speed stays the human's (the expert's)
 
 
-def gaussian_log_density(actions, means, covariances) -> np.ndarray:
-    """log N(action | mean, covariance) of bivariate Gaussians in closed form, in NumPy
-    (the twin of the negative log-likelihood that train_ildist.py trains the ILDIST networks
-    with). Problem 4's goal posterior and the 'loglik' rule of intent inference read it.
-
-    actions, means: (..., 2); covariances: (..., 2, 2), or flattened row-major (..., 4) as
-    the ILDIST networks output them after the mean. Leading axes broadcast. With d = a - mu,
-        log N = -0.5 (d^T S^-1 d + log det S) - log(2 pi),
-        det S = S11 S22 - S12 S21,  d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S,
-    in float64: it stays finite (very negative) for actions many standard deviations away,
-    where the density itself underflows to 0. Non-finite inputs or a covariance that is not
-    positive definite are a ValueError (the log-density would be NaN).
-    """
-    actions = np.asarray(actions, dtype=np.float64)
-    means = np.asarray(means, dtype=np.float64)
-    covariances = np.asarray(covariances, dtype=np.float64)
-    if covariances.shape[-1:] == (4,):
-        covariances = covariances.reshape(covariances.shape[:-1] + (2, 2))
-    if actions.shape[-1:] != (2,) or means.shape[-1:] != (2,) or covariances.shape[-2:] != (2, 2):
-        raise ValueError(f"shapes {actions.shape}, {means.shape}, {covariances.shape}: expected "
-                         "actions (..., 2), means (..., 2) and covariances (..., 2, 2) or (..., 4)")
-    for name, value in (("actions", actions), ("means", means), ("covariances", covariances)):
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"{name} hold values that are not finite (NaN or infinity)")
-    s11, s12, s21, s22 = (covariances[..., i, j] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
-    determinant = s11 * s22 - s12 * s21
-    positive = (s11 > 0) & (determinant > 0)
-    if not np.all(positive):
-        bad = tuple(np.argwhere(~positive)[0].tolist())
-        raise ValueError(f"covariance {covariances[bad].tolist()} at index {bad} is not positive "
-                         "definite: a Gaussian needs variances > 0 and a determinant > 0")
-    d1, d2 = actions[..., 0] - means[..., 0], actions[..., 1] - means[..., 1]
-    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / determinant
-    return -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)
-
-
 def progress_bar(label: str, total: int, done: int = 0):
     """The project's one progress bar (tqdm's), on stderr: `label done/total`, redrawn
     every PROGRESS_INTERVAL while work ends; the caller adds its figures as a postfix."""

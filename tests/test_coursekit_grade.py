@@ -216,7 +216,7 @@ def tricky(workspace, grader):
     mutated(tree, "intent_inference.py", "posterior = np.exp(log_likelihood - log_evidence)",
             "posterior = np.exp(log_likelihood)")  # unnormalized
     mutated(tree, "shared_autonomy.py",
-            "    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)\n",
+            "    log_likelihood = -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)  # (N, G)\n",
             "    import time; time.sleep(1000)\n")  # hangs
     mutated(tree, "shared_autonomy.py", "return np.clip(action, -limits, limits)", "return action")  # no clip
     with open(os.path.join(tree, "train_coil.py"), "a", encoding="utf-8") as file:

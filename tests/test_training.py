@@ -594,21 +594,6 @@ def test_tensorflow_gaussian_nll_matches_numpy_reference():
     np.testing.assert_allclose(nll32, nll, rtol=1e-3, atol=1e-3)
 
 
-def test_numpy_log_density_matches_reference_and_broadcasts():
-    y, mean, cov = random_gaussians(200, seed=3)
-    np.testing.assert_allclose(utils.gaussian_log_density(y, mean, cov),
-                               reference_log_density(y, mean, cov), rtol=1e-10)
-    flat = utils.gaussian_log_density(y, mean, cov.reshape(-1, 4))  # as the network outputs it
-    np.testing.assert_allclose(flat, reference_log_density(y, mean, cov), rtol=1e-10)
-    goals = utils.gaussian_log_density(y[:50, None, :], mean[:150].reshape(50, 3, 2),
-                                          cov[:150].reshape(50, 3, 2, 2))
-    assert goals.shape == (50, 3)
-    np.testing.assert_allclose(goals[:, 1], reference_log_density(y[:50], mean[1:150:3], cov[1:150:3]),
-                               rtol=1e-10)
-    standard = utils.gaussian_log_density([0.0, 0.0], [0.0, 0.0], np.eye(2))
-    assert standard == pytest.approx(-np.log(2 * np.pi))
-
-
 def test_carlo_does_not_import_tensorflow():
     code = "import sys, carlo, carlo.experts; print('tensorflow' in sys.modules or 'keras' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
