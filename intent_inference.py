@@ -20,6 +20,7 @@ How the steps add up, `--rule` (the functions are in hri/intent.py):
 - `loglik`: the score of g is the sum of log P(a | o, g), the log of the Bayes posterior of
   a goal that stays fixed through the drive (uniform prior, steps independent given the
   goal), up to a constant shared by the goals. A telling step weighs more than a vague one.
+  It reads log P(a | o, g) with train_ildist.py's gaussian_nll (Problem 2(viii)).
 
 Who drives:
 - you, with the arrow keys (no --driver, no --demonstrations): in the intersection you
@@ -59,7 +60,7 @@ from hri.goal_policies import DRIVER_CHOICES, GoalPolicies, load_goal_policies
 from hri.intent import (PLOT_EPISODES, REPLAY_EPISODES, RULES, IntentResult, confusion_lines,
                         episode_texts, infer_demonstrations, overlay_text,
                         plot_intents, scored_steps)
-from utils import check_goal_argument, gaussian_log_density, goal_help, goals, scenario_names
+from utils import check_goal_argument, goal_help, goals, scenario_names
 
 
 # ---- the assignment's part: the goal posterior (Problem 4(i)-(ii)) -----------------------
@@ -73,9 +74,10 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     log-sum-exp, so it stays a proper distribution when every density underflows (an action
     far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
     Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
-    NumPy is enough: utils.gaussian_log_density(a, mu, Sigma) is log N(a | mu, Sigma) (the
-    grader's environment has requirements.txt's packages only: no scipy, so no
-    scipy.stats.multivariate_normal, and no tensorflow_probability).
+    The density P(a | o, g) = N(a | mu, Sigma) is the bivariate Gaussian of Problem 2(vii).
+    The course pointed to scipy.stats.multivariate_normal for it; the grader's environment
+    has requirements.txt's packages only (no scipy, no tensorflow_probability), so write its
+    log in NumPy (np.linalg works on stacks of matrices).
     """
     # BEGIN SOLUTION 4(ii) intent_posterior
     actions = np.asarray(actions, dtype=np.float64)
@@ -91,12 +93,37 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
     if means.shape[-1:] != (2,) or covariances.shape != means.shape + (2,):
         raise ValueError(f"means {means.shape} and covariances {covariances.shape}: expected "
                          "(N, G, 2) and (N, G, 2, 2)")
-    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)
+    if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covariances))):
+        raise ValueError("means or covariances hold values that are not finite (NaN or infinity)")
+    # log N(a | mu, S) in closed form for a 2x2 S, with d = a - mu:
+    #   -0.5 (d^T S^-1 d + log det S) - log(2 pi),  det S = S11 S22 - S12 S21,
+    #   d^T S^-1 d = (S22 d1^2 - (S12 + S21) d1 d2 + S11 d2^2) / det S
+    d1, d2 = actions[:, None, 0] - means[..., 0], actions[:, None, 1] - means[..., 1]  # (N, G)
+    s11, s12, s21, s22 = (covariances[..., i, j] for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    determinant = s11 * s22 - s12 * s21
+    positive = (s11 > 0) & (determinant > 0)
+    if not np.all(positive):
+        bad = tuple(np.argwhere(~positive)[0].tolist())
+        raise ValueError(f"covariance {covariances[bad].tolist()} at index {bad} is not positive "
+                         "definite: a Gaussian needs variances > 0 and a determinant > 0")
+    quadratic = (s22 * d1 * d1 - (s12 + s21) * d1 * d2 + s11 * d2 * d2) / determinant
+    log_likelihood = -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)  # (N, G)
     largest = log_likelihood.max(axis=1, keepdims=True)
     log_evidence = largest + np.log(np.exp(log_likelihood - largest).sum(axis=1, keepdims=True))
     posterior = np.exp(log_likelihood - log_evidence)
     return posterior[0] if single else posterior
     # END SOLUTION
+
+
+def loglik_density(rule: str):
+    """What `rule` reads log P(a | o, g) with: for 'loglik', train_ildist.py's gaussian_nll
+    (Problem 2(viii): the per-sample -log N(y | mean, cov)); None for 'posterior', which
+    reads goal_posterior alone."""
+    if rule != "loglik":
+        return None
+    from train_ildist import gaussian_nll  # here, not above: the default rule needs no part of Problem 2
+
+    return gaussian_nll
 
 
 KEYBOARD_EPISODES = 15  # the course: drive each of the three directions five times
@@ -169,7 +196,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 def run_headless(args) -> tuple[IntentResult, np.ndarray]:
     """The `--driver` run of these arguments: (its result, the episodes' seeds)."""
     return intent.run_simulated_drives(args.scenario, args.driver, args.episodes, args.seed, args.goal,
-                                       args.policy_dir, args.rule, goal_posterior)
+                                       args.policy_dir, args.rule, goal_posterior,
+                                       loglik_density(args.rule))
 
 
 def main(argv=None) -> int:
@@ -212,7 +240,8 @@ def report_demonstrations(args) -> int:
     policies = load_goal_policies(scenario, args.policy_dir)
     try:
         result = infer_demonstrations(scenario, policies, data, drive, true_goals, files, args.rule,
-                                      goal_posterior=goal_posterior)
+                                      goal_posterior=goal_posterior,
+                                      gaussian_nll=loglik_density(args.rule))
     except ValueError as err:  # e.g. a policy whose covariance is not positive definite
         raise UserError(str(err), code=1) from err
     read = ", ".join(f"{count} from {path}" for path, count in files.items())
@@ -240,6 +269,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
     except NoDisplayError as err:
         raise UserError(f"{err}; or run without a window: --driver expert") from err
     scripted_throttle = get_expert(scenario)
+    gaussian_nll = loglik_density(args.rule)
     rng = np.random.default_rng(args.seed)
     drives = DriverWait(env, renderer, keyboard, args.episodes,
                         throttle_keys=scenario == "intersection")
@@ -262,7 +292,7 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
                 counting = bool(scored_steps(scenario, obs[None])[0])
                 if counting:
                     score += intent.step_scores(action[None], means, covariances, args.rule,
-                                                goal_posterior)[0]
+                                                goal_posterior, gaussian_nll)[0]
                 counted |= counting
                 obs, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated

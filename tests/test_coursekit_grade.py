@@ -216,7 +216,7 @@ def tricky(workspace, grader):
     mutated(tree, "intent_inference.py", "posterior = np.exp(log_likelihood - log_evidence)",
             "posterior = np.exp(log_likelihood)")  # unnormalized
     mutated(tree, "shared_autonomy.py",
-            "    log_likelihood = gaussian_log_density(actions[:, None, :], means, covariances)  # (N, G)\n",
+            "    log_likelihood = -0.5 * (quadratic + np.log(determinant)) - np.log(2.0 * np.pi)  # (N, G)\n",
             "    import time; time.sleep(1000)\n")  # hangs
     mutated(tree, "shared_autonomy.py", "return np.clip(action, -limits, limits)", "return action")  # no clip
     with open(os.path.join(tree, "train_coil.py"), "a", encoding="utf-8") as file:
@@ -410,6 +410,7 @@ def test_only_the_five_files_and_policies_are_read(tmp_path):
 
 def test_the_worked_examples_hold_the_reference_answers():
     from coursekit.checks.test_gaussian_policy import WORKED_NLL, WORKED_SEED
+    from coursekit.grader.hidden.grader import nll_reference
     from hri.parts import assignment_part
 
     posterior = assignment_part("goal_posterior", "intent_inference.py")
@@ -419,7 +420,9 @@ def test_the_worked_examples_hold_the_reference_answers():
                                problem4.POSTERIOR_TWO_GOALS_EXPECTED, atol=1e-9)
     robot = assignment_part("robot_action", "shared_autonomy.py")
     np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT)), problem4.ROBOT_EXPECTED, atol=1e-12)
-    expected = [training.nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
+    np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT_INSIDE)), problem4.ROBOT_INSIDE_EXPECTED,
+                               atol=1e-12)
+    expected = [nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
     np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
 
 
