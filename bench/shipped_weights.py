@@ -1,0 +1,120 @@
+"""Do the train scripts still make the shipped policies, bit for bit?
+
+    python -m bench.shipped_weights [--only intersection_left_IL ...] [--keep DIR]
+
+For each shipped policy (policies/, policies/expert/, policies/human/) it runs the command
+that made it, as a subprocess from the repository root, into a temporary --policy-dir, and
+compares every weight array of the new file with the shipped one (np.array_equal), the
+Adam state's too. The command is the default one with the policy's --data-dir (data,
+data/expert, data/human), its seed (the log's `seed`), and, where the log has no
+`lr_half_life` column (a constant rate), `--lr-half-life inf`. DAgger's policy is
+train_dagger.py's default command. Prints one line per policy (with the first epoch whose
+logged loss leaves the reference's, if any) and exits 1 if any differs.
+
+Training repeats bit for bit on one CPU, but not across CPUs (README, Reproduce): where
+the shipped files came from another machine, train the reference here first with the code
+to compare against (`--keep DIR` on that checkout), then `--against DIR` with the new code.
+"""
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from hri import policy_files  # noqa: E402
+
+# (policy folder, data folder) of the shipped sets
+FOLDERS = (("policies", "data"), ("policies/expert", "data/expert"), ("policies/human", "data/human"))
+
+
+def shipped():
+    """[(name, policy folder, data folder, kind, scenario, goal)] of every shipped policy."""
+    found = []
+    for folder, data in FOLDERS:
+        for file in sorted(os.listdir(os.path.join(REPO, folder))):
+            if not file.endswith(".keras"):
+                continue
+            name = file[:-len(".keras")]
+            scenario, goal, kind = name.split("_")
+            found.append((os.path.join(folder, name), folder, data, kind, scenario, goal))
+    return found
+
+
+def command(folder, data, kind, scenario, goal, policy_dir):
+    log = pd.read_csv(os.path.join(REPO, folder, f"{scenario}_{goal}_{kind}.csv"))
+    line = [sys.executable, policy_files.TRAIN_SCRIPTS[kind], "--scenario", scenario]
+    line += [] if kind == "CoIL" else ["--goal", goal]
+    line += ["--seed", str(int(log["seed"].iloc[-1])), "--data-dir", data, "--policy-dir", policy_dir]
+    if kind != "DAgger" and "lr_half_life" not in log.columns:
+        line += ["--lr-half-life", "inf"]
+    return line
+
+
+def arrays(path):
+    model = policy_files.load_policy(path, with_optimizer=True)
+    optimizer = getattr(model, "optimizer", None)
+    return ([np.asarray(w) for w in model.get_weights()],
+            [np.asarray(v) for v in (optimizer.variables if optimizer is not None else [])])
+
+
+def same(a, b):
+    return len(a) == len(b) and all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def departs(log, reference_log) -> str:
+    """", its loss leaves the reference's in epoch N" (rounds: DAgger's success), or ""."""
+    new, old = pd.read_csv(log), pd.read_csv(reference_log)
+    column = "loss" if "loss" in new.columns else "success"
+    a, b = new[column].to_numpy(), old[column].to_numpy()
+    if len(a) == len(b) and np.array_equal(a, b):
+        return ""
+    n = min(len(a), len(b))
+    first = int(np.argmax(a[:n] != b[:n])) if np.any(a[:n] != b[:n]) else n
+    return f", its {column} leaves the reference's at row {first + 1}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+", default=None,
+                        help="names (e.g. intersection_left_IL, expert/intersection_all_CoIL) to check")
+    parser.add_argument("--keep", default=None, help="train into this folder instead of a temporary one")
+    parser.add_argument("--against", default="policies",
+                        help="the policies to compare with, laid out as policies/ (default: the shipped)")
+    args = parser.parse_args()
+    work = args.keep or tempfile.mkdtemp(prefix="shipped_weights_")
+    differ = 0
+    for label, folder, data, kind, scenario, goal in shipped():
+        short = os.path.relpath(label, "policies")
+        if args.only and short not in args.only:
+            continue
+        policy_dir = os.path.join(work, os.path.relpath(folder, "policies"))
+        line = command(folder, data, kind, scenario, goal, policy_dir)
+        start = time.perf_counter()
+        result = subprocess.run(line, cwd=REPO, capture_output=True, text=True)
+        seconds = time.perf_counter() - start
+        if result.returncode != 0:
+            print(f"{short:<36} FAILED ({result.returncode}): {result.stderr.strip()[-500:]}", flush=True)
+            differ += 1
+            continue
+        new = os.path.join(policy_dir, f"{scenario}_{goal}_{kind}.keras")
+        reference = os.path.join(REPO, args.against, os.path.relpath(label, "policies"))
+        (weights, adam), (old_weights, old_adam) = arrays(new), arrays(reference + ".keras")
+        verdict = ("identical" if same(weights, old_weights) else "WEIGHTS DIFFER") + \
+                  (", Adam state identical" if same(adam, old_adam) else ", ADAM STATE DIFFERS")
+        differ += not same(weights, old_weights)
+        verdict += departs(policy_files.log_path(new), reference + ".csv")
+        print(f"{short:<36} {verdict} ({len(weights)} arrays; {seconds:.0f} s): "
+              f"{' '.join(line[1:])}", flush=True)
+    sys.exit(1 if differ else 0)
+
+
+if __name__ == "__main__":
+    main()
