@@ -99,14 +99,15 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 
 def main(argv=None):
     """Train and save the policy the command line asks for."""
-    # ---- arguments and data: every goal's rows, u_train = each row's goal index ----
     args = train_args.parse_args("CoIL", __doc__, epochs=100, lr=3e-3, lr_half_life=25, argv=argv)
-    # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
-    # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/human_driving.md says why).
-    data = training_data.load_demonstrations(args)
-    x_train, u_train, y_train = data["x_train"], data["u_train"], data["y_train"]
+
+    # ---- the data: every goal's demonstrations, u_train = each row's goal index. In the
+    # intersection they are a person's drives, made fit to imitate, as for train_il.py ----
+    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    if args.scenario == "intersection":
+        demos = demos.without_stopping_drives().from_first_key().with_recovery_rows(args.seed)
+        print(demos.summary())  # a line per file: what was left out and added
+    x_train, u_train, y_train = demos.observations(), demos.goal_indices(), demos.actions()
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves ----

@@ -10,7 +10,7 @@ rolls the current policy out over seeded episodes in lockstep (one model call pe
 the whole batch), lets the scripted expert (carlo.drivers' path tracker, --driver expert)
 label at least --labels of the states it visited, adds them to the data and trains
 train_il.py's network again from scratch on all of it (its default recipe; the aggregated
-data go through the same demonstrations.learnable_drives as a person's drives). With
+data go through the same recipe's steps as a person's drives). With
 --beta p, round i drives each step with the expert's action with probability p^i and the
 policy's otherwise (DAgger's mixture); the labels are the expert's either way.
 

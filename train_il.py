@@ -85,16 +85,21 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 
 def main(argv=None):
     """Train and save the policy the command line asks for."""
-    # ---- arguments and data ----
     # 240 epochs: with the recovery copies of a person's drives, goal `all` trains within
     # its minute.
     args = train_args.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60, argv=argv)
-    # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
-    # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/human_driving.md says why).
-    data = training_data.load_demonstrations(args)
-    x_train, y_train = data["x_train"], data["y_train"]
+
+    # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
+    # they are a person's drives, made fit to imitate (docs/human_driving.md says why) ----
+    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    if args.scenario == "intersection":
+        demos = demos.without_stopping_drives()  # they wait for reasons no observation shows
+        demos = demos.from_first_key()  # each drive's rows before its first key press go
+        # copies of the lane-keeping rows turned off course (half of them also moved
+        # sideways), labelled with the steering that brings the car back
+        demos = demos.with_recovery_rows(args.seed)
+        print(demos.summary())  # a line per file: what was left out and added
+    x_train, y_train = demos.observations(), demos.actions()
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves ----

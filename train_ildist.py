@@ -140,7 +140,6 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 
 def main(argv=None):
     """Train and save the policy the command line asks for."""
-    # ---- arguments and data ----
     # A person's drives take longer: the likelihood's gradient on the mean is scaled by
     # 1 / variance, so where the recorded actions are noisy (lane keeping) the mean settles
     # slowly; at 200 epochs it keeps a dead band in which the car drifts. At 600 the
@@ -151,12 +150,14 @@ def main(argv=None):
                                  intersection={"epochs": 400, "lr_half_life": 100,
                                                "min_std": KEYBOARD_MIN_STD},
                                  argv=argv)
-    # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
-    # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/human_driving.md says why).
-    data = training_data.load_demonstrations(args)
-    x_train, y_train = data["x_train"], data["y_train"]
+
+    # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
+    # they are a person's drives, made fit to imitate, as for train_il.py ----
+    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    if args.scenario == "intersection":
+        demos = demos.without_stopping_drives().from_first_key().with_recovery_rows(args.seed)
+        print(demos.summary())  # a line per file: what was left out and added
+    x_train, y_train = demos.observations(), demos.actions()
 
     # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
     # csv log, atomic saves. Batches twice IL's 4096 (the course's ILDIST batch is larger):

@@ -10,11 +10,15 @@ human files and on our simulated keyboard human (docs/answers.md, Problem 2):
   once the heading is off; a policy that is a little off drifts into states the data never
   visited and steers on from there as if it were already turning.
 
-`learnable_drives` is what fixes them, within behaviour cloning (data handling only; the
-networks and losses stay the assignment's): drop what no observation explains, and add
-recovery examples for the states a policy drifts into (turned off course, moved sideways).
+`Demonstrations`' steps are what fixes them, within behaviour cloning (data handling only;
+the networks and losses stay the assignment's): drop what no observation explains
+(`without_stopping_drives`, `from_first_key`), and add recovery examples for the states a
+policy drifts into, turned off course and moved sideways (`with_recovery_rows`). The train
+scripts call them one by one.
 """
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
@@ -58,60 +62,138 @@ STEERING, THROTTLE = IntersectionScenario.observation_size + np.arange(2)
 PARTS = ("stops", "waiting", "recovery", "shift")
 
 
-def learnable_drives(x_train: np.ndarray, y_train: np.ndarray, goal: str,
-                     rng: np.random.Generator, without=()):
-    """One goal's intersection demonstrations made fit to imitate: returns
-    ({"x_train", "y_train"}, a one-line note of what was done). `without` names PARTS to
-    leave out, for ablations (PARTS, in the order below); the random draws stay the same
-    either way.
+class Demonstrations:
+    """Each goal's demonstrations, drive by drive, as a train script learns from them.
 
-    - Drives that come almost to a stop after they got going (a second after their first
-      key; then go on) are left out: the person waited for a reason no observation shows,
-      and a policy that copies it may stand still for ever. A slow start is no stop.
-    - The rows before a drive's first key press are left out: the person was still
-      finding the keys.
-    - Recovery copies of the lane-keeping rows (all of a straight drive, every row far
-      before the crossing, and a turning drive's rows before the crossing's middle while
-      it heads up the lane), two sets of a random RECOVERY_SHARE each: the heading turned;
-      the heading turned and the car moved sideways ("shift"). The steering that brings
-      the car back is added to the label.
+    `drives` maps each goal (in utils.goals order) to its drives, each (steps, obs_size + 2)
+    float64 rows: the observation, then [steering, throttle]. Outside the intersection a
+    file cannot be split into drives and is one piece. The recipe's steps below each return
+    new Demonstrations, in this order: `without_stopping_drives`, `from_first_key`,
+    `with_recovery_rows`; a step whose part `without` names (PARTS, for ablations) leaves
+    them as they are, and the random draws of the others stay the same either way.
+    `summary()` says what the steps did, a line per file; `observations()`, `actions()`
+    and `goal_indices()` are the rows to train on, goal after goal, each goal's recovery
+    rows after its drives.
     """
-    rows = np.concatenate([x_train, y_train], axis=1).astype(np.float64)
-    drives = utils.split_drives("intersection", rows)
-    kept, stopped = [], 0
-    unknown = sorted(set(without) - set(PARTS))
-    if unknown:
-        raise ValueError(f"unknown part(s) {', '.join(unknown)} of the recipe: choose from {', '.join(PARTS)}")
-    for drive in drives:
-        pressed = np.flatnonzero(np.any(np.abs(drive[:, STEERING:]) > KEY_LEVELS / 2, axis=1))
-        moving_from = (pressed[0] if len(pressed) else 0) + FIRST_SECOND
-        if "stops" not in without and np.any(drive[moving_from:, SPEED] < STOP_SPEED):
-            stopped += 1
-            continue
-        if "waiting" not in without:
-            drive = drive[pressed[0]:] if len(pressed) else drive[:0]
-        kept.append(drive)
-    waiting = sum(len(d) for d in drives) - sum(len(d) for d in kept)
-    rows = np.concatenate(kept) if kept else rows[:0]
+
+    def __init__(self, scenario: str, drives: dict, files: dict | None = None, without=()):
+        unknown = sorted(set(without) - set(PARTS))
+        if unknown:
+            raise ValueError(f"unknown part(s) {', '.join(unknown)} of the recipe: choose from "
+                             f"{', '.join(PARTS)}")
+        self.scenario, self.without = scenario, tuple(without)
+        self.obs_size = utils.obs_sizes[scenario]
+        self.drives = {goal: [np.asarray(d, dtype=np.float64) for d in pieces]
+                       for goal, pieces in drives.items()}
+        self.files = files or {goal: goal for goal in drives}  # what summary() names each by
+        self.recovery = {goal: self._rows(goal)[:0] for goal in drives}
+        self.found = {goal: (len(pieces), sum(len(d) for d in pieces)) for goal, pieces in drives.items()}
+        self.stopped = dict.fromkeys(drives, 0)
+
+    def _with(self, **changes) -> "Demonstrations":
+        new = copy.copy(self)
+        new.__dict__.update(changes)
+        return new
+
+    def _rows(self, goal: str) -> np.ndarray:
+        pieces = self.drives[goal]
+        return np.concatenate(pieces) if pieces else np.zeros((0, self.obs_size + 2))
+
+    def without_stopping_drives(self) -> "Demonstrations":
+        """Leaves out the drives that come almost to a stop after they got going (a second
+        after their first key; then go on): the person waited for a reason no observation
+        shows, and a policy that copies it may stand still for ever. A slow start is no
+        stop. Part "stops"."""
+        if "stops" in self.without:
+            return self
+        kept = {goal: [d for d in pieces if not stops_on_the_way(d)] for goal, pieces in self.drives.items()}
+        stopped = {goal: self.stopped[goal] + len(self.drives[goal]) - len(kept[goal]) for goal in kept}
+        return self._with(drives=kept, stopped=stopped)
+
+    def from_first_key(self) -> "Demonstrations":
+        """Leaves out each drive's rows before its first key press (all of a drive without
+        one): the person was still finding the keys. Part "waiting"."""
+        if "waiting" in self.without:
+            return self
+        return self._with(drives={goal: [d[first_key(d):] for d in pieces]
+                                  for goal, pieces in self.drives.items()})
+
+    def with_recovery_rows(self, seed: int) -> "Demonstrations":
+        """Adds recovery copies of each goal's lane-keeping rows (recovery_rows), drawn
+        from a generator seeded by (seed, the goal's place among these goals): parts
+        "recovery" (all the copies) and "shift" (the second set moved sideways too)."""
+        if "recovery" in self.without:
+            return self
+        return self._with(recovery={
+            goal: recovery_rows(self._rows(goal), goal, np.random.default_rng([seed, place]),
+                                shift="shift" not in self.without)
+            for place, goal in enumerate(self.drives)})
+
+    def summary(self) -> str:
+        """What the recipe's steps did, a line per file."""
+        lines = []
+        for goal, pieces in self.drives.items():
+            drives, rows = self.found[goal]
+            left_out = rows - sum(len(d) for d in pieces)
+            lines.append(f"{self.files[goal]}: {drives - self.stopped[goal]} of {drives} drives "
+                         f"({self.stopped[goal]} that stop on the way left out), {left_out} rows "
+                         f"before the first key or of stopping drives left out, "
+                         f"{len(self.recovery[goal])} recovery rows added")
+        return "\n".join(lines)
+
+    def _stacked(self) -> np.ndarray:
+        return np.concatenate([np.concatenate([self._rows(goal), self.recovery[goal]])
+                               for goal in self.drives])
+
+    def observations(self) -> np.ndarray:
+        """(N, obs_size) float32: every goal's observations, goal after goal."""
+        return self._stacked()[:, :self.obs_size].astype(np.float32)
+
+    def actions(self) -> np.ndarray:
+        """(N, 2) float32 [steering, throttle], row for row with observations()."""
+        return self._stacked()[:, self.obs_size:].astype(np.float32)
+
+    def goal_indices(self) -> np.ndarray:
+        """(N,) int32: each row's goal, its index in utils.goals[scenario] (CoIL's command)."""
+        names = list(utils.goals[self.scenario])
+        return np.concatenate([np.full(len(self._rows(goal)) + len(self.recovery[goal]),
+                                       names.index(goal), dtype=np.int32) for goal in self.drives])
+
+
+def first_key(drive: np.ndarray) -> int:
+    """The row of a drive's first key press (its length if it has none)."""
+    pressed = np.flatnonzero(np.any(np.abs(drive[:, STEERING:]) > KEY_LEVELS / 2, axis=1))
+    return int(pressed[0]) if len(pressed) else len(drive)
+
+
+def stops_on_the_way(drive: np.ndarray) -> bool:
+    """Whether the drive slows below STOP_SPEED from FIRST_SECOND after its first key on
+    (from the start where it has no key press)."""
+    key = first_key(drive)
+    moving_from = (key if key < len(drive) else 0) + FIRST_SECOND
+    return bool(np.any(drive[moving_from:, SPEED] < STOP_SPEED))
+
+
+def lane_keeping(rows: np.ndarray, goal: str) -> np.ndarray:
+    """Which rows keep their lane: all of a straight drive, every row far before the
+    crossing, and a turning drive's rows before the crossing's middle while it heads up
+    the lane."""
     y_rel = rows[:, Y] - rows[:, INTERSECTION_Y]
     heading_off_north = np.abs(wrap_angle(rows[:, HEADING] - np.pi / 2))
-    lane_keeping = ((y_rel < -FAR_BEFORE_CROSSING) | (goal == "straight")
-                    | ((y_rel < 0) & (heading_off_north < APPROACH_HEADING)))
-    # Two sets of copies, each of a random RECOVERY_SHARE of the lane-keeping rows: one
-    # turned, one turned and moved (a drifting car is off in heading and position at once).
-    turned = recovery(rows[lane_keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)
-    turned_too = recovery(rows[lane_keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)
-    moved = shifted(turned_too, rng)
-    recoveries = np.concatenate([turned, turned_too if "shift" in without else moved])
-    if "recovery" in without:
-        recoveries = recoveries[:0]
-    rows = np.concatenate([rows, recoveries])
-    note = (f"{len(kept)} of {len(drives)} drives ({stopped} that stop on the way left out), "
-            f"{waiting} rows before the first key or of stopping drives left out, "
-            f"{len(recoveries)} recovery rows added")
-    n_obs = x_train.shape[1]
-    return {"x_train": rows[:, :n_obs].astype(np.float32),
-            "y_train": rows[:, n_obs:].astype(np.float32)}, note
+    return ((y_rel < -FAR_BEFORE_CROSSING) | (goal == "straight")
+            | ((y_rel < 0) & (heading_off_north < APPROACH_HEADING)))
+
+
+def recovery_rows(rows: np.ndarray, goal: str, rng: np.random.Generator,
+                  shift: bool = True) -> np.ndarray:
+    """Two sets of copies, each of a random RECOVERY_SHARE of the lane-keeping rows: one
+    turned (`recovery`), one turned and moved sideways (`shifted`; only turned without
+    `shift`), for a drifting car is off in heading and position at once. The steering
+    that brings the car back is added to the label."""
+    keeping = lane_keeping(rows, goal)
+    turned = recovery(rows[keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)
+    turned_too = recovery(rows[keeping & (rng.random(len(rows)) < RECOVERY_SHARE)], rng)
+    return np.concatenate([turned, shifted(turned_too, rng) if shift else turned_too])
 
 
 def recovery(rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:

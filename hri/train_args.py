@@ -64,7 +64,7 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
     parser.add_argument("--without", nargs="+", default=(), metavar="PART",
                         choices=demonstrations.PARTS,
                         help="for ablations, intersection only: leave parts of the recipe out "
-                             f"(demonstrations.learnable_drives: {', '.join(demonstrations.PARTS)})")
+                             f"(the steps of demonstrations.Demonstrations: {', '.join(demonstrations.PARTS)})")
     args = parser.parse_args(argv)
     for name, default in defaults.items():
         if getattr(args, name) is None:

@@ -1,42 +1,36 @@
-"""The demonstrations a train script learns from: its goals' files, cut to their first
-drives where asked, and a person's drives made learnable (`demonstrations.learnable_drives`).
+"""The demonstrations a train script learns from: `load` reads its goals' files, cut to
+their first drives where asked, as `demonstrations.Demonstrations`, whose steps the script
+then runs on a person's drives (the intersection's).
 """
 from __future__ import annotations
 
 import numpy as np
 
 import utils
+from hri.demonstrations import Demonstrations
 from hri.errors import UserError
 
 
-def load_demonstrations(args) -> dict:
-    """The demonstrations for the script's arguments (`utils.load_data`); a missing or bad
-    file is a UserError. In the intersection, whose demonstrations are a person's drives at
-    the keyboard, each goal's drives first go through `demonstrations.learnable_drives`
-    (what fixes stopping and drifting); it says what it did in one line per file."""
-    from hri import demonstrations
-
+def load(args) -> Demonstrations:
+    """The demonstrations for the script's arguments: the file of `args.goal` (of every goal
+    of the scenario for "all"), each file's first `args.drives` drives where given, split
+    into drives where the scenario's files can be (the intersection's). A missing or bad
+    file is a UserError. `args.without` (where given) names the recipe's parts the steps
+    leave out."""
     names = utils.goals[args.scenario] if args.goal == "all" else [args.goal]
-    parts = []
-    for index, name in enumerate(names):
+    drives, files = {}, {}
+    for name in names:
+        files[name] = utils.data_path(args.scenario, name, args.data_dir)
         try:
             part = utils.load_data(args.scenario, name, args.data_dir)
             if getattr(args, "drives", None):
-                part = first_drives(args.scenario, part, args.drives,
-                                    utils.data_path(args.scenario, name, args.data_dir))
+                part = first_drives(args.scenario, part, args.drives, files[name])
         except (FileNotFoundError, ValueError) as err:
             raise UserError(str(err)) from err
-        if args.scenario == "intersection":
-            rng = np.random.default_rng([args.seed, index])
-            part, note = demonstrations.learnable_drives(part["x_train"], part["y_train"], name,
-                                                         rng, getattr(args, "without", ()))
-            print(f"{utils.data_path(args.scenario, name, args.data_dir)}: {note}")
-        parts.append(part)
-    data = {key: np.concatenate([part[key] for part in parts]) for key in ("x_train", "y_train")}
-    if args.goal == "all":
-        data["u_train"] = np.concatenate([np.full(len(part["y_train"]), g, dtype=np.int32)
-                                          for g, part in enumerate(parts)])
-    return data
+        rows = np.concatenate([part["x_train"], part["y_train"]], axis=1).astype(np.float64)
+        drives[name] = (utils.split_drives(args.scenario, rows)
+                        if args.scenario in utils.SPLIT_SCENARIOS else [rows])
+    return Demonstrations(args.scenario, drives, files, getattr(args, "without", ()))
 
 
 def first_drives(scenario: str, part: dict, drives: int, path: str) -> dict:

@@ -1,7 +1,8 @@
-"""demonstrations.learnable_drives: what the recipe does to a person's drives, on drives
-made by hand."""
+"""demonstrations.Demonstrations: what the recipe's steps, as the train scripts run them,
+do to a person's drives, on drives made by hand."""
 import numpy as np
 
+import utils
 from hri import demonstrations as demos
 from carlo.scenarios.intersection import RIGHT_LANE_X
 
@@ -22,10 +23,14 @@ def straight_drive(iy: float, y0: float, steps: int, speed: float = 5.0, wait: i
     return rows
 
 
-def run(drives, goal="straight", seed=0):
-    rows = np.concatenate(drives)
-    data, note = demos.learnable_drives(rows[:, :5], rows[:, 5:], goal, np.random.default_rng(seed))
-    return np.concatenate([data["x_train"], data["y_train"]], axis=1).astype(np.float64), note
+def run(drives, goal="straight", seed=0, without=()):
+    """The train scripts' steps on one goal's file of `drives` (split again, as
+    training_data.load splits a file): (the rows to train on, the note)."""
+    split = utils.split_drives("intersection", np.concatenate(drives))
+    learnt = (demos.Demonstrations("intersection", {goal: split}, without=without)
+              .without_stopping_drives().from_first_key().with_recovery_rows(seed))
+    rows = np.concatenate([learnt.observations(), learnt.actions()], axis=1).astype(np.float64)
+    return rows, learnt.summary().removeprefix(f"{goal}: ")
 
 
 def test_stopping_drives_and_the_wait_for_the_first_key_are_left_out():
@@ -105,9 +110,7 @@ def test_an_ablation_leaves_out_exactly_the_parts_it_names():
     rows = np.concatenate([kept, stopping])
 
     def learnt(without):
-        data, _ = demos.learnable_drives(rows[:, :5], rows[:, 5:], "straight",
-                                         np.random.default_rng(0), without)
-        return np.concatenate([data["x_train"], data["y_train"]], axis=1).astype(np.float64)
+        return run([kept, stopping], "straight", 0, without)[0]
 
     everything = learnt(())
     plain = learnt(demos.PARTS)  # nothing done: the file's rows as they are
@@ -133,4 +136,4 @@ def test_an_unknown_part_is_named():
 
     rows = straight_drive(60.0, 0.0, 10)
     with pytest.raises(ValueError, match="unknown part.*wobble.*choose from stops"):
-        demos.learnable_drives(rows[:, :5], rows[:, 5:], "left", np.random.default_rng(0), ("wobble",))
+        demos.Demonstrations("intersection", {"left": [rows]}, without=("wobble",))

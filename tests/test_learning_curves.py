@@ -79,12 +79,13 @@ def test_first_drives_keeps_whole_drives_in_order():
         training_data.first_drives("intersection", part, 401, "the file")
 
 
-def test_load_demonstrations_with_drives_uses_that_many_of_each_goal(capsys):
+def test_load_with_drives_uses_that_many_of_each_goal():
     args = SimpleNamespace(scenario="intersection", goal="all", data_dir=DATA, seed=0, drives=2)
-    data = training_data.load_demonstrations(args)
-    notes = capsys.readouterr().out
-    assert notes.count("of 2 drives") == 3  # demonstrations.learnable_drives's line, per goal
-    assert set(np.unique(data["u_train"])) == {0, 1, 2}
+    demos = training_data.load(args)
+    assert [len(drives) for drives in demos.drives.values()] == [2, 2, 2]
+    notes = demos.without_stopping_drives().summary()
+    assert notes.count("of 2 drives") == 3  # the recipe's line, per goal
+    assert set(np.unique(demos.goal_indices())) == {0, 1, 2}
 
 
 def test_drives_must_be_positive_and_in_the_intersection(capsys):
