@@ -10,7 +10,7 @@ model takes [obs (N, obs_size) float32, u (N,) int32] and returns (N, 2). `--res
 continues the saved policy with its optimizer state.
 
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
-GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
+GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """
 from hri import features, fitting, train_args, training_data
 from hri.errors import reported
@@ -80,7 +80,7 @@ def loss_fn(y_true, y_pred):
     # END SOLUTION
 
 
-# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+# ---- the training step: one GradientTape step on a batch, run inside the compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). inputs is the list [obs, u]. Computes loss_fn(targets,
@@ -109,11 +109,16 @@ def main(argv=None):
         print(demos.summary())  # a line per file: what was left out and added
     x_train, u_train, y_train = demos.observations(), demos.goal_indices(), demos.actions()
 
-    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves ----
+    # ---- the network and the training loop: every epoch one compiled pass of train_step
+    # over the shuffled batches of [obs, u] rows, then the log; the block's end saves it
+    # (fitting.Training, as in train_il.py) ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario, policy_name(args.scenario, "all", "CoIL"))
-    fitting.fit(model, loss_fn, train_step, [x_train, u_train], y_train, args, batch_size=4096)
+    with fitting.Training(model, [x_train, u_train], y_train, args, batch_size=4096) as training:
+        train_epoch = training.compiled_epoch(train_step, loss_fn)
+        for epoch in training.epochs():
+            loss = train_epoch(training.shuffled(epoch))
+            training.log(epoch, loss)
 
 
 if __name__ == "__main__":

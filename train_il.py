@@ -8,7 +8,7 @@ training log beside it. `--goal all` trains one network on every goal's data sta
 (Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
 
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
-GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
+GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """
 from hri import features, fitting, train_args, training_data
 from hri.errors import reported
@@ -66,7 +66,7 @@ def loss_fn(y_true, y_pred):
     # END SOLUTION
 
 
-# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+# ---- the training step: one GradientTape step on a batch, run inside the compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
@@ -101,11 +101,16 @@ def main(argv=None):
         print(demos.summary())  # a line per file: what was left out and added
     x_train, y_train = demos.observations(), demos.actions()
 
-    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves ----
+    # ---- the network and the training loop: every epoch one compiled pass of train_step
+    # over the shuffled batches, then the log. fitting.Training keeps Adam, --restore, the
+    # halving rate, checkpoints and Ctrl-C, and saves the policy as the block ends ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario, policy_name(args.scenario, args.goal, "IL"))
-    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=4096)
+    with fitting.Training(model, x_train, y_train, args, batch_size=4096) as training:
+        train_epoch = training.compiled_epoch(train_step, loss_fn)
+        for epoch in training.epochs():
+            loss = train_epoch(training.shuffled(epoch))
+            training.log(epoch, loss)
 
 
 if __name__ == "__main__":

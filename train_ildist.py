@@ -10,7 +10,7 @@ row-major (S11, S12, S21, S22). `--restore` continues the saved policy with its 
 state.
 
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
-GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
+GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """
 import math
 
@@ -121,7 +121,7 @@ def gaussian_nll(y, mean, cov):
     # END SOLUTION
 
 
-# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+# ---- the training step: one GradientTape step on a batch, run inside the compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
@@ -159,13 +159,18 @@ def main(argv=None):
         print(demos.summary())  # a line per file: what was left out and added
     x_train, y_train = demos.observations(), demos.actions()
 
-    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves. Batches twice IL's 4096 (the course's ILDIST batch is larger):
-    # the likelihood's gradient is noisier. ----
+    # ---- the network and the training loop: every epoch one compiled pass of train_step
+    # over the shuffled batches, then the log; the block's end saves the policy
+    # (fitting.Training, as in train_il.py). Batches twice IL's 4096 (the course's ILDIST
+    # batch is larger): the likelihood's gradient is noisier. ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario,
                         policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)
-    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=8192)
+    with fitting.Training(model, x_train, y_train, args, batch_size=8192) as training:
+        train_epoch = training.compiled_epoch(train_step, loss_fn)
+        for epoch in training.epochs():
+            loss = train_epoch(training.shuffled(epoch))
+            training.log(epoch, loss)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,14 @@
-"""The training loop the three train scripts share: `fit` runs a script's own `train_step`
-on its network and loss in compiled epochs, logs every epoch and saves the policy.
+"""What the three train scripts' loops share: `Training` holds what runs around a script's
+own loop (Adam, --restore, the learning rate's schedule, the log, checkpoints, Ctrl-C and
+SIGTERM, atomic saves), and compiles the script's `train_step` into one tf.function per
+epoch.
 
 A train script reads its arguments (`train_args.parse_args`) and its data
-(`training_data.load_demonstrations`), seeds everything with `seed_everything`, builds its
-network and hands it to `fit` with its `loss_fn` and its `train_step` (one GradientTape
-step). `fit` keeps the rest: the shuffling, the learning rate's schedule, the log,
-checkpoints, Ctrl-C and SIGTERM, atomic saves. It raises `UserError` (no data, a diverged
-run, a policy that cannot be restored) and `Stopped` (Ctrl-C or SIGTERM, after saving) for
-the script to report.
+(`training_data.load` and the recipe's steps), seeds everything with `seed_everything`,
+builds its network and writes its loop in a few lines (`Training` shows them): each epoch
+the compiled pass over the shuffled batches, then the log. It reports what `Training`
+raises: `UserError` (no data, a diverged run, a policy that cannot be restored) and
+`Stopped` (Ctrl-C or SIGTERM, after saving).
 
 TensorFlow is imported lazily, inside the functions that need it: a mistyped argument is
 reported at once instead of after the seconds TensorFlow takes to import.
@@ -46,103 +47,155 @@ def seed_everything(seed: int):
     tf.config.experimental.enable_op_determinism()
 
 
-def fit(model, loss_fn, train_step, inputs, targets, args, batch_size: int) -> list[dict]:
-    """Train `model` with Adam, one `train_step(model, optimizer, loss_fn, inputs, targets)`
-    per batch (the script's GradientTape step: it computes the loss, applies the gradients
-    and returns the loss), then save it; the log's rows.
+class Training:
+    """What a train script's loop runs in: Adam, --restore, the learning rate's schedule,
+    the log, checkpoints, Ctrl-C and SIGTERM, atomic saves. The script's loop is
+
+        with fitting.Training(model, inputs, targets, args, batch_size) as training:
+            train_epoch = training.compiled_epoch(train_step, loss_fn)
+            for epoch in training.epochs():
+                loss = train_epoch(training.shuffled(epoch))
+                training.log(epoch, loss)
+
+    and leaving the block saves the policy (`save`), unless an error left it.
 
     inputs: an array or a list of arrays of N rows (a list reaches the step as a list of
-    batches, a single array as one batch); targets: (N, 2). Each epoch shuffles the rows
-    with a generator seeded by (seed, epoch) and runs one compiled tf.function over all its
-    batches, the step inside it. The learning rate is `args.lr` halved every
-    `args.lr_half_life` epochs (the log records both, as `lr` and `lr_half_life`). The
-    policy and its log are saved atomically at the end, every CHECKPOINT_SECONDS, and when
-    Ctrl-C or SIGTERM stops training, which then raises Stopped (code 130 or 143; a second
-    one ends the process at once, saving nothing: StopOnCtrlC); a NaN or
-    infinite loss raises a UserError (code 1) and saves nothing. With `args.restore` the
-    saved weights and optimizer state are loaded first and the epoch count continues, so N
-    epochs plus N restored epochs equal 2N in one run. The last line printed says whether
-    the file is new or replaced one (policy_files.written_line).
+    batches, a single array as one batch); targets: (N, 2). With `args.restore` the saved
+    weights and optimizer state are loaded on entering, and the epochs continue from the
+    saved policy's, so N epochs plus N restored epochs equal 2N in one run. Inside the
+    block the first Ctrl-C or SIGTERM ends `epochs()` after the epoch under way (StopOnCtrlC;
+    a second one ends the process at once, saving nothing). Raises UserError (no data or a
+    policy that cannot be restored, code 2; a NaN or infinite loss, code 1, nothing saved)
+    and, on leaving the block after Ctrl-C or SIGTERM, Stopped (code 130 or 143) for the
+    script to report. `log_rows` holds the log's rows.
     """
-    import keras
-    import tensorflow as tf
 
-    inputs = list(inputs) if isinstance(inputs, (list, tuple)) else [inputs]
-    existed = os.path.exists(args.policy_file)  # before a checkpoint writes it
-    num_rows = len(targets)
-    if num_rows == 0:
-        raise UserError(f"no demonstrations to train on in {args.data_dir}")
-    steps_per_epoch = math.ceil(num_rows / batch_size)
+    def __init__(self, model, inputs, targets, args, batch_size: int):
+        self.model, self.args, self.batch_size = model, args, batch_size
+        self.inputs = list(inputs) if isinstance(inputs, (list, tuple)) else [inputs]
+        self.targets = targets
+        self.rows = len(targets)
 
-    optimizer = keras.optimizers.Adam(learning_rate=args.lr)
-    model.compile(optimizer=optimizer)  # so that model.save keeps the optimizer's state
-    optimizer.build(model.trainable_variables)
-    log_rows, first_epoch, seconds_before = [], 0, 0.0
-    if args.restore:
-        first_epoch = _restore(model, optimizer, args, steps_per_epoch)
-        log_rows = _read_log(args.policy_file, first_epoch)
-        seconds_before = float(log_rows[-1]["seconds"]) if log_rows else 0.0
-    optimizer.learning_rate.assign(args.lr)  # --restore --lr 1e-4 continues at a lower rate
+    def __enter__(self):
+        import keras
 
-    data = [tf.constant(array) for array in inputs]
-    target = tf.constant(targets)
+        args = self.args
+        self.existed = os.path.exists(args.policy_file)  # before a checkpoint writes it
+        if self.rows == 0:
+            raise UserError(f"no demonstrations to train on in {args.data_dir}")
+        self.steps_per_epoch = math.ceil(self.rows / self.batch_size)
+        self.optimizer = keras.optimizers.Adam(learning_rate=args.lr)
+        self.model.compile(optimizer=self.optimizer)  # so that model.save keeps the optimizer's state
+        self.optimizer.build(self.model.trainable_variables)
+        self.log_rows, self.first_epoch, self.seconds_before = [], 0, 0.0
+        if args.restore:
+            self.first_epoch = _restore(self.model, self.optimizer, args, self.steps_per_epoch)
+            self.log_rows = _read_log(args.policy_file, self.first_epoch)
+            self.seconds_before = float(self.log_rows[-1]["seconds"]) if self.log_rows else 0.0
+        self.optimizer.learning_rate.assign(args.lr)  # --restore --lr 1e-4 continues at a lower rate
+        self.last_epoch = self.first_epoch + args.epochs
+        self.epochs_done = self.first_epoch
+        self.progress = utils.progress_bar(os.path.basename(args.policy_file) + " epoch",
+                                           self.last_epoch, self.first_epoch)
+        self.ctrl_c = StopOnCtrlC().__enter__()
+        self.start = self.saved_at = time.perf_counter()
+        return self
 
-    @tf.function
-    def train_epoch(order):
-        """One pass over the data in batches, in the order given; the mean loss."""
-        total = tf.constant(0.0)
-        for step in tf.range(steps_per_epoch):
-            rows = order[step * batch_size:(step + 1) * batch_size]
-            batch = [tf.gather(array, rows) for array in data]
-            loss = train_step(model, optimizer, loss_fn, batch if len(batch) > 1 else batch[0],
-                              tf.gather(target, rows))
-            total += loss * tf.cast(tf.shape(rows)[0], tf.float32)
-        return total / num_rows
+    def __exit__(self, error_type, error, traceback):
+        try:
+            if error_type is None:
+                self.save()
+        finally:
+            self.progress.close()  # so that an error's line starts a line of its own
+            self.ctrl_c.__exit__(error_type, error, traceback)
+        return False
 
-    last_epoch = first_epoch + args.epochs
-    progress = utils.progress_bar(os.path.basename(args.policy_file) + " epoch", last_epoch, first_epoch)
-    start = time.perf_counter()
-    saved_at = start
-    epoch = first_epoch
-    with StopOnCtrlC() as ctrl_c:
-        while epoch < last_epoch and not ctrl_c.requested:
-            order = np.random.default_rng([args.seed, epoch]).permutation(num_rows).astype(np.int32)
-            # The rate halves every `lr_half_life` epochs, counted from the first epoch of
-            # the policy, so a --restore run continues the same schedule.
-            optimizer.learning_rate.assign(args.lr * 0.5 ** (epoch / args.lr_half_life))
-            try:
-                loss = float(train_epoch(tf.constant(order)))
-            except BaseException:  # e.g. a part of the starter not yet written, in the first epoch
-                progress.close()  # so that the error's line starts a line of its own
-                raise
-            if not math.isfinite(loss):
-                progress.close()
-                raise UserError(f"the loss became {loss} in epoch {epoch + 1}: training diverged. "
-                                f"The previous policy file, if any, is left as it was. Lower --lr "
-                                f"(now {args.lr:g}) or check the data in {args.data_dir}.", code=1)
+    def compiled_epoch(self, train_step, loss_fn):
+        """A tf.function of one epoch: given the rows' order, it runs
+        `train_step(model, optimizer, loss_fn, inputs, targets)` (the script's GradientTape
+        step: it computes the loss, applies the gradients and returns the loss) on each
+        batch of `batch_size` rows in that order, and returns the epoch's mean loss."""
+        import tensorflow as tf
+
+        model, optimizer, batch_size = self.model, self.optimizer, self.batch_size
+        steps_per_epoch, num_rows = self.steps_per_epoch, self.rows
+        data = [tf.constant(array) for array in self.inputs]
+        target = tf.constant(self.targets)
+
+        @tf.function
+        def train_epoch(order):
+            """One pass over the data in batches, in the order given; the mean loss."""
+            total = tf.constant(0.0)
+            for step in tf.range(steps_per_epoch):
+                rows = order[step * batch_size:(step + 1) * batch_size]
+                batch = [tf.gather(array, rows) for array in data]
+                loss = train_step(model, optimizer, loss_fn, batch if len(batch) > 1 else batch[0],
+                                  tf.gather(target, rows))
+                total += loss * tf.cast(tf.shape(rows)[0], tf.float32)
+            return total / num_rows
+
+        return train_epoch
+
+    def epochs(self):
+        """The epochs to run, counted from 0 (from the saved policy's with --restore), until
+        --epochs more are done or Ctrl-C or SIGTERM asks to stop. Each runs at `args.lr`
+        halved every `args.lr_half_life` epochs, counted from the policy's first epoch, so
+        a --restore run continues the same schedule."""
+        self.start = self.saved_at = time.perf_counter()
+        epoch = self.first_epoch
+        while epoch < self.last_epoch and not self.ctrl_c.requested:
+            self.optimizer.learning_rate.assign(self.args.lr * 0.5 ** (epoch / self.args.lr_half_life))
+            yield epoch
             epoch += 1
-            log_rows.append({"epoch": epoch, "loss": loss, "lr": args.lr,
-                             "lr_half_life": args.lr_half_life,
-                             "seconds": round(seconds_before + time.perf_counter() - start, 3),
-                             "batch_size": batch_size, "seed": args.seed})
-            progress.set_postfix_str(f"loss {loss:.5g}", refresh=False)
-            progress.update()
-            if time.perf_counter() - saved_at >= CHECKPOINT_SECONDS and epoch < last_epoch:
-                _save(model, args.policy_file, log_rows)  # even kill -9 loses at most this much
-                saved_at = time.perf_counter()
-        progress.close()
-        if ctrl_c.requested and epoch == first_epoch:
-            raise Stopped("interrupted before the first epoch ended: nothing saved",
-                          128 + ctrl_c.signum)
-        _save(model, args.policy_file, log_rows)  # under StopOnCtrlC: a second Ctrl-C quits it
-    if ctrl_c.requested:
-        # 130 after Ctrl-C, 143 after SIGTERM, as shells report
-        raise Stopped(f"interrupted: saved the policy after epoch {epoch} to {args.policy_file} "
-                      "(continue with --restore)", 128 + ctrl_c.signum)
-    print(f"saved {args.policy_file} after epoch {epoch}: loss {log_rows[-1]['loss']:.5g}, "
-          f"{time.perf_counter() - start:.1f} s of training")
-    print(written_line(args.policy_file, existed, args.restore))
-    return log_rows
+
+    def shuffled(self, epoch: int):
+        """The rows' order in `epoch`: a permutation drawn from a generator seeded by
+        (seed, epoch), so a --restore run shuffles as the uninterrupted one would."""
+        import tensorflow as tf
+
+        order = np.random.default_rng([self.args.seed, epoch]).permutation(self.rows)
+        return tf.constant(order.astype(np.int32))
+
+    def log(self, epoch: int, loss):
+        """Record `epoch`'s mean loss: a row of the log (epoch counted from 1, loss, the
+        rate's settings, the seconds so far, the batch size, the seed), the progress bar,
+        and a checkpoint (the policy and its log, atomically) every CHECKPOINT_SECONDS. A
+        NaN or infinite loss raises a UserError (code 1), the previous policy file left
+        as it was."""
+        args, loss = self.args, float(loss)
+        if not math.isfinite(loss):
+            raise UserError(f"the loss became {loss} in epoch {epoch + 1}: training diverged. "
+                            f"The previous policy file, if any, is left as it was. Lower --lr "
+                            f"(now {args.lr:g}) or check the data in {args.data_dir}.", code=1)
+        self.epochs_done = epoch + 1
+        self.log_rows.append({"epoch": self.epochs_done, "loss": loss, "lr": args.lr,
+                              "lr_half_life": args.lr_half_life,
+                              "seconds": round(self.seconds_before + time.perf_counter() - self.start, 3),
+                              "batch_size": self.batch_size, "seed": args.seed})
+        self.progress.set_postfix_str(f"loss {loss:.5g}", refresh=False)
+        self.progress.update()
+        if (time.perf_counter() - self.saved_at >= CHECKPOINT_SECONDS
+                and self.epochs_done < self.last_epoch):
+            _save(self.model, args.policy_file, self.log_rows)  # even kill -9 loses at most this much
+            self.saved_at = time.perf_counter()
+
+    def save(self):
+        """Save the policy (with its optimizer state) and its log, atomically, and print
+        what was saved, the last line saying whether the file is new or replaced one
+        (policy_files.written_line). After Ctrl-C or SIGTERM it raises Stopped (130 or
+        143), with nothing saved if no epoch ended."""
+        self.progress.close()
+        path, epoch, signum = self.args.policy_file, self.epochs_done, self.ctrl_c.signum
+        if self.ctrl_c.requested and epoch == self.first_epoch:
+            raise Stopped("interrupted before the first epoch ended: nothing saved", 128 + signum)
+        _save(self.model, path, self.log_rows)  # under StopOnCtrlC: a second Ctrl-C quits it
+        if self.ctrl_c.requested:
+            # 130 after Ctrl-C, 143 after SIGTERM, as shells report
+            raise Stopped(f"interrupted: saved the policy after epoch {epoch} to {path} "
+                          "(continue with --restore)", 128 + signum)
+        print(f"saved {path} after epoch {epoch}: loss {self.log_rows[-1]['loss']:.5g}, "
+              f"{time.perf_counter() - self.start:.1f} s of training")
+        print(written_line(path, self.existed, self.args.restore))
 
 
 class StopOnCtrlC:

@@ -1,6 +1,6 @@
 """The three training scripts and the library they train with (hri.fitting, train_args,
 training_data, features, policy_files): each script runs end to end on tiny data in a
-temporary folder, in this process (their `main(argv)`, the library's `fit`) where a property
+temporary folder, in this process (their `main(argv)`, the library's `Training`) where a property
 is not about the command line; train_il.py also as a student runs it (a subprocess), and a
 fresh process loads what each saved.
 
@@ -277,7 +277,8 @@ def test_a_diverging_loss_stops_training_and_leaves_the_policy_untouched(runs, t
 
 
 def tiny_fit(tmp_path, loss_fn=None, train_step=None, rows=64, epochs=3, **args):
-    """fitting.fit on a 3-input linear model and random rows, saving to tmp_path/p.keras."""
+    """The train scripts' loop (fitting.Training) on a 3-input linear model and random rows,
+    saving to tmp_path/p.keras; the log's rows."""
     import keras
 
     inputs = keras.Input(shape=(3,))
@@ -288,8 +289,12 @@ def tiny_fit(tmp_path, loss_fn=None, train_step=None, rows=64, epochs=3, **args)
     rng = np.random.default_rng(0)
     x = rng.standard_normal((rows, 3)).astype(np.float32)
     y = rng.standard_normal((rows, 2)).astype(np.float32)
-    return fitting.fit(model, loss_fn or (lambda t, p: keras.ops.mean((t - p) ** 2)),
-                       train_step or train_il.train_step, x, y, args, batch_size=16)
+    with fitting.Training(model, x, y, args, batch_size=16) as training:
+        train_epoch = training.compiled_epoch(train_step or train_il.train_step,
+                                              loss_fn or (lambda t, p: keras.ops.mean((t - p) ** 2)))
+        for epoch in training.epochs():
+            training.log(epoch, train_epoch(training.shuffled(epoch)))
+    return training.log_rows
 
 
 def test_fit_raises_on_a_nan_loss_and_saves_nothing(tmp_path):
@@ -303,8 +308,8 @@ def test_fit_raises_on_a_nan_loss_and_saves_nothing(tmp_path):
 
 
 def test_the_train_step_runs_inside_the_compiled_epoch(tmp_path, capsys):
-    """fit calls the script's step while it traces its tf.function, never eagerly, with the
-    batch's rows (16 here) and the optimizer it saves."""
+    """The compiled epoch calls the script's step while it traces its tf.function, never
+    eagerly, with the batch's rows (16 here) and the optimizer it saves."""
     import tensorflow as tf
 
     calls = []
@@ -321,8 +326,8 @@ def test_the_train_step_runs_inside_the_compiled_epoch(tmp_path, capsys):
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_a_signal_stops_fit_after_the_epoch_saved(tmp_path, monkeypatch, stop):
-    """Ctrl-C and SIGTERM during fit: the epoch under way ends, the policy is saved with its
-    optimizer state, and fit raises Stopped with 128 + the signal's number."""
+    """Ctrl-C and SIGTERM during training: the epoch under way ends, the policy is saved with
+    its optimizer state, and leaving the loop raises Stopped with 128 + the signal's number."""
     import keras
 
     real_bar = utils.progress_bar
