@@ -8,7 +8,7 @@ training log beside it. `--goal all` trains one network on every goal's data sta
 (Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
 
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
-GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
+GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """
 from hri import features, fitting, train_args, training_data
 from hri.errors import reported
@@ -66,7 +66,7 @@ def loss_fn(y_true, y_pred):
     # END SOLUTION
 
 
-# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+# ---- the training step: one GradientTape step on a batch, run inside the compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
@@ -85,22 +85,32 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 
 def main(argv=None):
     """Train and save the policy the command line asks for."""
-    # ---- arguments and data ----
     # 240 epochs: with the recovery copies of a person's drives, goal `all` trains within
     # its minute.
     args = train_args.parse_args("IL", __doc__, epochs=240, lr=3e-3, lr_half_life=60, argv=argv)
-    # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
-    # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/human_driving.md says why).
-    data = training_data.load_demonstrations(args)
-    x_train, y_train = data["x_train"], data["y_train"]
 
-    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves ----
+    # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
+    # they are a person's drives, made fit to imitate (docs/human_driving.md says why) ----
+    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    if args.scenario == "intersection":
+        demos = demos.without_stopping_drives()  # they wait for reasons no observation shows
+        demos = demos.from_first_key()  # each drive's rows before its first key press go
+        # copies of the lane-keeping rows turned off course (half of them also moved
+        # sideways), labelled with the steering that brings the car back
+        demos = demos.with_recovery_rows(args.seed)
+        print(demos.summary())  # a line per file: what was left out and added
+    x_train, y_train = demos.observations(), demos.actions()
+
+    # ---- the network and the training loop: every epoch one compiled pass of train_step
+    # over the shuffled batches, then the log. fitting.Training keeps Adam, --restore, the
+    # halving rate, checkpoints and Ctrl-C, and saves the policy as the block ends ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario, policy_name(args.scenario, args.goal, "IL"))
-    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=4096)
+    with fitting.Training(model, x_train, y_train, args, batch_size=4096) as training:
+        train_epoch = training.compiled_epoch(train_step, loss_fn)
+        for epoch in training.epochs():
+            loss = train_epoch(training.shuffled(epoch))
+            training.log(epoch, loss)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ row-major (S11, S12, S21, S22). `--restore` continues the saved policy with its 
 state.
 
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
-GradientTape step is `train_step`, and `nn`'s loop is the library's `fitting.fit`.
+GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """
 import math
 
@@ -121,7 +121,7 @@ def gaussian_nll(y, mean, cov):
     # END SOLUTION
 
 
-# ---- the training step: one GradientTape step on a batch, run inside fit's compiled epoch ----
+# ---- the training step: one GradientTape step on a batch, run inside the compiled epoch ----
 def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
@@ -140,7 +140,6 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
 
 def main(argv=None):
     """Train and save the policy the command line asks for."""
-    # ---- arguments and data ----
     # A person's drives take longer: the likelihood's gradient on the mean is scaled by
     # 1 / variance, so where the recorded actions are noisy (lane keeping) the mean settles
     # slowly; at 200 epochs it keeps a dead band in which the car drifts. At 600 the
@@ -151,20 +150,27 @@ def main(argv=None):
                                  intersection={"epochs": 400, "lr_half_life": 100,
                                                "min_std": KEYBOARD_MIN_STD},
                                  argv=argv)
-    # In the intersection a person's drives: those that stop on the way are left out, and
-    # copies of the lane-keeping rows turned off course (half of them also moved sideways),
-    # labelled with the steering back, are added (demonstrations.learnable_drives;
-    # docs/human_driving.md says why).
-    data = training_data.load_demonstrations(args)
-    x_train, y_train = data["x_train"], data["y_train"]
 
-    # ---- seeding, the model, and the training loop: compiled epochs, Adam, progress bar,
-    # csv log, atomic saves. Batches twice IL's 4096 (the course's ILDIST batch is larger):
-    # the likelihood's gradient is noisier. ----
+    # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
+    # they are a person's drives, made fit to imitate, as for train_il.py ----
+    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    if args.scenario == "intersection":
+        demos = demos.without_stopping_drives().from_first_key().with_recovery_rows(args.seed)
+        print(demos.summary())  # a line per file: what was left out and added
+    x_train, y_train = demos.observations(), demos.actions()
+
+    # ---- the network and the training loop: every epoch one compiled pass of train_step
+    # over the shuffled batches, then the log; the block's end saves the policy
+    # (fitting.Training, as in train_il.py). Batches twice IL's 4096 (the course's ILDIST
+    # batch is larger): the likelihood's gradient is noisier. ----
     fitting.seed_everything(args.seed)
     model = build_model(x_train, args.scenario,
                         policy_name(args.scenario, args.goal, "ILDIST"), args.min_std)
-    fitting.fit(model, loss_fn, train_step, x_train, y_train, args, batch_size=8192)
+    with fitting.Training(model, x_train, y_train, args, batch_size=8192) as training:
+        train_epoch = training.compiled_epoch(train_step, loss_fn)
+        for epoch in training.epochs():
+            loss = train_epoch(training.shuffled(epoch))
+            training.log(epoch, loss)
 
 
 if __name__ == "__main__":
