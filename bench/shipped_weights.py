@@ -1,6 +1,7 @@
 """Do the train scripts still make the shipped policies, bit for bit?
 
     python -m bench.shipped_weights [--only intersection_left_IL ...] [--keep DIR]
+        [--against DIR --label TEXT] [--out reports/shipped_weights.csv]
 
 For each shipped policy (policies/, policies/expert/, policies/human/) it runs the command
 that made it, as a subprocess from the repository root, into a temporary --policy-dir, and
@@ -9,7 +10,8 @@ Adam state's too. The command is the default one with the policy's --data-dir (d
 data/expert, data/human), its seed (the log's `seed`), and, where the log has no
 `lr_half_life` column (a constant rate), `--lr-half-life inf`. DAgger's policy is
 train_dagger.py's default command. Prints one line per policy (with the first epoch whose
-logged loss leaves the reference's, if any) and exits 1 if any differs.
+logged loss leaves the reference's, if any), writes them as a CSV row each (--out; the
+reference as --label names it) and exits 1 if any differs.
 
 Training repeats bit for bit on one CPU, but not across CPUs (README, Reproduce): where
 the shipped files came from another machine, train the reference here first with the code
@@ -29,6 +31,7 @@ sys.path.insert(0, REPO)
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from carlo.files import write_atomically  # noqa: E402
 from hri import policy_files  # noqa: E402
 
 # (policy folder, data folder) of the shipped sets
@@ -88,7 +91,12 @@ def main():
     parser.add_argument("--keep", default=None, help="train into this folder instead of a temporary one")
     parser.add_argument("--against", default="policies",
                         help="the policies to compare with, laid out as policies/ (default: the shipped)")
+    parser.add_argument("--label", default="the shipped policies",
+                        help="what --against holds, for the CSV (e.g. 'commit abc123 retrained here')")
+    parser.add_argument("--out", default=os.path.join(REPO, "reports", "shipped_weights.csv"),
+                        help="the CSV to write, a row a policy")
     args = parser.parse_args()
+    rows = []
     work = args.keep or tempfile.mkdtemp(prefix="shipped_weights_")
     differ = 0
     for label, folder, data, kind, scenario, goal in shipped():
@@ -100,8 +108,11 @@ def main():
         start = time.perf_counter()
         result = subprocess.run(line, cwd=REPO, capture_output=True, text=True)
         seconds = time.perf_counter() - start
+        row = {"policy": short, "command": " ".join(["python"] + line[1:]).replace(work, "OUT"),
+               "reference": args.label, "seconds": round(seconds, 1)}
         if result.returncode != 0:
             print(f"{short:<36} FAILED ({result.returncode}): {result.stderr.strip()[-500:]}", flush=True)
+            rows.append({**row, "weights": "failed", "adam_state": "", "log_leaves_at_row": ""})
             differ += 1
             continue
         new = os.path.join(policy_dir, f"{scenario}_{goal}_{kind}.keras")
@@ -110,9 +121,15 @@ def main():
         verdict = ("identical" if same(weights, old_weights) else "WEIGHTS DIFFER") + \
                   (", Adam state identical" if same(adam, old_adam) else ", ADAM STATE DIFFERS")
         differ += not same(weights, old_weights)
-        verdict += departs(policy_files.log_path(new), reference + ".csv")
+        leaves = departs(policy_files.log_path(new), reference + ".csv")
+        verdict += leaves
         print(f"{short:<36} {verdict} ({len(weights)} arrays; {seconds:.0f} s): "
               f"{' '.join(line[1:])}", flush=True)
+        rows.append({**row, "weights": "identical" if same(weights, old_weights) else "differ",
+                     "adam_state": "identical" if same(adam, old_adam) else "differs",
+                     "log_leaves_at_row": leaves.rpartition(" ")[2] if leaves else ""})
+    if rows:
+        write_atomically(args.out, lambda path: pd.DataFrame(rows).to_csv(path, index=False), ".csv")
     sys.exit(1 if differ else 0)
 
 

@@ -10,16 +10,17 @@ the megabytes of every file. A line is printed a tree, in the order given.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import subprocess
 import sys
 import tempfile
 
+import pandas as pd
+
 from carlo.files import write_atomically
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FOLDERS = ("carlo", "hri", "coursekit", "data")  # the lines under each, besides the root's
+FOLDERS = ("carlo", "hri", "coursekit")  # the lines under each, besides the root's
 
 
 def measure(tree: str) -> dict:
@@ -57,13 +58,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="the CSV to write")
     args = parser.parse_args(argv)
     rows = [measure(os.path.abspath(tree)) for tree in args.root]
-
-    def write(path):
-        with open(path, "w", newline="") as file:
-            writer = csv.DictWriter(file, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-    write_atomically(args.out, write, ".csv")
+    write_atomically(args.out, lambda path: pd.DataFrame(rows).to_csv(path, index=False), ".csv")
     for row in rows:
         print(f"the starter of {row['commit']}: {row['python_files']} Python files, "
               f"{row['python_lines']} lines, {row['megabytes']} MB")
