@@ -138,6 +138,8 @@ NOT_RERUN = {
     "grade_time.csv": "wall-clock seconds, which vary from run to run",
     "grade_class.csv": "wall-clock seconds of grading a class (python -m bench.grade_class, ~15 min)",
     "suite_time.csv": "wall-clock seconds of the test suite (python -m bench.suite_time)",
+    "shipped_weights.csv": "25 trainings, ~7 min (python -m bench.shipped_weights)",
+    "starter_size.csv": "the starters of the commits it names (python -m bench.starter_size --root TREE ...)",
 }
 
 
