@@ -7,9 +7,9 @@ For each shipped policy (policies/, policies/expert/, policies/human/) it runs t
 that made it, as a subprocess from the repository root, into a temporary --policy-dir, and
 compares every weight array of the new file with the shipped one (np.array_equal), the
 Adam state's too. The command is the default one with the policy's --data-dir (data,
-data/expert, data/human), its seed (the log's `seed`), and, where the log has no
-`lr_half_life` column (a constant rate), `--lr-half-life inf`. DAgger's policy is
-train_dagger.py's default command. Prints one line per policy (with the first epoch whose
+data/expert, data/human) and its seed (the log's `seed`); DAgger's policy is
+train_dagger.py's default command. (A log without an `lr_half_life` column was written
+before the log recorded it: the default rate schedule applied all the same.) Prints one line per policy (with the first epoch whose
 logged loss leaves the reference's, if any), writes them as a CSV row each (--out; the
 reference as --label names it) and exits 1 if any differs.
 
@@ -56,8 +56,6 @@ def command(folder, data, kind, scenario, goal, policy_dir):
     line = [sys.executable, policy_files.TRAIN_SCRIPTS[kind], "--scenario", scenario]
     line += [] if kind == "CoIL" else ["--goal", goal]
     line += ["--seed", str(int(log["seed"].iloc[-1])), "--data-dir", data, "--policy-dir", policy_dir]
-    if kind != "DAgger" and "lr_half_life" not in log.columns:
-        line += ["--lr-half-life", "inf"]
     return line
 
 
