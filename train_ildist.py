@@ -80,10 +80,8 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     # END SOLUTION
 
 
-# ---- the loss: mean negative log-likelihood of the expert's actions ----
-#   -1/N sum_i log N(a_i | mu_i, Sigma_i),  where
-#   -log N(a | mu, S) = 0.5 (a - mu)^T S^-1 (a - mu) + 0.5 log det S + log(2 pi),
-# in closed form for a 2x2 S (gaussian_nll).
+# ---- the loss: mean negative log-likelihood of the expert's actions (Problem 2(vii)) ----
+#   -1/N sum_i log N(a_i | mu_i, Sigma_i), each row's -log N from gaussian_nll
 def loss_fn(y_true, y_pred):
     """The mean negative log-likelihood of a batch: y_true (N, 2), the expert's [steering,
     throttle], and y_pred (N, 6), the network's mean and flattened covariance (build_model's
@@ -105,9 +103,10 @@ def gaussian_nll(y, mean, cov):
     """Per-sample negative log-density of the 2-D Gaussian N(mean, cov) at y, in TensorFlow
     (intent_inference.py --rule loglik calls it too, on float64 NumPy arrays).
 
-    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Returns (N,). In closed form for
-    the 2x2 case, with d = y - mu:
-        -log N(y | mu, S) = 0.5 * (d^T S^-1 d + log det S) + log(2 pi).
+    y, mean: (N, 2); cov: (N, 2, 2), positive definite. Returns (N,): -log N(y_i | mean_i,
+    cov_i) for each row i, its constant included. The grader's environment has
+    requirements.txt's packages only (no tensorflow_probability): write the log-density of
+    Problem 2(vii) with TensorFlow operations (tf.linalg works on stacks of matrices).
     """
     import tensorflow as tf
 
