@@ -36,20 +36,17 @@ the document that it is rendered.
 from __future__ import annotations
 
 import argparse
-import csv
 import difflib
-import json
 import os
 import re
 import sys
 from dataclasses import dataclass, field
 
+from analysis.results import REPORTS, ROOT, DocumentError, Results
 from carlo.files import write_atomically
-from hri.errors import UserError, reported
+from hri.errors import reported
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TEMPLATES = os.path.join("docs", "templates")
-REPORTS = "reports"
 # Each document and the template it is rendered from.
 DOCUMENTS = {
     "README.md": os.path.join(TEMPLATES, "README.md"),
@@ -60,10 +57,6 @@ PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
 LEADING_COMMENT = re.compile(r"\A\s*<!--.*?-->[ \t]*\n", re.S)
 FORMAT = re.compile(r"code|[<>=^]?[+\- ]?\d*(,)?(\.\d+)?[dfFeEgG%]?")
 NOTE = "<!-- Rendered from {template} by `python -m analysis.documents`: edit the template, not this file. -->\n"
-
-
-class DocumentError(UserError):
-    """A template that cannot be rendered: a bad placeholder, or a value it names is missing."""
 
 
 @dataclass
@@ -159,60 +152,6 @@ def resolve(column: Column, names: list, where: str) -> Column:
     if name not in names:
         raise DocumentError(f"{where}: no column {name!r} (its columns: {', '.join(names)})")
     return Column(name, spec, header)
-
-
-class Results:
-    """The results files under `reports`, each read once."""
-
-    def __init__(self, reports: str):
-        self.reports = reports
-        self._files = {}
-
-    def shown(self, name: str) -> str:
-        """A file's path for a message: relative to the repository where it lies in it."""
-        path = os.path.abspath(os.path.join(self.reports, name))
-        inside = os.path.commonpath([path, ROOT]) == ROOT
-        return os.path.relpath(path, ROOT) if inside else path
-
-    def _load(self, name: str):
-        if name not in self._files:
-            path = os.path.join(self.reports, name)
-            if not name.endswith((".csv", ".json")):
-                raise DocumentError(f"{self.shown(name)}: a placeholder reads a .csv or a .json file")
-            if not os.path.isfile(path):
-                raise DocumentError(f"{self.shown(name)} is missing (a placeholder reads it)")
-            with open(path, encoding="utf-8", newline="") as file:
-                self._files[name] = json.load(file) if name.endswith(".json") else list(csv.DictReader(file))
-        return self._files[name]
-
-    def rows(self, source: str, where: str) -> tuple[list, list]:
-        """(rows, column names) of `source`: 'file.csv' or 'file.json#section'."""
-        name, _, section = source.partition("#")
-        path = self.shown(name.strip())
-        try:
-            content = self._load(name.strip())
-        except DocumentError as err:
-            raise DocumentError(f"{where}: {err}") from None
-        if isinstance(content, dict):
-            if not section:
-                raise DocumentError(f"{where}: {path} holds sections; name one after '#' "
-                                    f"({', '.join(content)})")
-            if section.strip() not in content:
-                raise DocumentError(f"{where}: {path} has no section {section.strip()!r} "
-                                    f"(its sections: {', '.join(content)})")
-            rows = content[section.strip()]
-        elif section:
-            raise DocumentError(f"{where}: {path} has no sections (drop '#{section}')")
-        else:
-            rows = content
-        if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows):
-            raise DocumentError(f"{where}: {path}{'#' + section if section else ''} is not a list of rows")
-        rows = [{str(key): "" if value is None else str(value) for key, value in row.items()}
-                for row in rows]
-        names = list(rows[0]) if rows else []
-        for row in rows[1:]:
-            names += [key for key in row if key not in names]
-        return rows, names
 
 
 def markdown_table(headers: list, rows: list) -> str:

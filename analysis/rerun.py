@@ -23,7 +23,7 @@ import tempfile
 from dataclasses import dataclass
 from typing import Callable
 
-from analysis.documents import REPORTS, ROOT, Results
+from analysis.results import REPORTS, ROOT, Results
 
 CHEAP_SECONDS = 20
 
