@@ -24,15 +24,14 @@ import sys
 import tempfile
 import time
 
-os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+import numpy as np
+import pandas as pd
+
+from carlo.files import write_atomically
+from hri import policy_files
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # before policy_files loads Keras
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, REPO)
-
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from carlo.files import write_atomically  # noqa: E402
-from hri import policy_files  # noqa: E402
 
 # (policy folder, data folder) of the shipped sets
 FOLDERS = (("policies", "data"), ("policies/expert", "data/expert"), ("policies/human", "data/human"))
