@@ -1,21 +1,29 @@
 """What isolates a worker: bubblewrap's namespaces where they can be made, and a cgroup for
-its memory and processes where one can be made.
+its memory, processes and CPU where one can be made.
 
 `bubblewrap` (`bwrap`, what Flatpak runs apps in) starts the worker with new user, PID,
 network, IPC and UTS namespaces and a mount namespace of its own, whose root is empty
 but for what `bwrap_command` binds read-only (the staged tree, the Python installation
-and its site-packages, the system's libraries) and a size-capped tmpfs at /tmp, the only
-place it may write. It sees no other file of the host, no network, no other process; it
-dies with its parent, and when its PID namespace ends every process in it ends too, so
-nothing of a submission outlives its worker, however it forks.
+and its site-packages, the system's libraries). The root and /dev are read-only; the
+worker writes only to a size-capped tmpfs at /tmp (TMPFS_BYTES) and a smaller one at
+/dev/shm (SHM_BYTES). Where bubblewrap has `--disable-userns` (0.8 and newer), it cannot
+make a user namespace of its own (no `unshare -U`, so no uid 0 anywhere). It sees no other
+file of the host, no network, no other process; it dies with its parent, and when its
+PID namespace ends every process in it ends too, so nothing of a submission outlives its
+worker, however it forks.
 
 Where bubblewrap is missing or cannot make namespaces (some hosted containers), the
 sandbox falls back to changing user in the worker (coursekit.sandbox); `bwrap_problem`
 says why, in a line, for the grade's output.
 
 `Cgroup` caps a worker's memory and processes together (a v1 memory and pids hierarchy,
-or v2), so that five children of 1.5 GB cannot all have theirs; where no cgroup can be
-made, the caps are the worker's per-process limits alone (coursekit.sandbox).
+or v2), so that five children of 1.5 GB cannot all have theirs, and, where the cpu
+controller can be written, its CPU at one core's worth (CPU_CORES), however many
+processes it runs, so that a busy submission cannot push its neighbour past a time
+limit. Where no cgroup can be made, the caps are the worker's per-process limits alone
+(coursekit.sandbox); where the cpu controller cannot be written, memory and processes
+are still capped. A cgroup is named coursekit-<pid of the process that made it>-<n>;
+`remove_cgroups` removes those of a process that was killed before it could.
 """
 from __future__ import annotations
 
@@ -30,9 +38,13 @@ import sys
 import time
 
 SANDBOX_IDS = (65534, 65534)  # nobody, nogroup: who the submission is inside the namespace
-TMPFS_BYTES = 512 * 2 ** 20  # all the files a worker may write, together
+TMPFS_BYTES = 512 * 2 ** 20  # all the files a worker may write in its home, together
+SHM_BYTES = 64 * 2 ** 20  # its POSIX shared memory and semaphores (a few KB each in practice)
 MEMORY_LIMIT = 4 * 2 ** 30  # bytes: a worker and everything it starts (TensorFlow takes ~1 GB)
 PROCESS_LIMIT = 256  # processes and threads of a worker and everything it starts
+CPU_CORES = 1  # cores' worth of CPU time for a worker and everything it starts, together
+CPU_PERIOD_US = 100_000  # the period over which the CPU quota is counted (the kernel's default)
+CGROUP_ROOT = "/sys/fs/cgroup"
 SYSTEM_FOLDERS = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64")
 SYSTEM_FILES = ("/etc/ld.so.cache", "/etc/ld.so.conf", "/etc/ld.so.conf.d", "/etc/localtime",
                 "/etc/alternatives", "/etc/ssl/certs")
@@ -91,28 +103,38 @@ def _system_binds() -> list[str]:
 
 def bwrap_command(command: list[str], tree: str, *, exclude=(), home: str = "/tmp") -> list[str]:
     """`command` run under bubblewrap, seeing `tree` and the interpreter read-only, writing
-    only to a tmpfs at `home`; as `nobody` when the grader is root."""
+    only to a size-capped tmpfs at `home` and at /dev/shm; as `nobody` when the grader is root."""
     args = ["bwrap", "--unshare-all", "--unshare-user", "--die-with-parent", "--new-session",
             "--cap-drop", "ALL"]
-    if _takes_size():  # bubblewrap 0.8 and newer; before, the cgroup's memory caps the tmpfs
-        args += ["--size", str(TMPFS_BYTES)]
-    args += ["--tmpfs", home, "--dev", "/dev", "--proc", "/proc"]
+    if _bwrap_takes("--disable-userns"):  # 0.8 and newer: no nested user namespace, no uid 0
+        args += ["--disable-userns"]
+    sized = _bwrap_takes("--size")  # 0.8 and newer; before, the cgroup's memory caps the tmpfs
+    args += (["--size", str(TMPFS_BYTES)] if sized else []) + ["--tmpfs", home, "--dev", "/dev"]
+    if sized:  # else /dev/shm stays a folder of the read-only /dev: nothing can be written there
+        args += ["--size", str(SHM_BYTES), "--tmpfs", "/dev/shm"]
+    args += ["--remount-ro", "/dev", "--proc", "/proc"]
     if os.geteuid() == 0:
         args += ["--uid", str(SANDBOX_IDS[0]), "--gid", str(SANDBOX_IDS[1])]
     args += _system_binds()
     for folder in python_folders(exclude):
         args += ["--ro-bind", folder, folder]
-    args += ["--ro-bind", tree, tree, "--chdir", home, "--"]
+    # the root last, once everything is bound on it: its own tmpfs, with no size, stays unwritten
+    args += ["--ro-bind", tree, tree, "--remount-ro", "/", "--chdir", home, "--"]
     return args + command
 
 
 @functools.lru_cache(maxsize=1)
-def _takes_size() -> bool:
+def _bwrap_help() -> str:
     try:
         done = subprocess.run(["bwrap", "--help"], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired):
-        return False
-    return "--size" in done.stdout + done.stderr
+        return ""
+    return done.stdout + done.stderr
+
+
+def _bwrap_takes(option: str) -> bool:
+    """Whether this bubblewrap has `option` (its --help lists it)."""
+    return option in _bwrap_help().split()
 
 
 @functools.lru_cache(maxsize=1)
@@ -133,39 +155,46 @@ def bwrap_problem() -> str | None:
 
 
 class Cgroup:
-    """A cgroup of its own for one worker: its memory and processes capped together.
-    `Cgroup.make()` gives None where none can be made (no hierarchy, or not ours to write)."""
+    """A cgroup of its own for one worker: its memory and processes capped together, and its
+    CPU where the cpu controller can be written. `Cgroup.make()` gives None where none can
+    be made (no hierarchy, or not ours to write)."""
 
     def __init__(self, folders: list[str]):
         self.folders = folders
 
     @classmethod
-    def make(cls, memory: int = MEMORY_LIMIT, processes: int = PROCESS_LIMIT) -> Cgroup | None:
+    def make(cls, memory: int = MEMORY_LIMIT, processes: int = PROCESS_LIMIT,
+             cores: float | None = CPU_CORES) -> Cgroup | None:
+        """`cores`: the CPU time it may take together, in cores' worth; None, no CPU cap."""
         name = f"coursekit-{os.getpid()}-{next(_COUNTER)}"
+        quota = None if cores is None else int(cores * CPU_PERIOD_US)
         made = []
         try:
-            with open("/proc/self/cgroup", encoding="ascii") as file:
-                entries = [line.rstrip("\n").split(":", 2) for line in file]
-            v1 = {controller: path for _, controllers, path in entries
-                  for controller in controllers.split(",") if controller}
-            if "memory" in v1 and "pids" in v1:
+            hierarchies = _hierarchies()
+            if "unified" not in hierarchies:  # v1: a hierarchy per controller
                 settings = {"memory": {"memory.limit_in_bytes": memory},
                             "pids": {"pids.max": processes}}
                 for controller, values in settings.items():
-                    folder = os.path.join("/sys/fs/cgroup", controller, v1[controller].lstrip("/"), name)
+                    folder = os.path.join(hierarchies[controller], name)
                     os.mkdir(folder)
                     made.append(folder)
                     for key, value in values.items():
                         _write(os.path.join(folder, key), value)
+                if quota is not None and "cpu" in hierarchies:
+                    made += _cpu_cap_v1(os.path.join(hierarchies["cpu"], name), quota)
             else:
-                path = next(path for _, controllers, path in entries if controllers == "")
-                folder = os.path.join("/sys/fs/cgroup", path.lstrip("/"), name)
+                folder = os.path.join(hierarchies["unified"], name)
                 os.mkdir(folder)
                 made.append(folder)
                 _write(os.path.join(folder, "memory.max"), memory)
                 _write(os.path.join(folder, "pids.max"), processes)
                 _write(os.path.join(folder, "memory.swap.max"), 0)
-        except (OSError, StopIteration, ValueError):
+                if quota is not None:
+                    try:  # only where the parent hands its children the cpu controller
+                        _write(os.path.join(folder, "cpu.max"), f"{quota} {CPU_PERIOD_US}")
+                    except OSError:
+                        pass
+        except (OSError, KeyError, StopIteration, ValueError):
             for folder in made:
                 _remove(folder)
             return None
@@ -202,6 +231,57 @@ class Cgroup:
             time.sleep(0.02)
         for folder in self.folders:
             _remove(folder)
+
+
+def _hierarchies() -> dict[str, str]:
+    """The folders this process's cgroups are made in: {controller: folder} for v1's memory,
+    pids and cpu hierarchies, or {"unified": folder} where v1 has no memory and pids."""
+    with open("/proc/self/cgroup", encoding="ascii") as file:
+        entries = [line.rstrip("\n").split(":", 2) for line in file]
+    v1 = {controller: path for _, controllers, path in entries
+          for controller in controllers.split(",") if controller}
+    if "memory" in v1 and "pids" in v1:
+        return {controller: os.path.join(CGROUP_ROOT, controller, v1[controller].lstrip("/"))
+                for controller in ("memory", "pids", "cpu") if controller in v1}
+    path = next(path for _, controllers, path in entries if controllers == "")
+    return {"unified": os.path.join(CGROUP_ROOT, path.lstrip("/"))}
+
+
+def _cpu_cap_v1(folder: str, quota: int) -> list[str]:
+    """[folder], made in v1's cpu hierarchy with a quota of `quota` µs per period; [] where
+    it cannot be (the memory and pids caps hold without it)."""
+    try:
+        os.mkdir(folder)
+    except OSError:
+        return []
+    try:
+        _write(os.path.join(folder, "cpu.cfs_period_us"), CPU_PERIOD_US)
+        _write(os.path.join(folder, "cpu.cfs_quota_us"), quota)
+    except OSError:
+        _remove(folder)
+        return []
+    return [folder]
+
+
+def remove_cgroups(owner: int, wait: float = 2.0):
+    """Kill whatever is left in the cgroups that the process `owner` made (named
+    coursekit-<owner>-<n>, in every hierarchy), then remove them: what a process killed
+    before its sandboxes closed leaves behind. `owner` is this process's child, or this
+    process: its cgroups are made beside this process's own."""
+    prefix = f"coursekit-{owner}-"
+    try:
+        parents = set(_hierarchies().values())
+    except (OSError, StopIteration, ValueError):
+        return
+    folders = []
+    for parent in parents:
+        try:
+            folders += [os.path.join(parent, name) for name in os.listdir(parent)
+                        if name.startswith(prefix) and name[len(prefix):].isdigit()]
+        except OSError:
+            pass
+    if folders:
+        Cgroup(folders).end(wait)
 
 
 def _write(path: str, value):

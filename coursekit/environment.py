@@ -3,7 +3,10 @@
 The autograder pins these distributions (coursekit.grader.autograder); the worker refuses to
 import any other top-level module (`guard_imports`), so that a submission which reaches for
 a package the grader lacks (scipy, tensorflow_probability) fails the same way in a
-student's `python -m coursekit check` as on the grader, with a message that says why.
+student's `python -m coursekit check` as on the grader, with a message that says why. The
+five files may import the standard library, those distributions, the assignment's library
+(carlo, hri, utils) and one another; never the course kit, whose worker and checks are the
+grader's.
 """
 from __future__ import annotations
 
@@ -51,27 +54,37 @@ def required_distributions(path: str) -> dict:
     return found
 
 
+# The assignment's library, which the five files build on: the tree's own modules that they
+# may import, beside one another.
+LIBRARY = ("carlo", "hri", "utils")
+# The course kit: the grader's code, never the submission's to import (its checks' inputs,
+# the worker's own network and loss).
+KIT = "coursekit"
+
+
 def importable_names(tree: str) -> set[str]:
-    """The top-level modules the grader's environment has: the standard library, the
-    required distributions' and the tree's own files and packages."""
+    """The top-level modules the grader's environment gives the assignment's files: the
+    standard library, the required distributions', the assignment's library and the five
+    files themselves. Not the course kit, nor the tree's other scripts."""
     from importlib import metadata
 
     from packaging.utils import canonicalize_name
+
+    from hri.parts import ASSIGNMENT_FILES
 
     required = required_distributions(os.path.join(tree, "requirements.txt"))
     names = set(sys.stdlib_module_names) | set(sys.builtin_module_names)
     for module, distributions in metadata.packages_distributions().items():
         if any(canonicalize_name(d) in required for d in distributions):
             names.add(module)
-    for entry in os.listdir(tree):
-        stem, suffix = os.path.splitext(entry)
-        if suffix == ".py" or os.path.isdir(os.path.join(tree, entry)):
-            names.add(stem)
-    return names
+    names.update(LIBRARY)
+    names.update(os.path.splitext(name)[0] for name in ASSIGNMENT_FILES)
+    return names - {KIT}
 
 
 class ImportGuard(importlib.abc.MetaPathFinder):
-    """Refuses every top-level module outside `allowed`, as the grader lacks it."""
+    """Refuses every top-level module outside `allowed`, as the grader lacks it, and the
+    course kit, which is the grader's."""
 
     def __init__(self, allowed: set[str], offered: list[str]):
         self.allowed = allowed
@@ -79,6 +92,11 @@ class ImportGuard(importlib.abc.MetaPathFinder):
 
     def find_spec(self, name, path=None, target=None):
         top = name.partition(".")[0]
+        if top == KIT:
+            raise ModuleNotFoundError(
+                f"No module named '{name}' for the assignment's files: {KIT} is the course kit, "
+                "the grader's code; they may import the standard library, what requirements.txt "
+                f"installs and the assignment's library ({', '.join(LIBRARY)})", name=name)
         if top in self.allowed or top.startswith("_"):  # private helpers of allowed modules
             return None
         raise ModuleNotFoundError(
@@ -89,8 +107,12 @@ class ImportGuard(importlib.abc.MetaPathFinder):
 
 def guard_imports(tree: str):
     """From now on, this process imports only what the grader's environment has (where
-    the tree says what that is: its requirements.txt)."""
+    the tree says what that is: its requirements.txt), and never the course kit: the kit's
+    modules this process has loaded (the worker's own) leave sys.modules, so that an import
+    of them goes to the guard. The worker keeps what it holds of them."""
     if not os.path.isfile(os.path.join(tree, "requirements.txt")):
         return
-    allowed = importable_names(tree) | set(sys.modules)
-    sys.meta_path.insert(0, ImportGuard(allowed, requirement_names(os.path.join(tree, "requirements.txt"))))
+    allowed = importable_names(tree) | {name.partition(".")[0] for name in sys.modules}
+    sys.meta_path.insert(0, ImportGuard(allowed - {KIT}, requirement_names(os.path.join(tree, "requirements.txt"))))
+    for name in [name for name in sys.modules if name == KIT or name.startswith(KIT + ".")]:
+        del sys.modules[name]

@@ -59,6 +59,9 @@ POLICY_FILES = 500
 POLICY_DEPTH = 3  # policies/a/b/file
 CODE_SUFFIXES = (".py", ".pyc", ".so", ".pth")  # policies/ holds networks and logs, never code
 VISIBLE, HIDDEN_VISIBILITY = "visible", "after_due_date"
+SETUID_WARNING = ("the setuid sandbox changes user only: nothing separates the submission from "
+                  "other work on this machine (its files, processes and network), so grade one "
+                  "submission per machine under it, as Gradescope gives each its own container")
 
 
 class SubmissionError(ValueError):
@@ -272,13 +275,14 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
     return outcomes, why
 
 
-def run_in_group(command: list[str], log: str, timeout: float, started=None) -> int | None:
+def run_in_group(command: list[str], log: str, timeout: float, started=None, env=None) -> int | None:
     """Run `command` in ROOT as the leader of a new process group (start_new_session), its
     output into the file `log`; its exit code, or None where it ran past `timeout` seconds.
     Whatever it started is killed with it either way (the whole group), so nothing it left
     runs on. `started`, if given, is called with the process (a caller that is interrupted
-    kills it: apart from the terminal, it does not get the terminal's Ctrl-C)."""
-    env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3", PYTHONDONTWRITEBYTECODE="1")
+    kills it: apart from the terminal, it does not get the terminal's Ctrl-C). `env`, if
+    given, adds to its environment (grade-all gives each grade a TMPDIR of its own)."""
+    env = {**os.environ, "TF_CPP_MIN_LOG_LEVEL": "3", "PYTHONDONTWRITEBYTECODE": "1", **(env or {})}
     with open(log, "wb") as output:
         process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
                                    stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
@@ -293,6 +297,8 @@ def run_in_group(command: list[str], log: str, timeout: float, started=None) -> 
                 os.killpg(process.pid, signal.SIGKILL)  # the process and its sandboxes
             except ProcessLookupError:
                 pass
+            from coursekit.engine import remove_cgroups
+            remove_cgroups(process.pid)  # its sandboxes' cgroups, left behind where it was killed
         if process.returncode is None:  # still running at the timeout: killed above
             process.wait()
             return None
@@ -328,7 +334,9 @@ def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
     if isolation == "bwrap" and problem:
         raise PreflightFailed(f"--isolation bwrap: {problem}")
     if isolation is None and problem:
-        return "setuid", [f"{problem}: the submission ran in the setuid sandbox instead"]
+        return "setuid", [f"{problem}: the submission ran in the setuid sandbox instead", SETUID_WARNING]
+    if isolation == "setuid":
+        return "setuid", [SETUID_WARNING]
     return isolation or "bwrap", []
 
 

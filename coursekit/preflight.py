@@ -5,7 +5,8 @@ work, must give the known answers.
 on the staged tree and asks each for work that runs none of the submission: the grader's
 network saved and loaded back as a policy file is (Keras' safe mode) and run, a shipped
 policy of the solution loaded and run, one step of Keras' own training, a NumPy
-factorization. Each answer is compared with the same computed here. Where any differs or
+factorization, and every module of the standard library found and read as the sandbox
+user (an interpreter that user cannot read fails here, before any grade). Each answer is compared with the same computed here. Where any differs or
 fails, the grade is refused (`PreflightFailed`, a line with the cause and the fix): a
 sandbox that cannot load a policy file would charge every student for the grader's fault.
 """
@@ -69,9 +70,12 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
     if start_timeout is not None:
         options["start_timeout"] = start_timeout
 
+    modules = standard_modules()
+
     def numpy_work():
         with Sandbox(tree, tensorflow=False, **options) as box:
-            return box.isolation, box.call("preflight", [obs.astype(np.float64)], replies=1)[1]
+            info, results = box.call("preflight", [obs.astype(np.float64)], replies=1, modules=modules)
+            return box.isolation, (results, info.get("unreadable", []))
 
     def tensorflow_work():
         with Sandbox(tree, tensorflow=True, **options) as box:
@@ -82,13 +86,18 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
         tasks = [pool.submit(numpy_work)] + ([pool.submit(tensorflow_work)] if tensorflow else [])
         try:
-            (used, (factor,)), *rest = [task.result() for task in tasks]
+            (used, ((factor,), unreadable)), *rest = [task.result() for task in tasks]
         except SandboxError as err:
             used = isolation or ("bwrap" if bwrap_problem() is None else "setuid")
             raise PreflightFailed(f"the grader's own work failed in its sandbox ({used}): {err}; "
                                   f"{_fix(str(err), used)}") from None
         finally:  # the solution's network leaves the tree before any submission's code runs
             shutil.rmtree(os.path.join(tree, PREFLIGHT_FOLDER), ignore_errors=True)
+    if unreadable:
+        raise PreflightFailed(f"the sandbox ({used}) cannot import {len(unreadable)} of the standard "
+                              f"library's {len(modules)} modules ({', '.join(unreadable[:5])}"
+                              f"{', ...' if len(unreadable) > 5 else ''}), which a submission may "
+                              f"import; {_fix('PermissionError', used)}")
     _require(np.allclose(factor, np.linalg.cholesky(obs.T.astype(np.float64) @ obs + np.eye(obs.shape[1])),
                          rtol=1e-6, atol=1e-8), "a NumPy factorization", used)
     if not tensorflow:
@@ -103,6 +112,23 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
     before = float(np.mean(np.sum((expected - targets) ** 2, axis=1)))
     _require(np.isclose(results[-1][0], before, rtol=1e-3, atol=1e-5), "one step of Keras' training", used)
     return used
+
+
+def standard_modules() -> list[str]:
+    """The standard library's public top-level modules that this interpreter finds (a
+    submission may import any of them): the worker must find and read each too."""
+    import importlib.util
+
+    found = []
+    for name in sorted(sys.stdlib_module_names):
+        if name.startswith("_") or name in sys.builtin_module_names:
+            continue
+        try:
+            if importlib.util.find_spec(name) is not None:
+                found.append(name)
+        except (ImportError, ValueError):
+            pass
+    return found
 
 
 def _require(condition: bool, what: str, isolation: str):

@@ -16,7 +16,9 @@ that come back in their own process. The worker:
 - talks over two pipes only: a message is a JSON header frame, then its arrays, each an
   .npy frame (np.save / np.load with allow_pickle=False both ways), so neither side
   unpickles what the other sends; a reply is checked for its count of arrays, their
-  headers and its total size before it is read; what the submission prints goes to a
+  headers and its total size before it is read, and its header for its depth and the
+  types of `ok`, `error` and `info` (the submission can write the pipe itself, so any
+  fault in a reply is its failure, a `CallFailed`); what the submission prints goes to a
   log file, never into the replies;
 - dies with the grader (--die-with-parent, PR_SET_PDEATHSIG); has no core dumps, and caps
   on its address space, the size of the files it writes and its processes.
@@ -55,6 +57,7 @@ FILE_SIZE_LIMIT = 256 * 2 ** 20  # bytes: the largest file the worker may write
 MEMORY_HEADROOM = 3 * 2 ** 30  # bytes of address space the submission may add to the libraries
 PROCESS_LIMIT = 512  # processes and threads of the sandbox user (a fork bomb stops there)
 ARRAY_KINDS = "biuf"  # bool, int, unsigned, float: nothing else crosses the pipe
+MAX_HEADER_DEPTH = 8  # the deepest nesting of a header's JSON (the worker's go 4 deep)
 # The library modules the five files import, loaded before the worker gives up root: the
 # interpreter may be installed where the sandbox user cannot read (a root-only home).
 PRELOAD = ("runpy", "pkgutil", "numpy", "utils", "carlo", "carlo.drivers", "carlo.experts", "hri.errors",
@@ -121,13 +124,14 @@ class _Reader:
         """A header and its arrays. `expected`: the number of arrays the message must hold;
         `budget`: the most bytes its arrays may take together. Both are checked before the
         arrays are read, so a reply too large is refused without being held."""
-        header = json.loads(self.frame(deadline))
-        if not isinstance(header, dict):
-            raise ValueError("a header that is not a JSON object")
+        header = _header(self.frame(deadline))
         count = header.get("arrays", 0)
         if not isinstance(count, int) or not 0 <= count <= MAX_ARRAYS:
             raise ValueError(f"a message announcing {count!r} arrays")
-        if expected is not None and header.get("ok", True) and count != expected:
+        ok = header.get("ok", True)
+        if not isinstance(ok, bool):
+            raise ValueError(f"a reply whose 'ok' is {ok!r:.40}, neither true nor false")
+        if expected is not None and ok and count != expected:
             raise ValueError(f"{count} arrays where {expected} {'was' if expected == 1 else 'were'} expected")
         arrays, left = [], MAX_FRAME * MAX_ARRAYS if budget is None else budget
         for _ in range(count):
@@ -138,6 +142,34 @@ class _Reader:
             left -= size
             arrays.append(_array(self.exact(size, deadline)))
         return header, arrays
+
+
+def _header(frame: bytes) -> dict:
+    """A frame as a message's header: a JSON object no deeper than MAX_HEADER_DEPTH. Any
+    fault in it is a ValueError (the sender's doing), nesting that exhausts the parser's
+    recursion included."""
+    try:
+        header = json.loads(frame)
+    except (ValueError, RecursionError) as err:  # UnicodeDecodeError is a ValueError
+        raise ValueError(f"a header that is not JSON ({type(err).__name__})") from None
+    if not isinstance(header, dict):
+        raise ValueError("a header that is not a JSON object")
+    if _depth(header) > MAX_HEADER_DEPTH:
+        raise ValueError(f"a header nested more than {MAX_HEADER_DEPTH} deep")
+    return header
+
+
+def _depth(value) -> int:
+    """How deep a parsed JSON value nests (a scalar: 0), walked without recursion."""
+    deepest, waiting = 0, [(value, 0)]
+    while waiting:
+        item, depth = waiting.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, depth + 1)
+            if depth + 1 <= MAX_HEADER_DEPTH:  # past the limit, how much deeper does not matter
+                waiting.extend((child, depth + 1) for child in
+                               (item.values() if isinstance(item, dict) else item))
+    return deepest
 
 
 def _array(frame: bytes) -> np.ndarray:
@@ -351,6 +383,7 @@ class Sandbox:
         try:
             _write_all(self._requests, _encode({"op": op, "params": params}, arrays), deadline)
             header, replies = self._replies.message(deadline, expected, MAX_REPLY)
+            info = _reply_info(header)
         except TimeoutError:
             self._stop()
             message = f"{what} took longer than {timeout:g} s (stopped)"
@@ -360,15 +393,28 @@ class Sandbox:
             message = self._ended(f"during {what}")
             self._failed[key] = message
             raise WorkerDied(message) from None
-        except ValueError as err:  # a garbled or oversized reply: the submission's doing
+        except (ValueError, TypeError, OverflowError, MemoryError, RecursionError, struct.error) as err:
+            # a garbled, oversized or ill-typed reply: the submission's doing, whatever it sent
             self._stop()
             message = f"{what} gave an answer the grader refuses: {err}"
             self._failed[key] = message
             raise CallFailed(message) from None
-        if not header.get("ok"):
-            raise CallFailed(str(header.get("error", "failed"))[:2000])
-        info = header.get("info", {})
-        return (info if isinstance(info, dict) else {}), replies
+        if info is None:
+            raise CallFailed(header["error"][:2000])
+        return info, replies
+
+
+def _reply_info(header: dict) -> dict | None:
+    """A reply's `info` (a dict), or None where the reply says the call failed (its `error`,
+    a str). A reply of other types is a ValueError: the worker never sends one."""
+    if header.get("ok") is not True:  # false: _Reader.message refused any other value
+        if not isinstance(header.get("error"), str):
+            raise ValueError(f"a failure whose error is a {type(header.get('error')).__name__}, not text")
+        return None
+    info = header.get("info", {})
+    if not isinstance(info, dict):
+        raise ValueError(f"a reply whose info is a {type(info).__name__}, not an object")
+    return info
 
 
 def unwritten_function(tree: str, script: str, function: str) -> str | None:

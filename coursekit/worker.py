@@ -227,10 +227,13 @@ class Worker:
     def op_preflight(self, params, arrays):
         """The grader's network saved and loaded back as a policy file is (Keras' safe
         mode), run; a shipped policy loaded and run; one step of Keras' own training; a
-        NumPy computation. None of it runs the submission."""
+        NumPy computation; and, in the NumPy worker, the standard library's modules that the
+        grader's interpreter finds (`params["modules"]`), found and read here as the
+        submission would import them. None of it runs the submission."""
         if not self.tensorflow_loaded():
             obs, = arrays
-            return {}, [np.linalg.cholesky(obs.T @ obs + np.eye(obs.shape[1]))]
+            info = {"unreadable": unreadable_modules(params.get("modules") or [])}
+            return info, [np.linalg.cholesky(obs.T @ obs + np.eye(obs.shape[1]))]
         import keras
 
         from hri.evaluation import compiled
@@ -256,6 +259,29 @@ class Worker:
         import sys
 
         return "tensorflow" in sys.modules
+
+
+def unreadable_modules(names) -> list[str]:
+    """Those of the top-level modules `names` that this process can neither find nor read
+    (their file, or their package's __init__): what an import of them would fail on, found
+    without running any of them."""
+    import importlib.util
+    import sys
+
+    unreadable = []
+    for name in names:
+        if name in sys.modules:
+            continue
+        try:
+            spec = importlib.util.find_spec(name)
+            if spec is None:
+                raise ModuleNotFoundError(name)
+            if spec.origin and os.path.isfile(spec.origin):
+                with open(spec.origin, "rb") as file:
+                    file.read(1)
+        except Exception:  # noqa: BLE001 -- whatever stops it, the import would fail too
+            unreadable.append(name)
+    return unreadable
 
 
 def network_outputs(model, batches, inputs: int) -> list:

@@ -271,6 +271,24 @@ def locked_python(folder) -> tuple[str, list[str]] | None:
     return os.path.join(python, os.path.relpath(os.path.realpath(sys.executable), prefix)), command
 
 
+def check_outcomes(folder, checks: str) -> dict:
+    """Run the checks written in `checks` (a test file's text, in `folder`) with the grader's
+    report plugin, as a grade runs a group: {test name: its outcome}. They must fail."""
+    import json
+
+    path = os.path.join(str(folder), "test_checks.py")
+    with open(path, "w", encoding="utf-8") as file:
+        file.write(checks)
+    out = os.path.join(str(folder), "outcomes.json")
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
+                           "-p", "coursekit.checks.report", "-o", "addopts=", "--rootdir", str(folder),
+                           "--report-json", out, path], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 1, done.stdout[-1000:]
+    with open(out, encoding="utf-8") as file:
+        return {key.split("::")[-1]: value for key, value in json.load(file).items()}
+
+
 def mutated(tree, name: str, old: str, new: str):
     """Replace `old`, which must appear once, by `new` in the file `name` of `tree`."""
     path = os.path.join(tree, name)

@@ -162,4 +162,4 @@ def test_constant_answers_score_zero_on_every_code_part(workspace):
     outputs = " ".join(failures.values())
     assert "the action is the same for every observation" in outputs
     assert "that goal has the highest probability in" in outputs
-    assert "worked rows whose steering sums are within the limit" in outputs
+    assert "the robot does not steer at the limit" in outputs

@@ -23,7 +23,7 @@ import pytest
 from coursekit.checks import problem4, training
 from coursekit.grade import ROOT, read_submission
 from coursekit.starter import make_starter
-from conftest import locked_python, mutated
+from conftest import check_outcomes, locked_python, mutated
 from hri.parts import ASSIGNMENT_FILES, PART_IDS
 
 pytestmark = pytest.mark.xdist_group("coursekit_grade")  # the module's grades are made once
@@ -448,18 +448,10 @@ def test_a_check_that_breaks_on_its_own_is_the_graders_error(tmp_path):
     its outcome says so, and grade counts it (exit 4), never as the student's failure."""
     from coursekit.checks.report import GRADER_ERROR
 
-    checks = tmp_path / "test_broken.py"
-    checks.write_text("import pytest\n\n\n@pytest.mark.graded(points=1, part=None, number='2(iv)')\n"
-                      "def test_broken():\n    {}['a key the grader forgot']\n\n\n"
-                      "@pytest.mark.graded(points=1, part=None, number='2(iv)')\n"
-                      "def test_verdict():\n    assert False, 'the answer is wrong'\n")
-    out = tmp_path / "outcomes.json"
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
-                           "-p", "coursekit.checks.report", "-o", "addopts=", "--rootdir", str(tmp_path),
-                           "--report-json", str(out), str(checks)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=120)
-    assert done.returncode == 1, done.stdout[-1000:]
-    outcomes = {key.split("::")[-1]: value for key, value in json.loads(out.read_text()).items()}
+    outcomes = check_outcomes(tmp_path, "import pytest\n\n\n@pytest.mark.graded(points=1, part=None, number='2(iv)')\n"
+                                        "def test_broken():\n    {}['a key the grader forgot']\n\n\n"
+                                        "@pytest.mark.graded(points=1, part=None, number='2(iv)')\n"
+                                        "def test_verdict():\n    assert False, 'the answer is wrong'\n")
     assert outcomes["test_broken"]["grader_error"] and outcomes["test_broken"]["output"].startswith(GRADER_ERROR)
     assert not outcomes["test_verdict"]["grader_error"]
     assert outcomes["test_verdict"]["output"] == "the answer is wrong"

@@ -26,7 +26,16 @@ from conftest import locked_python
 AS_ROOT = os.geteuid() == 0
 NEEDS_ROOT = pytest.mark.skipif(not AS_ROOT, reason="the sandbox changes user only when the grader is root")
 NEEDS_BWRAP = pytest.mark.skipif(bwrap_problem() is not None, reason=str(bwrap_problem()))
-NEEDS_CGROUP = pytest.mark.skipif(Cgroup.make() is None, reason="no cgroup can be made here")
+
+
+def _cgroup_can_be_made() -> bool:
+    made = Cgroup.make()
+    if made is not None:
+        made.end()  # a probe: nothing of it stays
+    return made is not None
+
+
+NEEDS_CGROUP = pytest.mark.skipif(not _cgroup_can_be_made(), reason="no cgroup can be made here")
 ISOLATIONS = [pytest.param("bwrap", marks=NEEDS_BWRAP), pytest.param("setuid", marks=NEEDS_ROOT)]
 DAEMON_MARK = "31337.25"  # the leftover daemon's sleep, found by its command line
 
@@ -316,10 +325,12 @@ def test_a_preflight_that_fails_refuses_in_one_line_with_no_results(tmp_path):
         preflight(tree, start_timeout=0.01, base=str(tmp_path))
 
 
-def test_the_setuid_fallback_with_a_root_only_interpreter_passes_its_preflight_or_refuses(tmp_path):
-    """The interpreter under a folder of mode 0700 (a root-only home): the setuid sandbox's
-    preflight passes, or refuses in one line; never a grade of the grader's fault. (The
-    solution's full grade with such an interpreter, under bubblewrap: test_coursekit_grade.)"""
+def test_the_setuid_fallback_with_a_root_only_interpreter_is_refused_by_its_preflight(tmp_path):
+    """The interpreter under a folder of mode 0700 (a root-only home): the sandbox user
+    cannot import the standard library's modules that were not loaded before it gave up
+    root, so the setuid sandbox's preflight refuses, in one line that says so; never a grade
+    of the grader's fault. (The solution's full grade with such an interpreter, under
+    bubblewrap, which shows it the installation: test_coursekit_grade.)"""
     locked = locked_python(tmp_path)
     if locked is None:
         pytest.skip("needs root and unshare")
@@ -327,10 +338,12 @@ def test_the_setuid_fallback_with_a_root_only_interpreter_passes_its_preflight_o
     tree = make_starter(str(tmp_path / "tree"), blank=set())
     os.chmod(tmp_path, 0o755)
     probe = ("from coursekit.preflight import preflight, PreflightFailed\n"
-             f"try: print('passed', preflight({tree!r}, isolation='setuid', base={str(tmp_path)!r}))\n"
+             f"try: print('passed', preflight({tree!r}, isolation='setuid', base={str(tmp_path)!r}, "
+             "tensorflow=False))\n"
              "except PreflightFailed as err: print('refused', err)")
     done = subprocess.run([*prefix, python, "-c", probe], cwd=ROOT, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     lines = done.stdout.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(("passed setuid", "refused")), done.stdout
+    assert len(lines) == 1 and lines[0].startswith("refused the sandbox (setuid) cannot import"), done.stdout
+    assert "of the standard library's" in lines[0] and "install bubblewrap" in lines[0]

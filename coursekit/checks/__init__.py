@@ -21,12 +21,19 @@ The points (the handout gives none), 100 in all:
   the project's bar on the grader's seeds (1 in lanechange, whose networks serve shared
   autonomy more than driving). They reward tuning time as much as understanding, so they
   weigh less than the code.
-- Every point needs behaviour that a constant answer lacks: the shape checks also require
-  the action to change with the observation; a posterior's normalization is one 1-point
-  check of each posterior part, and the others judge it up to normalization (each row
-  divided by its sum), so that a slip costs the property it breaks.
-- The visible checks carry 44 of the points: a student who passes them has each part's
-  idea; the hidden ones test it on more inputs and the policies on the grader's seeds.
+- Every point needs behaviour that a constant answer lacks, so that a constant, zero or
+  uniform answer of any kind scores 0 of 100: every model check trains the network briefly
+  (support.FIT_STEPS of the grader's loss) and requires its loss on rows the training did
+  not see to fall and its action to vary with the observation as a network's does
+  (support.require_learns: frozen networks, ones that ignore the observation and ones with
+  kernels near 0 fail); every policy check first requires the action to change with the
+  observation; a posterior's normalization is one 1-point check of each posterior part,
+  and the others judge it up to normalization (each row divided by its sum), so that a
+  slip costs the property it breaks; a hard decision (one goal's one-hot) fails them too.
+- The visible checks carry 44 of the points, each on worked examples that a student can
+  redo; the hidden ones check the same properties again on inputs drawn from the grader's
+  own seeds (coursekit/grader/hidden/grader.py), never on a worked example, so that an
+  answer hard-coded on the worked examples earns their points alone.
 """
 
 # Each group: its name, what it covers, and the module that holds its checks (in

@@ -31,10 +31,13 @@ def parameters(points: float, by_problem: dict | None = None):
 
 
 def success(sandbox, kind: str, scenario: str, goal: str, seeds, bar: float, record_property):
-    """The policy's success rate over `seeds` may be at `bar` (support.meets)."""
+    """The policy's action changes with its observation (a constant one earns nothing) and
+    its success rate over `seeds` may be at `bar` (support.meets)."""
     name = policy_name(scenario, goal, kind)
     command = goals[scenario].index(goal) if kind == "CoIL" else None
     act = support.policy_act(sandbox, name, kind, scenario, command)
+    # a constant action drives some episodes (straight ahead), and earns nothing
+    support.require_policy_reads_observations(act, scenario, goal, name, seeds[0])
     result = rollout(scenario, goal, act, len(seeds), seed=list(seeds))
     line = support.success_line(result, bar)
     require(support.meets(result, bar), f"policies/{name}.keras {line}"

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from coursekit.checks import support
-from coursekit.checks.support import require
+from coursekit.checks.support import CheckFailed, require
 from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
 
 # ---- worked examples --------------------------------------------------------------------
@@ -90,7 +90,8 @@ READS_THE_ACTION = 0.7
 
 def posterior_distributions(sandbox, script: str, seed: int = 0):
     """Every row is a distribution over the goals, for 2 and 3 goals and any batch size, and
-    it reads the action: the goal an action was drawn from comes first in most rows."""
+    it reads the action: the goal an action was drawn from comes first in most rows, and a
+    two goals with one Gaussian get one probability (require_weighs_twins)."""
     for rows, num_goals, reads in ((50, 3, True), (1, 2, False), (7, 2, False)):
         goal, draws = goal_draws(seed + rows, rows, num_goals)
         what = f"{rows} observations, {num_goals} goals"
@@ -105,6 +106,26 @@ def posterior_distributions(sandbox, script: str, seed: int = 0):
                     f"probability in {first:.0%} of the rows (Bayes' rule: about 90%; a posterior "
                     "that ignores the action: a third at most): weigh each goal by its density "
                     "P(a | o, g) at the action")
+            require_weighs_twins(sandbox, script, draws, what)
+
+
+def require_weighs_twins(sandbox, script: str, draws, what: str):
+    """Two goals with one Gaussian (goal 1 made goal 0's twin) are equally likely whatever
+    the action, so Bayes' rule gives them one probability, and a share of it where the
+    action came from them; a hard decision (the nearest goal's one-hot) gives one of them
+    0. Judged without a density of the grader's: equal inputs, equal outputs."""
+    actions, means, covariances = (np.array(array, np.float64) for array in draws)
+    means[:, 1], covariances[:, 1] = means[:, 0], covariances[:, 0]
+    rows, num_goals = means.shape[:2]
+    got = support.normalized(posterior(sandbox, script, actions, means, covariances),
+                             (rows, num_goals), what)
+    unequal = ~np.isclose(got[:, 0], got[:, 1], **support.POSTERIOR_TOLERANCE)
+    if unequal.any():
+        row = int(np.argmax(unequal))
+        raise CheckFailed(f"{what}, goals 0 and 1 given one Gaussian: they get different "
+                          f"probabilities in {int(unequal.sum())} of {rows} rows (row {row}: "
+                          f"{np.round(got[row], 6).tolist()}): Bayes' rule weighs every goal by "
+                          "its density P(a | o, g), it does not pick one")
 
 
 # ---- the robot's action --------------------------------------------------------------------
@@ -129,7 +150,8 @@ def robot_draws(seed: int, rows: int, num_goals: int, size: float = 1.0):
 
 def robot_within_limits(sandbox, seed: int = 0):
     """The robot's action never passes its limits (|steering| <= 0.05, no throttle) on many
-    draws and, on worked rows whose steering sums stay within the limit, is the sum itself."""
+    draws, steers at the limit where the sum passes it, and, on worked rows whose steering
+    sums stay within the limit, is the sum itself."""
     P, optimal, expected = robot_draws(seed, 200, 2, size=3.0)
     got = robot(sandbox, P, optimal, expected)
     require(got.shape == (200, 2), f"robot_action returned shape {got.shape} for 200 rows; expected (200, 2)")
@@ -141,6 +163,16 @@ def robot_within_limits(sandbox, seed: int = 0):
     require(throttle <= ROBOT_THROTTLE_LIMIT + 1e-12,
             f"the robot throttles by up to {throttle:.4g}; its limit is {ROBOT_THROTTLE_LIMIT} "
             "(clip a_R: Problem 4(v))")
+    # the sums that pass the limit: a clip steers at the limit there; zeros do not
+    sums = np.einsum("ng,ngi->ni", P, optimal - expected)[:, 0]
+    beyond = np.flatnonzero(np.abs(sums) > ROBOT_STEERING_LIMIT)
+    off = beyond[~np.isclose(got[beyond, 0], np.sign(sums[beyond]) * ROBOT_STEERING_LIMIT,
+                             rtol=1e-6, atol=1e-9)]
+    if off.size:
+        raise CheckFailed(f"in {off.size} of {beyond.size} rows whose steering sum passes the limit "
+                          f"the robot does not steer at the limit (row {off[0]}: the sum is "
+                          f"{sums[off[0]]:.4g}, the robot steers {got[off[0], 0]:.4g}): clip the "
+                          "sum to the limits, do not replace it")
     support.require_close(robot(sandbox, *ROBOT_INSIDE), ROBOT_INSIDE_EXPECTED,
                           "worked rows whose steering sums are within the limit (clip the sum, "
                           "which leaves it as it is within the limits)")

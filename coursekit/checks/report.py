@@ -4,7 +4,8 @@
 
 OUT.json maps each check's node id to {"passed": bool, "output": what the student reads}:
 a failed check's message (no traceback), or the note a passed check recorded with
-`record_property("note", ...)`. `collect(paths)` lists the graded checks without running
+`record_property("note", ...)`. A failed check also says whether the grader is at fault
+("grader_error"), decided by the type of its exception (`output_of`), never by its text. `collect(paths)` lists the graded checks without running
 them, with their points, part, problem and name.
 """
 from __future__ import annotations
@@ -48,21 +49,38 @@ def pytest_collection_modifyitems(config, items):
         items[:] = keep
 
 
-def output_of(excinfo) -> str:
-    """What a failed check says: its message, without a traceback."""
+# The grader's own verdicts begin so; a submission's text that does is quoted (submitted_text)
+RESERVED_PREFIXES = ("not graded",)
+
+
+def submitted_text(text: str) -> str:
+    """A message that carries the submission's words, never mistaken for the grader's own
+    verdict: one that begins as the grader's do is marked as the submission's."""
+    text = text.strip()
+    if text.lower().startswith(RESERVED_PREFIXES):
+        return f"the submission's own text: {text}"
+    return text
+
+
+def output_of(excinfo) -> tuple[str, bool]:
+    """What a failed check says (its message, without a traceback), and whether the grader
+    is at fault. That is decided by the exception's type, which only the grader's code sets:
+    a check's verdict (CheckFailed, an assert) and a sandbox call that gave no answer
+    (SandboxError) are the submission's; anything else raised in the check is the grader's
+    own error. No text decides it: a submission's message that reads like the grader's is
+    still the submission's."""
     from coursekit.checks.support import CheckFailed
     from coursekit.sandbox import SandboxError
 
     err = excinfo.value
     if isinstance(err, (CheckFailed, SandboxError)):
-        text = str(err)
-    elif isinstance(err, AssertionError):
-        text = str(err).split("\nassert ")[0]
-    elif excinfo.errisinstance(pytest.skip.Exception):
-        text = f"skipped: {err}"
-    else:  # the check itself broke: say so rather than blame the submission
-        text = f"{GRADER_ERROR} ({type(err).__name__}: {err})"
-    return text.strip()[:OUTPUT_LIMIT]
+        return submitted_text(str(err))[:OUTPUT_LIMIT], False
+    if isinstance(err, AssertionError):
+        return submitted_text(str(err).split("\nassert ")[0])[:OUTPUT_LIMIT], False
+    if excinfo.errisinstance(pytest.skip.Exception):
+        return f"skipped: {err}".strip()[:OUTPUT_LIMIT], False
+    # the check itself broke: say so rather than blame the submission
+    return f"{GRADER_ERROR} ({type(err).__name__}: {err})".strip()[:OUTPUT_LIMIT], True
 
 
 class Recorder:
@@ -78,9 +96,12 @@ class Recorder:
             notes = [value for key, value in report.user_properties if key == "note"]
             self.outcomes[item.nodeid] = {"passed": True, "output": "; ".join(map(str, notes))[:OUTPUT_LIMIT]}
         elif (report.failed or report.skipped) and item.nodeid not in self.outcomes:
-            output = output_of(call.excinfo) if call.excinfo is not None else report.when + " failed"
+            if call.excinfo is not None:
+                output, grader_error = output_of(call.excinfo)
+            else:  # a setup or teardown that failed with no exception of its own: the grader's
+                output, grader_error = f"{GRADER_ERROR} ({report.when} failed)", True
             self.outcomes[item.nodeid] = {"passed": False, "output": output,
-                                          "grader_error": output.startswith(GRADER_ERROR)}
+                                          "grader_error": grader_error}
         elif report.failed:  # a check that passed, then failed in its teardown
             self.outcomes[item.nodeid]["passed"] = False
         else:

@@ -7,6 +7,7 @@ from the submission.
 """
 from __future__ import annotations
 
+import json
 import os
 from dataclasses import dataclass
 
@@ -135,10 +136,30 @@ def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: i
                                  name=f"{scenario}_{goal}_{kind}",
                                  fit_steps=FIT_STEPS if fit else 0, lr=FIT_LR)
     require(len(outputs) == replies, "build_model's network gave no output for some batches")
-    inputs, shapes = info.get("inputs", []), info.get("outputs", [])
+    inputs, shapes = (reported_shapes(info, key, "build_model's network") for key in ("inputs", "outputs"))
     if fit:
         return Network(inputs, shapes, outputs[len(batches):], outputs[:len(batches)])
     return Network(inputs, shapes, outputs)
+
+
+MOST_TENSORS = 8  # a model's inputs or outputs, and the dimensions of each, at most
+
+
+def reported_shapes(info: dict, key: str, what: str) -> list[list[int | None]]:
+    """info[key] of a sandbox reply, the shapes of a model's inputs or outputs: a list of
+    lists of sizes (int, or None for the batch). The reply comes from the submission's
+    process, so anything else in its place is the submission's failure, said as such."""
+    value = info.get(key, [])
+
+    def is_size(size):
+        return size is None or (type(size) is int and 0 <= size < 2 ** 31)
+
+    if not (isinstance(value, list) and len(value) <= MOST_TENSORS
+            and all(isinstance(shape, list) and len(shape) <= MOST_TENSORS
+                    and all(is_size(size) for size in shape) for shape in value)):
+        raise CheckFailed(f"{what}: the submission's process reported the model's {key} as "
+                          f"{json.dumps(value)[:120]}, not a list of shapes")
+    return value
 
 
 def require_inputs(kind: str, scenario: str, inputs):
@@ -334,7 +355,7 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
     path = os.path.join(sandbox.tree, "policies", name + ".keras")
     require(os.path.isfile(path), f"policies/{name}.keras is not in the submission")
     info, _ = sandbox.call("policy", [], function=name, replies=0, name=name)
-    inputs, outputs = info.get("inputs", []), info.get("outputs", [])
+    inputs, outputs = (reported_shapes(info, key, f"policies/{name}.keras") for key in ("inputs", "outputs"))
     obs_size, columns = obs_sizes[scenario], POLICY_OUTPUTS[kind]
     expected = f"[obs (N, {obs_size}), u (N,)]" if kind == "CoIL" else f"obs (N, {obs_size})"
     require(len(inputs) == (2 if kind == "CoIL" else 1) and inputs[0][-1:] == [obs_size]
@@ -349,7 +370,14 @@ def policy_act(sandbox, name: str, kind: str, scenario: str, command: int | None
         _, (result,) = sandbox.call("policy", arrays, function=name, replies=1, name=name)
         require(result.shape == (len(obs), columns),
                 f"policies/{name}.keras gave shape {result.shape} for {len(obs)} observations")
-        return result[:, :2]  # a Gaussian policy drives with its mean, as test_ildist.py does
+        action = result[:, :2]  # a Gaussian policy drives with its mean, as test_ildist.py does
+        finite = np.isfinite(action).all(axis=1)
+        if not finite.all():  # the submission's network, not the simulator, gave it
+            row = int(np.argmin(finite))
+            raise CheckFailed(f"policies/{name}.keras gave the non-finite action "
+                              f"{action[row].tolist()} for the observation "
+                              f"{np.round(obs[row], 3).tolist()}")
+        return action
 
     return act
 
@@ -368,3 +396,66 @@ def meets(result, bar: float) -> bool:
     from hri.evaluation import wilson_interval
 
     return wilson_interval(result.successes, result.episodes)[1] >= bar
+
+
+# ---- fresh inputs: rows a brief fit did not see, and what a network learns from it ----------
+# A network earns its model points by what a trained network does on rows it did not see:
+# its loss falls to at most LEARN_FALL of its loss before the fit (measured: 0.4-0.65 for
+# the handout's networks, raw-input and tanh ones included; 1.0 frozen), and each action
+# varies over the observations by at least LEARN_SPREAD of the demonstrations' own spread,
+# before or after the fit (measured: 0.19 and more with Glorot weights; 0.04 at most with
+# kernels near 0, whose units stay alike).
+LEARN_FALL, LEARN_SPREAD, UNSEEN_ROWS = 0.8, 0.1, 256
+
+
+def unseen_demonstrations(scenario: str, rows: int, seed: int, fit_seed: int):
+    """`rows` rows of the scenario's demonstrations of every goal (observations, actions,
+    goals) among those that network_outputs(..., seed=fit_seed, fit=True) does not train on
+    (its FIT_ROWS, drawn as `demonstrations` draws them with fit_seed + 1000)."""
+    data = load_data(scenario, "all", os.path.join(ROOT, "data"))
+    count = len(data["x_train"])
+    seen = np.random.default_rng(fit_seed + 1000).choice(count, size=FIT_ROWS, replace=False)
+    pick = np.random.default_rng(seed).choice(np.setdiff1d(np.arange(count), seen), size=rows,
+                                              replace=False)
+    return data["x_train"][pick], data["y_train"][pick], data["u_train"][pick]
+
+
+def require_learns(untrained, trained, actions, what: str, commands=None):
+    """A network's outputs on unseen rows before and after the brief fit (network_outputs
+    with `fit`) against those rows' actions: the grader's loss falls by LEARN_FALL, and the
+    action varies with the observation as a network's does (LEARN_SPREAD; CoIL: among the
+    rows of one command, so that the commands' own differences do not count)."""
+    def loss(outputs):
+        return float(np.mean(np.sum((outputs[:, :2] - actions) ** 2, axis=1)))
+
+    def spread_of(values):
+        groups = [values] if commands is None else [values[commands == g] for g in np.unique(commands)]
+        return np.mean([group[:, :2].std(axis=0) for group in groups], axis=0)
+
+    before, after = loss(untrained), loss(trained)
+    require(after <= LEARN_FALL * before,
+            f"{what}: after {FIT_STEPS} training steps (Adam, the grader's squared error) the "
+            f"loss on {len(actions)} rows the training did not see went from {before:.4g} to "
+            f"{after:.4g}, not down to {LEARN_FALL:g} of it: a network learns; are its layers "
+            "trainable, and does it read the observation?")
+    spread = np.maximum(spread_of(untrained), spread_of(trained)) / (spread_of(actions) + 1e-12)
+    require(np.all(spread >= LEARN_SPREAD),
+            f"{what}: the action (steering, throttle) varies over {len(actions)} observations "
+            f"by {np.round(spread, 4).tolist()} of the demonstrations' own spread at most, "
+            f"before and after a brief training; a network's varies by {LEARN_SPREAD:g} of it "
+            "or more: are the kernels near 0? Initialize them with keras.initializers."
+            "GlorotUniform() (Problem 1(ii))")
+
+
+def require_policy_reads_observations(act, scenario: str, goal: str, name: str, seed: int):
+    """A policy's action (`act`, support.policy_act's) changes with the observation: over
+    UNSEEN_ROWS of the goal's demonstrations, its steering or its throttle varies by at
+    least LEARN_SPREAD of the demonstrations' own spread (a constant action: by 0)."""
+    obs, actions, _ = demonstrations(scenario, UNSEEN_ROWS, seed, goal)
+    got = np.asarray(act(obs), np.float64)
+    spread = got.std(axis=0) / (actions.std(axis=0) + 1e-12)
+    require(np.all(np.isfinite(spread)) and np.max(spread) >= LEARN_SPREAD,
+            f"policies/{name}.keras gives much the same action whatever it observes: over "
+            f"{len(obs)} observations of {scenario} {goal} its steering and throttle vary by "
+            f"{np.round(spread, 4).tolist()} of the demonstrations' spread (at least "
+            f"{LEARN_SPREAD:g} of it in one of them, for a policy that reads its observation)")

@@ -30,12 +30,15 @@ def _observations(kind: str, scenario: str, seed: int):
 def network_shapes(sandbox, kind: str, scenario: str = "intersection", seed: int = 0):
     """The network takes the scenario's observations (CoIL: and a command) and gives, per
     observation, the action (IL, CoIL) or the mean and a positive definite covariance, and
-    the action changes with the observation (so that the shapes alone earn nothing)."""
+    it learns: after a brief training (support.FIT_STEPS) its loss on rows it did not see
+    falls and its action varies with the observation (support.require_learns), so that the
+    shapes alone earn nothing."""
     x_train, obs = _observations(kind, scenario, 100 + seed)
     commands = np.arange(BATCH) % len(goals[scenario])
-    batches = [(obs, commands), (obs[:1], commands[:1]), (obs, np.zeros(BATCH))]
-    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed)
-    outputs, single, one_command = network.outputs
+    unseen = support.unseen_demonstrations(scenario, support.UNSEEN_ROWS, 150 + seed, seed)
+    batches = [(obs, commands), (obs[:1], commands[:1]), (obs, np.zeros(BATCH)), unseen[0::2]]
+    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed, fit=True)
+    outputs, single, one_command, _ = network.outputs
     support.require_inputs(kind, scenario, network.inputs)
     columns = POLICY_OUTPUTS[kind]
     support.require_actions(outputs, BATCH, columns, f"{BATCH} {scenario} observations")
@@ -43,22 +46,28 @@ def network_shapes(sandbox, kind: str, scenario: str = "intersection", seed: int
     if kind == "ILDIST":
         support.require_covariances(outputs, f"{BATCH} {scenario} observations")
     support.require_depends_on_observation(one_command, f"{BATCH} {scenario} observations")
+    support.require_learns(network.untrained[3], network.outputs[3], unseen[1], f"{scenario} demonstrations",
+                           unseen[2] if kind == "CoIL" else None)
 
 
 def network_behaviour(sandbox, kind: str, scenario: str, seed: int) -> str:
-    """The action depends on the observation, each row on its own observation only, at any
-    batch size; a Gaussian's covariance stays positive definite far from the data; CoIL's
-    rows each follow their own command, after a brief training (support.FIT_STEPS). Returns
-    a note for the results ("" when there is none)."""
+    """After a brief training (support.FIT_STEPS): the network learns (support.require_learns,
+    on rows it did not see), the action depends on the observation, each row on its own
+    observation only, at any batch size; a Gaussian's covariance stays positive definite far
+    from the data; CoIL's rows each follow their own command. Returns a note for the results
+    ("" when there is none)."""
     x_train, obs = _observations(kind, scenario, 200 + seed)
     far = support.far_observations(obs, seed)
     num_goals = len(goals[scenario])
     mixed = np.random.default_rng(seed).integers(num_goals, size=BATCH)
-    batches = [(obs, mixed), (obs[:3], mixed[:3]), (far, mixed)]
+    unseen = support.unseen_demonstrations(scenario, support.UNSEEN_ROWS, 250 + seed, seed)
+    batches = [(obs, mixed), (obs[:3], mixed[:3]), (far, mixed), unseen[0::2]]
     if kind == "CoIL":
         batches += [(obs, np.full(BATCH, g)) for g in range(num_goals)]
-    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed, fit=kind == "CoIL")
-    outputs = network.outputs
+    network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed, fit=True)
+    outputs = network.outputs[:3] + network.outputs[4:]  # the unseen rows' are judged apart
+    support.require_learns(network.untrained[3], network.outputs[3], unseen[1], f"{scenario} demonstrations",
+                           unseen[2] if kind == "CoIL" else None)
     support.require_inputs(kind, scenario, network.inputs)
     columns = POLICY_OUTPUTS[kind]
     for result, rows, what in zip(outputs, (BATCH, 3, BATCH),
@@ -72,7 +81,7 @@ def network_behaviour(sandbox, kind: str, scenario: str, seed: int) -> str:
         support.require_covariances(outputs[2], f"{scenario} observations far from the data")
     if kind != "CoIL":
         return ""
-    note = commands_judged(network.untrained[3:], outputs[3:], scenario)
+    note = commands_judged(network.untrained[4:], outputs[3:], scenario)
     each = np.stack(outputs[3:], axis=1)[np.arange(BATCH), mixed]  # row i under command u_i
     require(np.allclose(outputs[0], each, rtol=1e-4, atol=1e-5),
             "a batch of mixed commands: a row's action is not the one its own command gives "
@@ -82,15 +91,19 @@ def network_behaviour(sandbox, kind: str, scenario: str, seed: int) -> str:
 
 
 def command_matters(sandbox, scenario: str = "intersection", seed: int = 0) -> str:
-    """CoIL: after a brief training (support.FIT_STEPS), the same observations under each
-    command give different actions. Returns a note for the results ("" when there is none)."""
+    """CoIL: after a brief training (support.FIT_STEPS), the network learns
+    (support.require_learns) and the same observations under each command give different
+    actions. Returns a note for the results ("" when there is none)."""
     x_train, obs = _observations("CoIL", scenario, 300 + seed)
     num_goals = len(goals[scenario])
-    batches = [(obs, np.full(BATCH, g)) for g in range(num_goals)]
+    unseen = support.unseen_demonstrations(scenario, support.UNSEEN_ROWS, 350 + seed, seed)
+    batches = [(obs, np.full(BATCH, g)) for g in range(num_goals)] + [unseen[0::2]]
     network = support.network_outputs(sandbox, "CoIL", scenario, x_train, batches, seed, fit=True)
-    for result in network.untrained + network.outputs:
+    for result in network.untrained[:-1] + network.outputs[:-1]:
         support.require_actions(result, BATCH, 2, "observations")
-    return commands_judged(network.untrained, network.outputs, scenario)
+    support.require_learns(network.untrained[-1], network.outputs[-1], unseen[1], f"{scenario} demonstrations",
+                           unseen[2])
+    return commands_judged(network.untrained[:-1], network.outputs[:-1], scenario)
 
 
 def commands_judged(untrained, trained, scenario: str) -> str:
@@ -203,8 +216,9 @@ def nll_matches(values, expected, exactly: bool, where: str):
 
 
 def nll_mean(sandbox, seed: int):
-    """The NLL is a mean over the batch (the batch twice over costs the same) and its
-    gradient reaches both the mean and the covariance."""
+    """The NLL is a mean over the batch (the batch twice over costs the same), its gradient
+    reaches both the mean and the covariance, and with respect to the mean it is the
+    likelihood's (-Sigma^-1 (a - mu) / N, whatever constant the loss adds)."""
     (y, p), = gaussian_batches(seed, 1, 32)
     results = support.loss_values(sandbox, "ILDIST", [(y, p), (np.tile(y, (2, 1)), np.tile(p, (2, 1)))])
     once, twice = (support.scalar(v) for v, _ in results)
@@ -217,6 +231,13 @@ def nll_mean(sandbox, seed: int):
     for columns, what in ((slice(0, 2), "the mean"), (slice(2, 6), "the covariance")):
         require(np.any(np.abs(gradient[:, columns]) > 1e-8),
                 f"the loss's gradient with respect to {what} (columns of y_pred) is zero")
+    # d NLL / d mu = -Sigma^-1 (a - mu) / N: no constant added to the loss changes it
+    d = (y - p[:, :2]).astype(np.float64)
+    expected = -np.linalg.solve(p[:, 2:6].reshape(-1, 2, 2).astype(np.float64), d[..., None])[..., 0] / len(y)
+    require(np.allclose(gradient[:, :2], expected, rtol=1e-3, atol=1e-3 * np.abs(expected).max()),
+            f"the loss's gradient with respect to the mean (columns 0-1 of y_pred) is not the "
+            f"negative log-likelihood's, -Sigma^-1 (a - mu) / N: row 0 gives "
+            f"{np.round(gradient[0, :2], 5).tolist()}, the likelihood's is {np.round(expected[0], 5).tolist()}")
 
 
 # ---- train_step ----------------------------------------------------------------------------

@@ -83,7 +83,8 @@ def intent_accuracy(sandbox, script: str) -> str:
     """The share of the simulated person's intersection drives whose overall prediction (the
     course's rule: the sum of P(g | o, a) over the approach) is their goal, with the grader's
     ILDIST networks (their Gaussians recorded along the drives, INTENT_DRIVES), against the
-    project's bar (analysis.targets)."""
+    project's bar (analysis.targets); the posterior along the drives must first be Bayes'
+    (up to normalization), so that a hard decision earns nothing here."""
     from hri.intent import drive_scores
 
     with np.load(INTENT_DRIVES) as data:
@@ -91,6 +92,9 @@ def intent_accuracy(sandbox, script: str) -> str:
     goals = drives["goals"]
     posterior = posterior_through(sandbox, script)(drives["actions"], drives["means"],
                                                    drives["covariances"])
+    # the drives' Gaussians are the grader's: Bayes' posterior there first, then what it reads
+    support.require_close(posterior, grader.reference("goal_posterior", script)(
+        drives["actions"], drives["means"], drives["covariances"]), "along the drives")
     _, predictions = drive_scores(posterior, drives["drive"], None, len(goals))
     right = int(np.sum(predictions == goals))
     bar = targets.find(targets.INTENT, "human", "intersection").bar
@@ -108,7 +112,7 @@ def assistance_lift(sandbox) -> str:
     from hri.goal_policies import GoalPolicies, plan_episodes
 
     robot_action = robot_through(sandbox)
-    robot_action(*[np.asarray(a) for a in problem4.ROBOT])  # fails here, before the networks load
+    robot_action(*problem4.robot_draws(grader.INPUT_SEED + 30, 8, 2))  # fails here, before the networks load
     bar = targets.find(targets.LIFT, "human", "lanechange").bar
     plan = plan_episodes("lanechange", ASSISTANCE_EPISODES, grader.INTENT_SEED)
     models = GoalPolicies("lanechange", grader.HUMAN_MODELS)

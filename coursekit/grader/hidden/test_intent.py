@@ -18,7 +18,7 @@ def test_posterior_exactly_on_grader_draws(numpy_sandbox):
 
 @graded(1, "intent_posterior")
 def test_posterior_where_every_density_underflows(numpy_sandbox):
-    """goal_posterior still picks the nearest goal where every density underflows (far actions)"""
+    """goal_posterior still picks the nearest goal where every density underflows (far actions), and is Bayes' near them"""
     reference = grader.reference("goal_posterior", SCRIPT)
     actions, means, covariances = problem4.gaussian_draws(grader.INPUT_SEED + 2, 40, 3)
     actions = actions + np.array([30.0, -60.0])  # hundreds of standard deviations from every mean
@@ -27,6 +27,11 @@ def test_posterior_where_every_density_underflows(numpy_sandbox):
     require(np.array_equal(got.argmax(axis=1), reference(actions, means, covariances).argmax(axis=1)),
             "actions far from every goal's mean: the most likely goal is not the one whose mean is "
             "nearest in Mahalanobis terms (compute in log space: log-sum-exp)")
+    # the same Gaussians where the densities do not underflow: Bayes' rule, not only its argmax
+    near = actions - np.array([30.0, -60.0])
+    support.require_close(support.normalized(problem4.posterior(numpy_sandbox, SCRIPT, near, means, covariances),
+                                             (40, 3), "the same goals, actions near them"),
+                          reference(near, means, covariances), "the same goals, actions near them")
 
 
 @graded(2, "intent_posterior")
