@@ -140,6 +140,8 @@ NOT_RERUN = {
     "suite_time.csv": "wall-clock seconds of the test suite (python -m bench.suite_time)",
     "shipped_weights.csv": "25 trainings, ~7 min (python -m bench.shipped_weights)",
     "starter_size.csv": "the starters of the commits it names (python -m bench.starter_size --root TREE ...)",
+    "cpu_share.csv": "wall-clock seconds of sandbox workers side by side, as root with bubblewrap "
+                     "(python -m bench.cpu_share)",
 }
 
 
