@@ -1,6 +1,7 @@
 """The CPU share of a sandbox worker (coursekit.engine.Cgroup's cap of one core): how much a
 fixed CPU-bound job in one worker slows down beside a second worker that runs six busy
-children, each in a session of its own, with the cap and without it.
+children, each made the leader of its own process group by setsid(), with the cap
+and without it.
 
     python -m bench.cpu_share [--runs 5]      # as root, with bubblewrap and a cgroup hierarchy
 
@@ -47,7 +48,7 @@ def one_run(tree: str, base: str) -> tuple[float, float]:
 
 
 def without_cpu_cap():
-    """Cgroup.make as it was before the CPU cap: memory and processes only."""
+    """Make Cgroup.make cap memory and processes only, no CPU; returns the original."""
     make = engine.Cgroup.make.__func__
     engine.Cgroup.make = classmethod(lambda cls, *args, **kwargs: make(cls, *args, **dict(kwargs, cores=None)))
     return make
