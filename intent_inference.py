@@ -5,11 +5,11 @@
     python intent_inference.py --scenario intersection --driver human --rule loglik
     python intent_inference.py --scenario intersection --demonstrations data
 
-Each goal g has a Gaussian policy P(a | o, g), the ILDIST network of Problem 2. By Bayes'
-rule with a uniform prior, P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'), which
-`goal_posterior` below computes in log space (Problem 4(i) asks for the formula): the part
-of this file the handout asks you to fill in; the script hands it to the library
-(hri/intent.py). While the car approaches the intersection the window shows the most
+Each goal g has a Gaussian policy P(a | o, g), the ILDIST network of Problem 2.
+`goal_posterior` below gives P(g | o, a), each goal's probability given the action taken,
+with a uniform prior over the goals (Problem 4(i) asks you to write it in terms of
+P(a | o, g)): the part of this file the handout asks you to fill in; the script hands it to
+the library (hri/intent.py). While the car approaches the intersection the window shows the most
 likely goal and its probability, and each step adds to a running score; the goal with the
 highest score is the overall prediction. Lanechange and circularroad have no intersection:
 there every step of the episode counts.
@@ -17,10 +17,10 @@ there every step of the episode counts.
 How the steps add up, `--rule` (the functions are in hri/intent.py):
 - `posterior` (the course's, the default): the score of g is the sum of P(g | o, a) over
   the counted steps, an equal-weight vote of the steps.
-- `loglik`: the score of g is the sum of log P(a | o, g), the log of the Bayes posterior of
-  a goal that stays fixed through the drive (uniform prior, steps independent given the
-  goal), up to a constant shared by the goals. A telling step weighs more than a vague one.
-  It reads log P(a | o, g) with train_ildist.py's gaussian_nll (Problem 2(viii)).
+- `loglik`: the score of g is the sum of log P(a | o, g) over the counted steps, the
+  log-likelihood of the whole drive under a goal that stays fixed through it (steps
+  independent given the goal). A telling step weighs more than a vague one. It reads
+  log P(a | o, g) with train_ildist.py's gaussian_nll (Problem 2(viii)).
 
 Who drives:
 - you, with the arrow keys (no --driver, no --demonstrations): in the intersection you
@@ -69,11 +69,10 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
 
     actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
     covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
-    ILDIST network of goal g). With a uniform prior P(g | o), Bayes' rule gives
-    P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'). It is computed from log-densities with
-    log-sum-exp, so it stays a proper distribution when every density underflows (an action
-    far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
-    Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    ILDIST network of goal g). The prior over the goals, P(g | o), is uniform (Problem 4(i)).
+    Compute it from log-densities (log-sum-exp), so that it stays a proper distribution
+    when every density underflows (an action far from all goals' means): the goal whose
+    mean is nearest in Mahalanobis terms wins. Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
     The density P(a | o, g) = N(a | mu, Sigma) is the bivariate Gaussian of Problem 2(vii).
     The course pointed to scipy.stats.multivariate_normal for it; the grader's environment
     has requirements.txt's packages only (no scipy, no tensorflow_probability), so write its
@@ -135,8 +134,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0],
         epilog="--rule posterior (default) sums P(g | o, a) over the counted steps, the "
-               "course's equal-weight vote; --rule loglik sums log P(a | o, g), the Bayes "
-               "posterior of a goal fixed through the drive. Headless runs print a confusion "
+               "course's equal-weight vote; --rule loglik sums log P(a | o, g), the "
+               "log-likelihood of a goal fixed through the drive. Headless runs print a confusion "
                "table, 'Accuracy = X' and, in the intersection, how far before the crossing's "
                "centre the running prediction settles on the true goal.")
     parser.add_argument("--scenario", required=True, choices=scenario_names, help="the driving scenario")
@@ -308,13 +307,14 @@ def drive_by_keyboard(args, policies: GoalPolicies) -> int:
             went.append(outcome)
             predicted.append(prediction)
             records.append((np.array(posteriors), np.array(counts), prediction, outcome))
-            right = sum(w == p for w, p in zip(went, predicted) if w >= 0)
+            correct = sum(w == p for w, p in zip(went, predicted) if w >= 0)
             judged = sum(w >= 0 for w in went)
+            # "correct", not "right": a goal of the intersection is called right
             verdict = ("no goal reached" if outcome < 0 else
-                       f"you went {names[outcome]}: {'right' if prediction == outcome else 'wrong'}")
+                       f"you went {names[outcome]}: {'correct' if prediction == outcome else 'wrong'}")
             line = (f"Episode {episode + 1}: overall prediction "
                     f"{names[prediction] if prediction >= 0 else 'none'}, {verdict} "
-                    f"({right} of {judged} right so far)")
+                    f"({correct} of {judged} correct so far)")
             print(line, flush=True)
             print(drives.remaining(episode + 1), flush=True)
             last = f"Drive {episode + 1}: {verdict}"

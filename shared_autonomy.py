@@ -35,9 +35,8 @@ driving (`carlo.drivers`, the keyboard human); they ship with the repository and
     python train_ildist.py --scenario lanechange --goal right --data-dir data/human --policy-dir policies/human
 
 (likewise circularroad, goals inner and outer). `--policy-dir policies` gives the course's
-set-up instead: networks trained on the expert's demonstrations. For them E[a_H | o, g] is
-about m(g, o), so a_robot is only what the networks got wrong, and the assistance does
-not help (see the README).
+set-up instead: your lanechange networks of Problem 4(iv), trained on the expert's
+demonstrations (how much they help you is Problem 4(vii)'s question).
 """
 from __future__ import annotations
 
@@ -68,11 +67,10 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
 
     actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
     covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
-    ILDIST network of goal g). With a uniform prior P(g | o), Bayes' rule gives
-    P(g | o, a) = P(a | o, g) / sum_g' P(a | o, g'). It is computed from log-densities with
-    log-sum-exp, so it stays a proper distribution when every density underflows (an action
-    far from all goals' means): the goal whose mean is nearest in Mahalanobis terms wins.
-    Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    ILDIST network of goal g). The prior over the goals, P(g | o), is uniform (Problem 4(i)).
+    Compute it from log-densities (log-sum-exp), so that it stays a proper distribution
+    when every density underflows (an action far from all goals' means): the goal whose
+    mean is nearest in Mahalanobis terms wins. Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
     The density P(a | o, g) = N(a | mu, Sigma) is the bivariate Gaussian of Problem 2(vii).
     The course pointed to scipy.stats.multivariate_normal for it; the grader's environment
     has requirements.txt's packages only (no scipy, no tensorflow_probability), so write its
@@ -124,7 +122,7 @@ def robot_action(goal_probabilities, optimal_actions, expected_human_actions,
     expected_human_actions: (N, G, 2), E[a_H | o, g], the mean of goal g's Gaussian policy.
     The sum is what the robot adds so that, in expectation, human + robot act as the goal's
     optimal driver would. It is clipped to |steering| <= steering_limit and |throttle| <=
-    throttle_limit (default 0.05 and 0), so the human stays in charge. Returns (N, 2).
+    throttle_limit (default 0.05 and 0; why a limit: Problem 4(v)). Returns (N, 2).
     """
     # BEGIN SOLUTION 4(vi) sa_robot_action
     probabilities = np.asarray(goal_probabilities, dtype=np.float64)

@@ -11,9 +11,10 @@ overall rate.
 
 With `--visualize` and a display, the arrow keys choose the command as you watch (left =
 0, up = 1, right = 2, down = 3, clipped to the last goal), starting from --goal (left for
-'all'); since you pick the branch, reaching any target counts as a success, and the script
-says which targets were reached. Headless, it writes a GIF in which the command is --goal
-(with --goal all, episode i commands goal i mod the number of goals).
+'all'), and the window says the command the policy follows; since you pick the branch,
+reaching any target counts as a success, and the script says which targets were reached.
+Headless, it writes a GIF in which the command is --goal (with --goal all, episode i
+commands goal i mod the number of goals), written in each picture.
 """
 import os
 
@@ -23,6 +24,12 @@ from hri.errors import reported
 from hri.evaluation import (coil_act, combine, evaluation_parser, gif_path, load_checked_policy,
                         parse_test_args, rollout, show_episodes, summary_lines, visualize_line)
 from utils import goals
+
+
+def command_text(names, u: int) -> str:
+    """What the picture says of the command the policy follows: 'command u = 1 (straight)'."""
+    return f"command u = {u} ({names[u]})"
+
 
 if __name__ == "__main__":
     with reported():
@@ -54,6 +61,9 @@ if __name__ == "__main__":
                 act = coil_act(model, args.scenario, lambda: keys["goals"].goal)
                 # The user picks the branch, so reaching any target counts.
                 episode_goals, on_window, on_episode = "all", attach, None
+
+                def caption():  # the command the arrow keys chose: the branch the policy follows
+                    return command_text(names, keys["goals"].goal)
             else:
                 # Headless: the command is --goal; with 'all', episodes cycle through the goals.
                 command = {"u": 0}
@@ -61,10 +71,14 @@ if __name__ == "__main__":
                 episode_goals = ([names[i % len(names)] for i in range(args.episodes)]
                                  if args.goal == "all" else args.goal)
                 on_window, on_episode = None, lambda i, goal_index: command.update(u=goal_index)
+
+                def caption():
+                    return command_text(names, command["u"])
             result, gif = show_episodes(args.scenario, episode_goals, act, args.episodes, args.seed,
                                         gif_path("test_coil", args.scenario, args.goal),
                                         on_window=on_window, on_episode=on_episode,
-                                        headless=not window)
+                                        headless=not window,
+                                        caption=caption)
             print("\n".join(summary_lines(result)))
             if gif:
                 print(f"Animation written to {gif}")

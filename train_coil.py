@@ -28,7 +28,8 @@ def build_model(x_train, scenario: str, name: str):
     goal index in utils.goals[scenario]], output (N, 2) [steering, throttle]. The observation
     goes through layers shared by every goal; then one branch per goal, and u picks whose
     action comes out. x_train (N, obs_size), the training observations, sets the
-    normalization."""
+    normalization. On Keras inputs (symbolic tensors) use keras.ops, not TensorFlow's tf
+    ops, which Keras 3 refuses on them."""
     import keras
     from keras import ops
 
@@ -70,7 +71,9 @@ def loss_fn(y_true, y_pred):
     count), 0 for a perfect prediction, more for an error in either action and for larger
     errors. Computed with TensorFlow operations on the tensors given, as training
     differentiates it. features.action_scale() is 1 / each action's range; the checks take
-    any positive weights of the two actions."""
+    any positive weights of the two actions. Training traces it with batches of unknown
+    size, where y_true.shape[0] is None: a batch size, where you need one, comes from
+    tf.shape(y_true)[0]."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 3(ii) coil_loss
@@ -85,7 +88,9 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). inputs is the list [obs, u]. Computes loss_fn(targets,
     model(inputs, training=True)) under a tf.GradientTape, its gradients with respect to
-    model.trainable_variables, and applies them once with `optimizer`."""
+    model.trainable_variables, and applies them once with `optimizer`. The tape watches the
+    trainable variables by itself: no tape.watch on them (Keras 3 rejects Keras variables
+    there)."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 3(ii) coil_step

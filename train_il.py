@@ -22,7 +22,8 @@ from hri.policy_files import policy_name
 def build_model(x_train, scenario: str, name: str):
     """The behavior-cloning network h(o) -> a, a keras.Model named `name`: raw observations
     (N, obs_size) in, actions (N, 2) [steering, throttle] out. x_train (N, obs_size), the
-    training observations, sets the normalization."""
+    training observations, sets the normalization. On Keras inputs (symbolic tensors) use
+    keras.ops, not TensorFlow's tf ops, which Keras 3 refuses on them."""
     import keras
 
     # features.observation_features(obs, scenario, x_train) normalizes the observation
@@ -51,7 +52,9 @@ def loss_fn(y_true, y_pred):
     prediction, more for an error in either action and for larger errors. Computed with
     TensorFlow operations on the tensors given, as training differentiates it. Steering
     spans -0.5..0.5 and throttle -2..1.5 (features.action_scale() is 1 / each range): weigh
-    the two as you judge (Problem 2(ii)); the checks take any positive weights."""
+    the two as you judge (Problem 2(ii)); the checks take any positive weights. Training
+    traces it with batches of unknown size, where y_true.shape[0] is None: a batch size,
+    where you need one, comes from tf.shape(y_true)[0]."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(ii) il_loss
@@ -71,7 +74,8 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
     tf.GradientTape, its gradients with respect to model.trainable_variables, and applies
-    them once with `optimizer`."""
+    them once with `optimizer`. The tape watches the trainable variables by itself: no
+    tape.watch on them (Keras 3 rejects Keras variables there)."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(ii) il_step

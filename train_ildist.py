@@ -42,7 +42,8 @@ def build_model(x_train, scenario: str, name: str, min_std: float = MIN_STD):
     the 2x2 covariance flattened row-major (S11, S12, S21, S22). The covariance must be
     positive definite (Problem 2(vi)), with min_std^2 added to its diagonal (min_std: the
     smallest standard deviation). x_train (N, obs_size), the training observations, sets the
-    normalization."""
+    normalization. On Keras inputs (symbolic tensors) use keras.ops, not TensorFlow's tf
+    ops, which Keras 3 refuses on them."""
     import keras
     from keras import ops
 
@@ -89,7 +90,9 @@ def loss_fn(y_true, y_pred):
     mu_i, Sigma_i): the MEAN over the batch's N rows (not their sum: the checks require the
     batch twice over to cost what it costs once), log N's constant log(2 pi) included (most
     checks compare with the exact likelihood). Computed with TensorFlow operations on the
-    tensors given, so that its gradient reaches both the mean and the covariance."""
+    tensors given, so that its gradient reaches both the mean and the covariance. Training
+    traces it with batches of unknown size, where y_true.shape[0] is None: a batch size,
+    where you need one, comes from tf.shape(y_true)[0]."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(viii) ildist_loss
@@ -125,7 +128,8 @@ def train_step(model, optimizer, loss_fn, inputs, targets):
     """One optimization step on a batch; returns its loss (a scalar: the batch's loss before
     this step's update). Computes loss_fn(targets, model(inputs, training=True)) under a
     tf.GradientTape, its gradients with respect to model.trainable_variables, and applies
-    them once with `optimizer`."""
+    them once with `optimizer`. The tape watches the trainable variables by itself: no
+    tape.watch on them (Keras 3 rejects Keras variables there)."""
     import tensorflow as tf
 
     # BEGIN SOLUTION 2(viii) ildist_step

@@ -15,25 +15,26 @@ import argparse
 import sys
 
 from coursekit.grade import (CALL_TIMEOUT, PART_TIMEOUT, ROOT, PreflightFailed, add_isolation_option,
-                             grade, part_label, selected_groups)
+                             grade, part_rows, points_text, selected_groups)
 
 PROG = "python -m coursekit check"
 
 
 def report_lines(tests: list[dict]) -> list[str]:
-    """Each part's points, then each failed check of it with what it found."""
-    parts: dict[str, list] = {}
-    for test in tests:
-        parts.setdefault(part_label(test), []).append(test)
+    """Each part's points, then each failed check of it with what it found and, where it
+    earned part of its points, how many."""
+    parts = part_rows(tests)
     width = max((len(label) for label in parts), default=0)
     lines = []
     for label, checks in parts.items():
         got = sum(check["score"] for check in checks)
         most = sum(check["max_score"] for check in checks)
-        lines.append(f"{label:<{width}}  {got:g} of {most:g}")
+        lines.append(f"{label:<{width}}  {points_text(got)} of {points_text(most)}")
         for check in checks:
             if check["status"] != "passed":
-                lines.append(f"    failed: {check['name'].removeprefix(label + ': ')}")
+                earned = (f" ({points_text(check['score'])} of {points_text(check['max_score'])} points)"
+                          if check["score"] > 0 else "")
+                lines.append(f"    failed: {check['name'].removeprefix(label + ': ')}{earned}")
                 if check["output"]:
                     lines.append(f"        {check['output']}")
     return lines
@@ -64,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(report_lines(tests)))
     score = sum(test["score"] for test in tests)
     total = sum(test["max_score"] for test in tests)
-    print(f"Visible checks: {score:g} of {total:g} points. The grader adds hidden checks and runs "
-          "your policies on seeds of its own.")
-    return 0 if score == total else 1
+    print(f"Visible checks: {points_text(score)} of {points_text(total)} points. The grader adds "
+          "hidden checks and runs your policies on seeds of its own.")
+    return 0 if all(test["status"] == "passed" for test in tests) else 1
 
 
 if __name__ == "__main__":

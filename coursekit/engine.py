@@ -24,6 +24,13 @@ limit. Where no cgroup can be made, the caps are the worker's per-process limits
 (coursekit.sandbox); where the cpu controller cannot be written, memory and processes
 are still capped. A cgroup is named coursekit-<pid of the process that made it>-<n>;
 `remove_cgroups` removes those of a process that was killed before it could.
+
+Under either isolation the worker also limits itself before the submission runs
+(`limit_process`, `limit_memory`) and, in the setuid sandbox as root, gives up root for
+good (`become`). All of this is Linux's: resource limits, /proc, prctl, namespaces and
+cgroups. `setuid_problem` says where a worker cannot limit itself (macOS has no /proc,
+Windows no resource limits either); there the grader refuses to grade, and a student's
+`check` runs the worker as a plain process (coursekit.sandbox), with no isolation.
 """
 from __future__ import annotations
 
@@ -35,6 +42,7 @@ import signal
 import site
 import subprocess
 import sys
+import tempfile
 import time
 
 SANDBOX_IDS = (65534, 65534)  # nobody, nogroup: who the submission is inside the namespace
@@ -49,17 +57,25 @@ SYSTEM_FOLDERS = ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64")
 SYSTEM_FILES = ("/etc/ld.so.cache", "/etc/ld.so.conf", "/etc/ld.so.conf.d", "/etc/localtime",
                 "/etc/alternatives", "/etc/ssl/certs")
 _COUNTER = itertools.count()
+SANDBOX_USER = "nobody"  # who runs the submission in the setuid sandbox when the grader is root
+FILE_SIZE_LIMIT = 256 * 2 ** 20  # bytes: the largest file the worker may write
+MEMORY_HEADROOM = 3 * 2 ** 30  # bytes of address space the submission may add to the libraries
+USER_PROCESS_LIMIT = 512  # processes and threads of the sandbox user (a fork bomb stops there)
 
 
-def python_folders(exclude=()) -> list[str]:
+def python_folders(exclude=(), home: str = "/tmp") -> list[str]:
     """The folders the interpreter reads: its installation and site-packages, and the other
-    folders on sys.path less those under `exclude` (the grader's own tree)."""
+    folders on sys.path less those under `exclude` (the grader's own tree). Never a folder
+    that holds the worker's tmpfs `home`, /dev, /proc or the host's temporary folder (a
+    sys.path entry such as /tmp or /): bound read-only, it would hide the worker's tmpfs and
+    show it the other grades' staged trees."""
     installation = [sys.prefix, sys.base_prefix, sys.exec_prefix, sys.base_exec_prefix,
                     os.path.dirname(os.path.realpath(sys.executable)), *site.getsitepackages()]
     excluded = [os.path.realpath(path) for path in exclude]
+    kept_apart = [home, "/dev", "/proc", os.path.realpath(tempfile.gettempdir())]
 
     def inside(path, folders):
-        return any(path == other or path.startswith(other + os.sep) for other in folders)
+        return any(path == other or path.startswith(other.rstrip(os.sep) + os.sep) for other in folders)
 
     folders = []
     for path in installation + _library_folders() + [p for p in sys.path if p not in installation]:
@@ -67,6 +83,8 @@ def python_folders(exclude=()) -> list[str]:
             continue
         real = os.path.realpath(path)
         if path not in installation and inside(real, excluded):
+            continue
+        if any(inside(apart, [real]) for apart in kept_apart):
             continue
         if real not in folders:
             folders.append(real)
@@ -116,7 +134,7 @@ def bwrap_command(command: list[str], tree: str, *, exclude=(), home: str = "/tm
     if os.geteuid() == 0:
         args += ["--uid", str(SANDBOX_IDS[0]), "--gid", str(SANDBOX_IDS[1])]
     args += _system_binds()
-    for folder in python_folders(exclude):
+    for folder in python_folders(exclude, home):
         args += ["--ro-bind", folder, folder]
     # the root last, once everything is bound on it: its own tmpfs, with no size, stays unwritten
     args += ["--ro-bind", tree, tree, "--remount-ro", "/", "--chdir", home, "--"]
@@ -301,3 +319,73 @@ def _remove(folder: str, wait: float = 1.0):
             if time.monotonic() > deadline:
                 return
             time.sleep(0.02)
+
+
+# ---- the worker's own limits, set in the worker before the submission runs -----------------
+def setuid_problem() -> str | None:
+    """None where a worker can limit itself here (resource limits, /proc: Linux), else
+    what is missing, in a line."""
+    try:
+        import resource  # noqa: F401 -- Windows has none
+    except ImportError:
+        return "this system has no resource limits (Python's resource module)"
+    try:
+        with open("/proc/self/status", encoding="ascii"):
+            pass
+    except OSError:  # macOS, the BSDs
+        return "this system has no /proc"
+    return None
+
+
+def sandbox_user() -> tuple[int, int] | None:
+    """(uid, gid) of SANDBOX_USER when this process is root, else None (no change of user)."""
+    if os.geteuid() != 0:
+        return None
+    import pwd
+
+    try:
+        entry = pwd.getpwnam(SANDBOX_USER)
+    except KeyError:
+        return 65534, 65534  # nobody's usual ids
+    return entry.pw_uid, entry.pw_gid
+
+
+def limit_process():
+    """No core dumps, no file over FILE_SIZE_LIMIT, as root a cap on the sandbox user's
+    processes; and death with the grader's process, even when it is killed."""
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE_LIMIT, FILE_SIZE_LIMIT))
+    if os.geteuid() == 0:  # the limit counts the sandbox user's processes, not root's
+        resource.setrlimit(resource.RLIMIT_NPROC, (USER_PROCESS_LIMIT, USER_PROCESS_LIMIT))
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def limit_memory():
+    """Cap the address space at what the libraries took plus MEMORY_HEADROOM: a submission
+    that allocates without end gets a MemoryError (a failed call), not the machine's memory."""
+    import resource
+
+    with open("/proc/self/status", encoding="ascii") as status:
+        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
+    resource.setrlimit(resource.RLIMIT_AS, (size + MEMORY_HEADROOM, size + MEMORY_HEADROOM))
+
+
+def become(uid: int, gid: int):
+    """Give up root for good: no way back once the submission runs."""
+    os.setgroups([])
+    os.setgid(gid)
+    os.setuid(uid)
+    if (os.getuid(), os.geteuid(), os.getgid(), os.getegid()) != (uid, uid, gid, gid):
+        raise RuntimeError(f"still {os.getuid()}:{os.getgid()} after changing to {uid}:{gid}")
+    try:
+        os.setuid(0)
+    except PermissionError:
+        return
+    raise RuntimeError("root could be regained")

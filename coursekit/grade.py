@@ -281,11 +281,15 @@ def run_in_group(command: list[str], log: str, timeout: float, started=None, env
     Whatever it started is killed with it either way (the whole group), so nothing it left
     runs on. `started`, if given, is called with the process (a caller that is interrupted
     kills it: apart from the terminal, it does not get the terminal's Ctrl-C). `env`, if
-    given, adds to its environment (grade-all gives each grade a TMPDIR of its own)."""
+    given, adds to its environment (grade-all gives each grade a TMPDIR of its own). Where
+    the system has no process groups (Windows), the process alone is killed: its plain
+    workers end as their pipes close."""
     env = {**os.environ, "TF_CPP_MIN_LOG_LEVEL": "3", "PYTHONDONTWRITEBYTECODE": "1", **(env or {})}
+    groups = hasattr(os, "killpg")
     with open(log, "wb") as output:
         process = subprocess.Popen(command, cwd=ROOT, env=env, stdin=subprocess.DEVNULL,
-                                   stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
+                                   stdout=output, stderr=subprocess.STDOUT,
+                                   **({"start_new_session": True} if groups else {}))
         if started is not None:
             started(process)
         try:
@@ -293,12 +297,15 @@ def run_in_group(command: list[str], log: str, timeout: float, started=None, env
         except subprocess.TimeoutExpired:
             pass
         finally:
-            try:
-                os.killpg(process.pid, signal.SIGKILL)  # the process and its sandboxes
-            except ProcessLookupError:
-                pass
-            from coursekit.engine import remove_cgroups
-            remove_cgroups(process.pid)  # its sandboxes' cgroups, left behind where it was killed
+            if groups:
+                try:
+                    os.killpg(process.pid, signal.SIGKILL)  # the process and its sandboxes
+                except ProcessLookupError:
+                    pass
+                from coursekit.engine import remove_cgroups
+                remove_cgroups(process.pid)  # its sandboxes' cgroups, left behind where it was killed
+            elif process.poll() is None:
+                process.kill()
         if process.returncode is None:  # still running at the timeout: killed above
             process.wait()
             return None
@@ -325,14 +332,24 @@ class Grade:
     grader_errors: int = 0  # checks that could not run because of the grader itself
 
 
-def choose_isolation(isolation: str | None) -> tuple[str, list[str]]:
-    """The isolation a grade uses (bubblewrap where it runs, unless `isolation` says) and,
-    where it falls back, the line that says so."""
-    from coursekit.engine import bwrap_problem
+def choose_isolation(isolation: str | None, hidden: bool = True) -> tuple[str, list[str]]:
+    """The isolation a grade uses (bubblewrap where it runs, else the setuid sandbox,
+    unless `isolation` says) and, where it falls back, the lines that say so. Where neither
+    can run (macOS, Windows), the visible checks alone (`hidden` false: a student's `check`
+    of their own code) run in a plain process; a grade with hidden checks is refused
+    (PreflightFailed), never run without isolation."""
+    from coursekit.engine import bwrap_problem, setuid_problem
 
     problem = bwrap_problem()
     if isolation == "bwrap" and problem:
         raise PreflightFailed(f"--isolation bwrap: {problem}")
+    unable = setuid_problem() if isolation == "setuid" or (isolation is None and problem) else None
+    if unable and isolation is None and not hidden:
+        return "plain", [f"{unable}: the visible checks ran the submission in a plain process, "
+                         "without isolation"]
+    if unable:
+        cause = "--isolation setuid" if isolation else f"{problem}, and the setuid sandbox cannot run"
+        raise PreflightFailed(f"{cause}: {unable}; grading needs Linux")
     if isolation is None and problem:
         return "setuid", [f"{problem}: the submission ran in the setuid sandbox instead", SETUID_WARNING]
     if isolation == "setuid":
@@ -389,7 +406,7 @@ def grade(submission: str, *, part_timeout: float = PART_TIMEOUT, call_timeout: 
 
     start = time.monotonic()
     groups, selection = selected_groups(selectors)
-    isolation, notes = choose_isolation(isolation)
+    isolation, notes = choose_isolation(isolation, hidden)
     if hidden and isolation == "setuid":
         protect_grader_tree()
     # ignore_cleanup_errors: whatever a submission left in the area, results are written
@@ -452,11 +469,24 @@ def run_groups(groups, catalog, tree, private, area, part_timeout, call_timeout,
     return outcomes
 
 
+def earned_points(points: float, outcome: dict) -> float:
+    """What a check's outcome earns of its `points`: all where it passed; where it failed,
+    the share its outcome's "fraction" says (coursekit.checks.report.earned_fraction, which
+    only a partial-credit check sets), to the hundredth of a point; else none."""
+    if outcome.get("passed"):
+        return points
+    fraction = outcome.get("fraction")
+    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0 < fraction <= 1:
+        return 0.0
+    return round(points * fraction, 2)
+
+
 def result_entry(check: dict, outcome: dict) -> dict:
-    """A check's entry in Gradescope's tests[]."""
+    """A check's entry in Gradescope's tests[]: a check that failed scores 0, or part of its
+    points where it earned a fraction of them (Gradescope takes any score up to max_score)."""
     passed = bool(outcome.get("passed"))
     return {"name": (f"{check['part']}: " if check["part"] else "") + check["name"],
-            "number": check["number"], "score": check["points"] if passed else 0.0,
+            "number": check["number"], "score": earned_points(check["points"], outcome),
             "max_score": check["points"], "status": "passed" if passed else "failed",
             "output": str(outcome.get("output", ""))[:2000],
             "visibility": HIDDEN_VISIBILITY if os.path.dirname(check["path"]) == HIDDEN else VISIBLE}
@@ -468,18 +498,39 @@ def part_label(test: dict) -> str:
     return head if head in PART_IDS else test["number"]
 
 
-def summary_lines(tests: list[dict]) -> list[str]:
-    """One line per part (or problem, for the policies): its points and the checks it failed."""
-    rows: dict[str, list] = {}
+def points_text(points: float) -> str:
+    """Points as the summaries show them: 2, 1.84 (a sum of hundredths, without float noise)."""
+    return f"{round(points, 2):g}"
+
+
+def failed_text(tests: list[dict]) -> str:
+    """What a part's line adds: ' (2 checks failed, 1 for part of its points)'."""
+    failed = [test for test in tests if test["status"] == "failed"]
+    if not failed:
+        return ""
+    text = f"{len(failed)} check{'s' * (len(failed) > 1)} failed"
+    partial = sum(test["score"] > 0 for test in failed)
+    if partial:
+        text += f", {partial} for part of {'its' if partial == 1 else 'their'} points"
+    return f" ({text})"
+
+
+def part_rows(tests: list[dict]) -> dict[str, list[dict]]:
+    """The results' entries by part (or problem, for the policies), in their order."""
+    rows: dict[str, list[dict]] = {}
     for test in tests:
-        row = rows.setdefault(part_label(test), [0.0, 0.0, 0])
-        row[0] += test["score"]
-        row[1] += test["max_score"]
-        row[2] += test["status"] == "failed"
+        rows.setdefault(part_label(test), []).append(test)
+    return rows
+
+
+def summary_lines(tests: list[dict]) -> list[str]:
+    """One line per part (or problem, for the policies): its points (part of a check's
+    included) and the checks it failed."""
+    rows = part_rows(tests)
     width = max((len(key) for key in rows), default=0)
-    return [f"{key:<{width}}  {got:g} of {most:g}" + (f" ({failed} check{'s' * (failed > 1)} failed)"
-                                                       if failed else "")
-            for key, (got, most, failed) in rows.items()]
+    return [f"{key:<{width}}  {points_text(sum(t['score'] for t in row))} of "
+            f"{points_text(sum(t['max_score'] for t in row))}" + failed_text(row)
+            for key, row in rows.items()]
 
 
 def write_results(path: str, results: dict) -> str:
@@ -493,7 +544,8 @@ def write_results(path: str, results: dict) -> str:
 def add_isolation_option(parser):
     parser.add_argument("--isolation", choices=("bwrap", "setuid"), default=None,
                         help="how the submission is isolated: bubblewrap's namespaces, or a "
-                             "change of user (default: bubblewrap where it runs here)")
+                             "change of user (default: bubblewrap where it runs here; where "
+                             "neither runs, the visible checks run in a plain process)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -109,7 +109,7 @@ def preflight(tree: str, *, isolation: str | None = None, base: str | None = Non
     if policy:
         _require(results[1].shape == (len(obs), 2) and np.all(np.isfinite(results[1])),
                  f"the shipped {SHIPPED_POLICY}", used)
-    before = float(np.mean(np.sum((expected - targets) ** 2, axis=1)))
+    before = support.grader_loss(expected, targets)  # coursekit.worker.reference_loss
     _require(np.isclose(results[-1][0], before, rtol=1e-3, atol=1e-5), "one step of Keras' training", used)
     return used
 

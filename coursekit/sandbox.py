@@ -23,6 +23,13 @@ that come back in their own process. The worker:
 - dies with the grader (--die-with-parent, PR_SET_PDEATHSIG); has no core dumps, and caps
   on its address space, the size of the files it writes and its processes.
 
+All of that is Linux's (coursekit.engine). Where neither isolation can run (macOS,
+Windows), a student's `check` runs the worker as a plain process (`isolation="plain"`):
+the student's own code on the student's own machine needs none. It takes only what every
+platform has: the two pipes are its stdin and stdout (its own prints go to the log), and a
+thread reads the replies so that a deadline is a wait on a queue, not a `select` on a
+pipe. No grade with hidden checks runs it (coursekit.grade.choose_isolation).
+
 Each call has a time limit. A call that raises is a `CallFailed` (the submission's error in
 a line); one that overruns is a `CallTimedOut` and kills the worker; one during which the
 worker ends (sys.exit, os._exit, a crash) is a `WorkerDied`. The next call starts a fresh
@@ -31,21 +38,23 @@ so one bad function costs its time limit once, not once per check.
 """
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
+import queue
 import select
 import shutil
-import signal
 import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numpy as np
 
-SANDBOX_USER = "nobody"  # who runs the submission when the grader is root
+ISOLATIONS = ("bwrap", "setuid", "plain")
 WORKER_HOME = "/tmp"  # the worker's tmpfs under bubblewrap: its current folder, HOME and TMPDIR
 CALL_TIMEOUT = 30.0  # s: one call (a network built and run, a few training steps)
 START_TIMEOUT = 120.0  # s: a worker's start, TensorFlow's import included, on a busy machine
@@ -53,9 +62,6 @@ MAX_FRAME = 64 * 2 ** 20  # bytes: the largest header or array either side accep
 MAX_ARRAYS = 64
 MAX_REPLY = 32 * 2 ** 20  # bytes: all the arrays of one reply (the largest honest one is a few MB)
 LOG_LINES = 3  # lines of the worker's own output quoted when it ends during a call
-FILE_SIZE_LIMIT = 256 * 2 ** 20  # bytes: the largest file the worker may write
-MEMORY_HEADROOM = 3 * 2 ** 30  # bytes of address space the submission may add to the libraries
-PROCESS_LIMIT = 512  # processes and threads of the sandbox user (a fork bomb stops there)
 ARRAY_KINDS = "biuf"  # bool, int, unsigned, float: nothing else crosses the pipe
 MAX_HEADER_DEPTH = 8  # the deepest nesting of a header's JSON (the worker's go 4 deep)
 # The library modules the five files import, loaded before the worker gives up root: the
@@ -94,19 +100,26 @@ def _encode(header: dict, arrays=()) -> bytes:
 
 
 class _Reader:
-    """Reads frames from a pipe, within a deadline when one is given."""
+    """Reads frames from a pipe, within a deadline when one is given (by `select`)."""
 
     def __init__(self, fd: int):
         self.fd = fd
 
+    def read(self, size: int, deadline: float | None) -> bytes:
+        """At most `size` bytes, b"" at the pipe's end; TimeoutError past `deadline`."""
+        if deadline is not None:
+            ready, _, _ = select.select([self.fd], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                raise TimeoutError
+        return os.read(self.fd, size)
+
+    def close(self):
+        os.close(self.fd)
+
     def exact(self, size: int, deadline: float | None) -> bytes:
         chunks, left = [], size
         while left:
-            if deadline is not None:
-                ready, _, _ = select.select([self.fd], [], [], max(0.0, deadline - time.monotonic()))
-                if not ready:
-                    raise TimeoutError
-            chunk = os.read(self.fd, min(left, 1 << 20))
+            chunk = self.read(min(left, 1 << 20), deadline)
             if not chunk:
                 raise EOFError
             chunks.append(chunk)
@@ -142,6 +155,43 @@ class _Reader:
             left -= size
             arrays.append(_array(self.exact(size, deadline)))
         return header, arrays
+
+
+class _ThreadedReader(_Reader):
+    """The same, on every platform (Windows' `select` takes no pipe): a thread reads the
+    pipe ahead into a queue, and a deadline is a wait on the queue. The thread closes the
+    pipe at its end, which comes once the worker is gone."""
+
+    def __init__(self, fd: int):
+        super().__init__(fd)
+        self._chunks = queue.SimpleQueue()
+        self._pending = b""
+        self._ended = False
+        threading.Thread(target=self._read_ahead, name="sandbox-replies", daemon=True).start()
+
+    def _read_ahead(self):
+        try:
+            while chunk := os.read(self.fd, 1 << 20):
+                self._chunks.put(chunk)
+        except OSError:
+            pass
+        finally:
+            os.close(self.fd)
+            self._chunks.put(b"")
+
+    def read(self, size: int, deadline: float | None) -> bytes:
+        if not self._pending and not self._ended:
+            wait = None if deadline is None else max(0.0, deadline - time.monotonic())
+            try:
+                self._pending = self._chunks.get(timeout=wait)
+            except queue.Empty:
+                raise TimeoutError from None
+            self._ended = not self._pending
+        chunk, self._pending = self._pending[:size], self._pending[size:]
+        return chunk
+
+    def close(self):
+        pass  # the reading thread closes the pipe when it ends
 
 
 def _header(frame: bytes) -> dict:
@@ -194,21 +244,15 @@ def _write_all(fd: int, data: bytes, deadline: float | None):
             _, ready, _ = select.select([], [fd], [], max(0.0, deadline - time.monotonic()))
             if not ready:
                 raise TimeoutError
-        view = view[os.write(fd, view[:1 << 16]):]
+        try:
+            view = view[os.write(fd, view[:1 << 16]):]
+        except OSError as err:
+            if err.errno == errno.EINVAL:  # Windows' word for a pipe whose reader is gone
+                raise BrokenPipeError(errno.EPIPE, "the pipe's reader is gone") from None
+            raise
 
 
 # ---- the grader's side ---------------------------------------------------------------------
-def sandbox_user() -> tuple[int, int] | None:
-    """(uid, gid) of SANDBOX_USER when this process is root, else None (no change of user)."""
-    if os.geteuid() != 0:
-        return None
-    import pwd
-
-    try:
-        entry = pwd.getpwnam(SANDBOX_USER)
-    except KeyError:
-        return 65534, 65534  # nobody's usual ids
-    return entry.pw_uid, entry.pw_gid
 
 
 class Sandbox:
@@ -218,7 +262,8 @@ class Sandbox:
     checks need them; the posterior's do not, and start in a fraction of the time). `base`:
     where the worker's own folder is made on the host (its log; with the setuid isolation
     also its working folder, so it must be reachable by the sandbox user). `isolation`:
-    "bwrap" or "setuid"; by default bubblewrap where it runs here (coursekit.engine).
+    "bwrap", "setuid" or "plain" (no isolation: coursekit.grade.choose_isolation gives it
+    only to the visible checks); by default bubblewrap where it runs here, else setuid.
     """
 
     def __init__(self, tree: str, *, tensorflow: bool = True, call_timeout: float = CALL_TIMEOUT,
@@ -232,9 +277,13 @@ class Sandbox:
         self.start_timeout = start_timeout
         self.base = base
         self.isolation = isolation or ("bwrap" if bwrap_problem() is None else "setuid")
-        if self.isolation not in ("bwrap", "setuid"):
-            raise ValueError(f"isolation {self.isolation!r}: choose 'bwrap' or 'setuid'")
-        self.user = sandbox_user() if self.isolation == "setuid" else None
+        if self.isolation not in ISOLATIONS:
+            raise ValueError(f"isolation {self.isolation!r}: choose one of {', '.join(ISOLATIONS)}")
+        self.user = None
+        if self.isolation == "setuid":
+            from coursekit.engine import sandbox_user
+
+            self.user = sandbox_user()
         self.process = None
         self.work = None
         self.cgroup = None
@@ -253,14 +302,12 @@ class Sandbox:
                 "from coursekit.sandbox import serve; serve(sys.argv[1:])")
         command = [sys.executable, "-c", boot, self.tree, str(request_read), str(reply_write),
                    str(uid), str(gid), "tensorflow" if self.tensorflow else "numpy", self.isolation]
-        if self.isolation == "setuid":
+        if self.isolation in ("setuid", "plain"):
             return command, self.work
         grader_tree = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
         return bwrap_command(command, self.tree, exclude=[grader_tree], home=WORKER_HOME), WORKER_HOME
 
     def _start(self):
-        from coursekit.engine import Cgroup
-
         self._remove_work()
         self.work = tempfile.mkdtemp(prefix="sandbox-", dir=self.base or tempfile.gettempdir())
         if self.user is not None:
@@ -270,25 +317,28 @@ class Sandbox:
         log = open(os.path.join(self.work, "output.log"), "wb")
         # Read back through this descriptor, never by the name: the worker owns the folder
         # and could put a link to a root-only file in the log's place.
-        self._log = os.open(log.name, os.O_RDONLY)
-        command, home = self._command(request_read, reply_write)
-        env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": home, "TMPDIR": home,
-               "LANG": "C.UTF-8", "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1",
-               "PYTHONNOUSERSITE": "1", "TF_CPP_MIN_LOG_LEVEL": "3", "CUDA_VISIBLE_DEVICES": "",
-               "MPLBACKEND": "Agg", "MPLCONFIGDIR": home, "KERAS_HOME": home,
-               "OMP_NUM_THREADS": "1"}
-        self.cgroup = Cgroup.make()
-        if self.cgroup is not None:
-            command = self.cgroup.wrap(command)
+        self._log = os.open(log.name, os.O_RDONLY | getattr(os, "O_BINARY", 0))
+        plain = self.isolation == "plain"
+        if plain:  # its stdin and stdout: the pipes every platform passes
+            command, home = self._command(0, 1)
+            pipes = dict(stdin=request_read, stdout=reply_write)
+        else:
+            command, home = self._command(request_read, reply_write)
+            pipes = dict(stdin=subprocess.DEVNULL, stdout=log, pass_fds=(request_read, reply_write))
+            from coursekit.engine import Cgroup
+
+            self.cgroup = Cgroup.make()
+            if self.cgroup is not None:
+                command = self.cgroup.wrap(command)
         try:
-            self.process = subprocess.Popen(command, cwd=self.work, env=env, stdin=subprocess.DEVNULL,
-                                            stdout=log, stderr=log,
-                                            pass_fds=(request_read, reply_write))
+            self.process = subprocess.Popen(command, cwd=self.work, env=worker_environment(home, plain),
+                                            stderr=log, **pipes)
         finally:
             log.close()
             os.close(request_read)
             os.close(reply_write)
-        self._requests, self._replies = request_write, _Reader(reply_read)
+        self._requests = request_write
+        self._replies = _ThreadedReader(reply_read) if plain else _Reader(reply_read)
         self.starts += 1
         self._loaded = set()
         try:
@@ -317,8 +367,8 @@ class Sandbox:
     def _log_tail(self) -> str:
         if self._log is None:
             return ""
-        size = os.fstat(self._log).st_size
-        text = os.pread(self._log, 4096, max(0, size - 4096)).decode("utf-8", "replace")
+        os.lseek(self._log, max(0, os.fstat(self._log).st_size - 4096), os.SEEK_SET)
+        text = os.read(self._log, 4096).decode("utf-8", "replace")
         lines = [line.strip() for line in text.splitlines() if line.strip()]
         return " | ".join(lines[-LOG_LINES:])[-300:]
 
@@ -337,7 +387,7 @@ class Sandbox:
             self.process.wait()
             self.process = None
             os.close(self._requests)
-            os.close(self._replies.fd)
+            self._replies.close()
         if self.cgroup is not None:  # whatever escaped the process group ends here
             self.cgroup.end()
             self.cgroup = None
@@ -380,8 +430,12 @@ class Sandbox:
 
     def _exchange(self, op, arrays, params, key, what, timeout, expected=None):
         deadline = time.monotonic() + timeout
+        # The plain worker's request is written whole with no deadline (Windows cannot wait
+        # on a pipe): its worker reads every request whole before it runs any of the
+        # submission, which never reads that pipe (its stdin is empty), so it cannot stall.
+        written_by = None if self.isolation == "plain" else deadline
         try:
-            _write_all(self._requests, _encode({"op": op, "params": params}, arrays), deadline)
+            _write_all(self._requests, _encode({"op": op, "params": params}, arrays), written_by)
             header, replies = self._replies.message(deadline, expected, MAX_REPLY)
             info = _reply_info(header)
         except TimeoutError:
@@ -402,6 +456,20 @@ class Sandbox:
         if info is None:
             raise CallFailed(header["error"][:2000])
         return info, replies
+
+
+def worker_environment(home: str, plain: bool) -> dict:
+    """The worker's environment variables: the isolated worker's are these alone; the plain
+    one keeps the student's own (Windows' SYSTEMROOT, a virtual environment's PATH, the
+    user's site-packages, whose base HOME no longer gives)."""
+    settings = {"HOME": home, "TMPDIR": home, "PYTHONHASHSEED": "0", "PYTHONDONTWRITEBYTECODE": "1",
+                "TF_CPP_MIN_LOG_LEVEL": "3", "CUDA_VISIBLE_DEVICES": "", "MPLBACKEND": "Agg",
+                "MPLCONFIGDIR": home, "KERAS_HOME": home, "OMP_NUM_THREADS": "1"}
+    if plain:
+        import site
+
+        return {**os.environ, "PYTHONUSERBASE": site.getuserbase(), **settings}
+    return {"PATH": "/usr/local/bin:/usr/bin:/bin", "LANG": "C.UTF-8", "PYTHONNOUSERSITE": "1", **settings}
 
 
 def _reply_info(header: dict) -> dict | None:
@@ -463,21 +531,28 @@ def unwritten_function(tree: str, script: str, function: str) -> str | None:
 def serve(argv: list[str]):
     """The worker's main loop: `tree request_fd reply_fd uid gid preload isolation`."""
     tree, request_fd, reply_fd, uid, gid, preload, isolation = argv
+    isolated = isolation != "plain"
+    if not isolated:
+        request_fd, reply_fd = _take_pipes(int(request_fd), int(reply_fd))
     requests, reply_fd = _Reader(int(request_fd)), int(reply_fd)
     try:
-        _limit_resources()
+        if isolated:
+            from coursekit import engine
+
+            engine.limit_process()
         _load_libraries(preload == "tensorflow", every=isolation == "setuid")
         from coursekit.environment import guard_imports
         from coursekit.worker import Worker
 
         guard_imports(tree)
-        _limit_memory()
-        if int(uid) >= 0:
-            _become(int(uid), int(gid))
+        if isolated:
+            engine.limit_memory()
+            if int(uid) >= 0:
+                engine.become(int(uid), int(gid))
     except Exception as err:  # say why, then end: nothing of the submission has run
         _write_all(reply_fd, _encode({"ready": False, "error": f"{type(err).__name__}: {err}"}), None)
         return
-    _write_all(reply_fd, _encode({"ready": True, "uid": os.getuid()}), None)
+    _write_all(reply_fd, _encode({"ready": True}), None)
     worker = Worker(tree)
     while True:
         try:
@@ -492,29 +567,17 @@ def serve(argv: list[str]):
         _write_all(reply_fd, encoded, None)
 
 
-def _limit_resources():
-    import resource
-
-    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-    resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE_LIMIT, FILE_SIZE_LIMIT))
-    if os.geteuid() == 0:  # the limit counts the sandbox user's processes, not root's
-        resource.setrlimit(resource.RLIMIT_NPROC, (PROCESS_LIMIT, PROCESS_LIMIT))
-    try:  # end with the grader's process, even when it is killed
-        import ctypes
-
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def _limit_memory():
-    """Cap the address space at what the libraries took plus MEMORY_HEADROOM: a submission
-    that allocates without end gets a MemoryError (a failed call), not the machine's memory."""
-    import resource
-
-    with open("/proc/self/status", encoding="ascii") as status:
-        size = next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmSize:"))
-    resource.setrlimit(resource.RLIMIT_AS, (size + MEMORY_HEADROOM, size + MEMORY_HEADROOM))
+def _take_pipes(request_fd: int, reply_fd: int) -> tuple[int, int]:
+    """The plain worker's pipes, its stdin and stdout, moved to descriptors of their own;
+    its stdin becomes empty and its stdout the log (its stderr), so that the submission
+    neither reads the requests nor prints into the replies."""
+    sys.stdout.flush()
+    pipes = os.dup(request_fd), os.dup(reply_fd)
+    empty = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(empty, 0)
+    os.close(empty)
+    os.dup2(2, 1)
+    return pipes
 
 
 def _load_libraries(tensorflow: bool, every: bool):
@@ -530,17 +593,3 @@ def _load_libraries(tensorflow: bool, every: bool):
         tf.config.threading.set_intra_op_parallelism_threads(1)  # two parts share two cores
         tf.config.threading.set_inter_op_parallelism_threads(1)
         tf.config.experimental.enable_op_determinism()
-
-
-def _become(uid: int, gid: int):
-    """Give up root for good: no way back once the submission runs."""
-    os.setgroups([])
-    os.setgid(gid)
-    os.setuid(uid)
-    if (os.getuid(), os.geteuid(), os.getgid(), os.getegid()) != (uid, uid, gid, gid):
-        raise RuntimeError(f"still {os.getuid()}:{os.getgid()} after changing to {uid}:{gid}")
-    try:
-        os.setuid(0)
-    except PermissionError:
-        return
-    raise RuntimeError("root could be regained")

@@ -6,8 +6,9 @@ logs), under the same names. It says what the zip holds, which parts still hold 
 starter's raise, and what is missing; the zip is written beside its final name and renamed
 onto it, so an older submission.zip is replaced whole or not at all.
 
-Exit codes: 0 the zip holds everything; 1 written, but a file or policies/ is missing; 2
-nothing written (no assignment file and no policy here, or the zip cannot be written).
+Exit codes: 0 the zip is written (a warning on stderr names each assignment file it lacks,
+and says so where it holds no policies/); 2 nothing written (no assignment file and no
+policy here, or the zip cannot be written).
 """
 from __future__ import annotations
 
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PROG}: warning: no policies in {POLICY_DIR}/: the zip holds none, and the "
               "grader scores the success rates of your trained policies (train them with "
               "train_il.py, train_ildist.py and train_coil.py)", file=sys.stderr)
-    return 1 if missing or not policies else 0
+    return 0  # the zip is written; the warnings above say what it lacks
 
 
 if __name__ == "__main__":

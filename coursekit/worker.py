@@ -27,6 +27,8 @@ def error_text(err: BaseException, tree: str) -> str:
     where in the assignment's files, with that line's code."""
     from hri.parts import unfilled_part
 
+    if isinstance(err, SubmissionMessage):
+        return str(err)[:1000]
     unfilled = unfilled_part(err) if isinstance(err, Exception) else None
     if unfilled is not None:
         part, function = unfilled
@@ -63,6 +65,74 @@ def user_code_error(lines, where):
     after = lines[frames[-1][0] + 2:] if frames else lines[1:]  # past the last frame and its code
     cause = next((line.strip() for line in after if line.strip()), "in user code:")
     return cause, where
+
+
+class SubmissionMessage(Exception):
+    """The submission's failure, said by the worker in words of its own (the error's line
+    with its cause and what to do), passed on as it is."""
+
+
+# Where a function reads the batch size from a tensor's static shape, which is None while
+# training traces it: `y.shape[0]`, `y.shape.as_list()[0]`, `len(y)`.
+STATIC_BATCH_SIZE = re.compile(r"\.shape\s*\[\s*0\s*\]|\.shape\.as_list\(\)\s*\[\s*0\s*\]|\blen\s*\(")
+
+
+def traced_as_training(function, example, failure):
+    """`function` as a tf.function traced as training's compiled epoch (hri.fitting) traces
+    the parts: the rows of every tensor in `example` (its arguments, nested in lists and
+    tuples) unknown. Where that trace fails and one with `example`'s sizes works, the
+    unknown size is the cause: raises failure(the error)."""
+    import tensorflow as tf
+
+    signature = tf.nest.map_structure(
+        lambda tensor: tf.TensorSpec((None,) + tuple(tensor.shape[1:]), tensor.dtype), list(example))
+    traced = tf.function(function, input_signature=signature)
+    try:
+        traced.get_concrete_function()
+    except Exception as err:
+        try:
+            tf.function(function).get_concrete_function(*example)
+        except Exception:  # noqa: BLE001 -- it fails either way: its own error says why
+            raise err from None
+        raise failure(err) from None
+    return traced
+
+
+def static_batch_lines(functions) -> list[str]:
+    """'line N: code' of each line of `functions` (the submission's) that reads a batch size
+    from a static shape (STATIC_BATCH_SIZE)."""
+    import ast
+    import inspect
+    import textwrap
+
+    found = []
+    for function in functions:
+        try:
+            lines, start = inspect.getsourcelines(function)
+            body = ast.parse(textwrap.dedent("".join(lines))).body[0].body
+        except (OSError, TypeError, SyntaxError, IndexError, AttributeError):
+            continue
+        docstring = set()  # its words may name what not to write
+        if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+            docstring = set(range(body[0].lineno - 1, body[0].end_lineno))
+        found += [f"line {start + k}: {line.strip()}" for k, line in enumerate(lines)
+                  if k not in docstring and STATIC_BATCH_SIZE.search(line.split("#")[0])]
+    return found
+
+
+def unknown_batch_failure(err: BaseException, tree: str, function: str, script: str, functions,
+                          tensor: str):
+    """The SubmissionMessage for `function` of `script` failing where the batch size is
+    unknown (as inside training's compiled epoch) though it runs where the size is known;
+    `tensor`: the name of its argument to take the size from."""
+    lines = static_batch_lines(functions)
+    where = (f"{'; '.join(lines)} reads it from the static shape, None there"
+             if lines else f"a size read from a static shape ({tensor}.shape[0], len({tensor})) is None there")
+    return SubmissionMessage(
+        f"{error_text(err, tree)}. {function} runs on a batch of known size but fails on one of "
+        f"unknown size, as {script}'s compiled epoch gives it (every batch's shape[0] is None "
+        f"while it is traced): {where}; take the batch size from tf.shape({tensor})[0] (an int32 "
+        "tensor: tf.cast it to float32 to divide by it), or average with tf.reduce_mean")
 
 
 class Worker:
@@ -123,16 +193,17 @@ class Worker:
             fit_briefly(model, demonstrations, steps, float(params["lr"]))
             outputs += network_outputs(model, batches, inputs)
         info = {"inputs": [list(t.shape) for t in model.inputs],
-                "outputs": [list(t.shape) for t in model.outputs]}
+                "outputs": [list(t.shape) for t in model.outputs],
+                "saturated": saturation(model, batches, inputs)}  # as the last outputs judged
         return info, outputs
 
-    # -- loss_fn, as training runs it: inside a tf.function, with its gradient --
+    # -- loss_fn, as training runs it: inside a tf.function traced with an unknown batch
+    # size (as the compiled epoch of hri.fitting gives it its batches), with its gradient --
     def op_loss(self, params, arrays):
         import tensorflow as tf
 
         loss_fn = self.part(dict(params, function="loss_fn"))
 
-        @tf.function
         def value_and_gradient(y_true, y_pred):
             with tf.GradientTape() as tape:
                 tape.watch(y_pred)
@@ -142,12 +213,28 @@ class Worker:
                 gradient = tf.fill(tf.shape(y_pred), float("nan"))
             return tf.convert_to_tensor(value), gradient
 
+        def failure(err):
+            return unknown_batch_failure(err, self.tree, "loss_fn", params["script"],
+                                         self.functions(params["script"], ("loss_fn", "gaussian_nll")),
+                                         "y_true")
+
+        traced = {}  # one trace per pair of column counts, for every batch size
         results = []
         for y_true, y_pred in zip(arrays[0::2], arrays[1::2]):
-            value, gradient = value_and_gradient(tf.constant(y_true, tf.float32),
-                                                 tf.constant(y_pred, tf.float32))
+            batch = (tf.constant(y_true, tf.float32), tf.constant(y_pred, tf.float32))
+            key = (y_true.shape[1:], y_pred.shape[1:])
+            if key not in traced:
+                traced[key] = traced_as_training(value_and_gradient, batch, failure)
+            value, gradient = traced[key](*batch)
             results += [np.asarray(value, dtype=np.float64), np.asarray(gradient, dtype=np.float64)]
         return {}, results
+
+    def functions(self, script: str, names) -> list:
+        """Those of the functions `names` that `script` holds as parts (hri.parts)."""
+        from hri.parts import PART_FILES, assignment_part
+
+        return [assignment_part(name, script, root=self.tree) for name in names
+                if script in PART_FILES.get(name, ())]
 
     # -- train_step, on the grader's network and loss, compiled as fit compiles it --
     def op_train(self, params, arrays):
@@ -165,12 +252,14 @@ class Worker:
             batch.append(tf.constant(inputs[1], tf.int32))
         target = tf.constant(targets, tf.float32)
 
-        @tf.function
-        def step(batch, target):
+        def one_step(batch, target):
             loss = train_step(model, optimizer, reference_loss, batch if len(batch) > 1 else batch[0],
                               target)
             return tf.convert_to_tensor(loss)
 
+        step = traced_as_training(one_step, (batch, target), lambda err: unknown_batch_failure(
+            err, self.tree, "train_step", params["script"],
+            self.functions(params["script"], ("train_step",)), "targets"))
         losses = [np.asarray(step(batch, target), dtype=np.float64).reshape(-1)
                   for _ in range(int(params["steps"]))]
         sizes = {loss.size for loss in losses}
@@ -296,6 +385,40 @@ def network_outputs(model, batches, inputs: int) -> list:
     return outputs
 
 
+# Activations with bounds that a unit reaches exactly where its input is large (float32:
+# tanh is exactly +-1 beyond about 9), and where its gradient is then exactly 0.
+BOUNDED_ACTIVATIONS = {"tanh": (-1.0, 1.0), "sigmoid": (0.0, 1.0), "hard_tanh": (-1.0, 1.0),
+                       "hard_sigmoid": (0.0, 1.0)}
+
+
+def saturation(model, batches, inputs: int) -> list | None:
+    """For each batch, the share of the model's tanh and sigmoid units (layers with that
+    activation) whose output is exactly at a bound: saturated, passing nothing of the
+    observation on. None where the model has no such layer or its layers cannot be read
+    one by one (a subclassed model)."""
+    import keras
+
+    layers = [layer for layer in model.layers
+              if getattr(getattr(layer, "activation", None), "__name__", "") in BOUNDED_ACTIVATIONS]
+    if not layers:
+        return None
+    try:
+        probe = keras.Model(model.inputs, [layer.output for layer in layers])
+        shares = []
+        for k in range(0, len(batches), inputs):
+            batch = batches[k:k + inputs]
+            units = probe(batch[0] if inputs == 1 else list(batch), training=False)
+            at_bound = total = 0
+            for layer, values in zip(layers, units if isinstance(units, (list, tuple)) else [units]):
+                values = np.asarray(values)
+                at_bound += int(np.isin(values, BOUNDED_ACTIVATIONS[layer.activation.__name__]).sum())
+                total += values.size
+            shares.append(at_bound / max(total, 1))
+        return shares
+    except Exception:  # noqa: BLE001 -- a model whose layers do not come apart: no diagnosis
+        return None
+
+
 def fit_briefly(model, demonstrations, steps: int, lr: float):
     """`steps` full-batch Adam steps of the grader's loss (reference_loss) on
     demonstrations [obs, (u,) actions]: what a network's behaviour is judged after where
@@ -331,8 +454,11 @@ def reference_network(obs_size: int, hidden: int, command: bool):
 
 
 def reference_loss(y_true, y_pred):
-    """The squared error of [steering, throttle], summed over the two, averaged over rows (a
-    Gaussian policy's extra outputs are ignored)."""
-    import tensorflow as tf
+    """The grader's loss for its own training (the step checks, the brief fits, the
+    preflight): the log-cosh of each action's error, averaged over the two actions and
+    summed over the rows (a Gaussian policy's extra outputs are ignored). Summed, not
+    averaged, over the rows, it answers no part; Adam, which every fit here uses, is
+    scale-invariant, so it trains as a mean would."""
+    import keras
 
-    return tf.reduce_mean(tf.reduce_sum(tf.square(y_pred[:, :2] - y_true), axis=1))
+    return keras.ops.sum(keras.losses.log_cosh(y_true, y_pred[:, :2]))

@@ -349,14 +349,16 @@ def gif_path(script: str, scenario: str, goal: str, out_dir: str = GIF_DIR) -> s
 
 def show_episodes(scenario: str, goal, act: Act, episodes: int, seed: int, gif: str,
                   on_window: Callable | None = None, on_episode: Callable | None = None,
-                  headless: bool | None = None):
+                  headless: bool | None = None, caption: Callable[[], str] | None = None):
     """Drive `episodes` seeded episodes one by one in a scalar env and show them at twice
     real time: in a window when a display exists, else as an animated GIF at `gif`.
     (The envs draw at render_fps = 20 frames a second, two steps of dt = 0.1 s each.)
 
     `goal` is one goal for all episodes or a list of one goal per episode.
     `on_window(figure)` is called once the window exists (test_coil.py hooks the arrow
-    keys there); `on_episode(i, goal_index)` before episode i starts. Closing the window
+    keys there); `on_episode(i, goal_index)` before episode i starts. The picture says the
+    episode, its seed and its goal, or instead of the goal `caption()`, read at every step
+    (test_coil.py: the command the policy follows, which the arrow keys change). Closing the window
     (or q) ends the run after the episode under way, which the policy finishes unseen, so
     the result covers every episode begun. Returns (RolloutResult without trajectories,
     path of the GIF or None).
@@ -386,15 +388,19 @@ def show_episodes(scenario: str, goal, act: Act, episodes: int, seed: int, gif: 
             if on_episode is not None:
                 on_episode(i, env.goal)
             obs, _ = env.reset(seed=int(episode_seed))
-            env.write(f"Episode {i + 1}/{episodes} (seed {episode_seed}), goal "
-                      f"{_goal_name(scenario, env.goal)}")
+            heading = f"Episode {i + 1}/{episodes} (seed {episode_seed}), "
+            env.write(heading + f"goal {_goal_name(scenario, env.goal)}")
             if window and i == 0 and on_window is not None:
                 on_window(env.world.visualizer.figure)
+            if caption is not None:
+                env.write(heading + caption())
             if not window:
                 frames.append(env.render())
             done, step = False, 0
             while not done:
                 action = np.asarray(act(obs[None]), dtype=np.float64)[0]
+                if caption is not None:  # what act followed at this step, drawn with it
+                    env.write(heading + caption())
                 obs, _, terminated, truncated, info = env.step(action)  # a window draws here
                 step += 1
                 done = terminated or truncated

@@ -208,7 +208,9 @@ class StopOnCtrlC:
     Python runs a signal's handler only once the main thread is back in Python (after the
     epoch), and two signals that arrive meanwhile reach it as one. So the signals are also
     counted as they arrive, by a thread that reads the bytes the interpreter writes for
-    each one to its wakeup file descriptor (signal.set_wakeup_fd)."""
+    each one to its wakeup socket (signal.set_wakeup_fd takes a socket on Linux, macOS and
+    Windows alike). Where none can be set, the handler counts them itself, and a second
+    one quits as the epoch under way ends."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -216,39 +218,60 @@ class StopOnCtrlC:
         self.requested = False
         self.signum = None
         self.previous = {}
+        self._count = 0
         self._watcher = None
         if threading.current_thread() is threading.main_thread():
-            self._read_end, self._write_end = os.pipe()
-            os.set_blocking(self._write_end, False)  # as set_wakeup_fd requires
+            # the watcher first: the handler must know whether it counts the signals itself
+            self._watcher = self._watch_wakeups()
             self.previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
-            self._previous_wakeup = signal.set_wakeup_fd(self._write_end, warn_on_full_buffer=False)
-            self._watcher = threading.Thread(target=self._watch, name="StopOnCtrlC", daemon=True)
-            self._watcher.start()
         return self
+
+    def _watch_wakeups(self) -> threading.Thread | None:
+        """The thread that counts the signals as they arrive, or None where the interpreter
+        cannot write them to a socket here."""
+        import socket
+
+        try:
+            self._receiver, self._sender = socket.socketpair()
+        except OSError:
+            return None
+        try:
+            self._sender.setblocking(False)  # as set_wakeup_fd requires
+            self._previous_wakeup = signal.set_wakeup_fd(self._sender.fileno(), warn_on_full_buffer=False)
+        except (AttributeError, ValueError, OSError):
+            self._receiver.close()
+            self._sender.close()
+            return None
+        watcher = threading.Thread(target=self._watch, name="StopOnCtrlC", daemon=True)
+        watcher.start()
+        return watcher
 
     def _handle(self, signum, frame):
         # In the main thread, before the loop looks at `requested` again: a signal the
-        # process sends itself stops it after this very epoch. The watcher says the rest.
-        if not self.requested:
+        # process sends itself stops it after this very epoch. The watcher, where there is
+        # one, counts the signals and says the rest.
+        if self._watcher is None:
+            self._count_signal(signum)
+        elif not self.requested:
             self.requested, self.signum = True, signum
 
     def _watch(self):
-        count = 0
         while True:
-            received = os.read(self._read_end, 64)
-            for signum in received:
+            for signum in self._receiver.recv(64):
                 if signum == 0:  # __exit__'s word to end
                     return
-                if signum not in self.SIGNALS:
-                    continue
-                count += 1
-                name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-                if count == 1:
-                    self.requested, self.signum = True, self.signum or signum
-                    print(f"\n{name}: stopping after this epoch and saving (again to quit "
-                          "without saving)", file=sys.stderr, flush=True)
-                else:
-                    self._quit(name, signum)
+                if signum in self.SIGNALS:
+                    self._count_signal(signum)
+
+    def _count_signal(self, signum: int):
+        self._count += 1
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        if self._count == 1:
+            self.requested, self.signum = True, self.signum or signum
+            print(f"\n{name}: stopping after this epoch and saving (again to quit "
+                  "without saving)", file=sys.stderr, flush=True)
+        else:
+            self._quit(name, signum)
 
     @staticmethod
     def _quit(name: str, signum: int):
@@ -263,10 +286,10 @@ class StopOnCtrlC:
             signal.signal(sig, previous)
         if self._watcher is not None:
             signal.set_wakeup_fd(self._previous_wakeup)
-            os.write(self._write_end, b"\0")
+            self._sender.send(b"\0")
             self._watcher.join()
-            os.close(self._read_end)
-            os.close(self._write_end)
+            self._receiver.close()
+            self._sender.close()
         return False
 
 

@@ -258,17 +258,35 @@ def make_standin_policies(policy_dir: str, scenario: str, driver: str = "expert"
 def locked_python(folder) -> tuple[str, list[str]] | None:
     """(the interpreter, the command prefix that runs it) with this interpreter's
     installation bound under `folder`/home, a folder of mode 0700, in a mount namespace of
-    the command's own; None where that cannot be made (not root, or no unshare)."""
+    the command's own; None where that cannot be made (not root, or no unshare). In a
+    virtual environment, the interpreter is the base installation's, bound there, run as a
+    virtual environment of the same packages: `folder`/home/venv, its pyvenv.cfg naming the
+    bound installation and its lib/ the environment's own, bound."""
     if os.geteuid() != 0 or shutil.which("unshare") is None:
         return None
     home = os.path.join(str(folder), "home")
     python = os.path.join(home, "python")
     os.makedirs(python)
     os.chmod(home, 0o700)
-    prefix = os.path.realpath(sys.prefix)
-    script = f'mount --bind "{prefix}" "{python}" && exec "$@"'
-    command = ["unshare", "--mount", "--propagation", "private", "sh", "-c", script, "sh"]
-    return os.path.join(python, os.path.relpath(os.path.realpath(sys.executable), prefix)), command
+    installation = os.path.realpath(sys.base_prefix)
+    # a venv's sys.executable links (or is a copy) outside it: run the base's own binary
+    binary = os.path.realpath(getattr(sys, "_base_executable", sys.executable))
+    interpreter = os.path.join(python, os.path.relpath(binary, installation))
+    binds = [(installation, python)]
+    if sys.prefix != sys.base_prefix:
+        venv = os.path.join(home, "venv")
+        os.makedirs(os.path.join(venv, "bin"))
+        os.makedirs(os.path.join(venv, "lib"))
+        with open(os.path.join(sys.prefix, "pyvenv.cfg"), encoding="utf-8") as file:
+            settings = [line for line in file if not line.startswith(("home ", "home="))]
+        with open(os.path.join(venv, "pyvenv.cfg"), "w", encoding="utf-8") as file:
+            file.writelines([f"home = {os.path.dirname(interpreter)}\n", *settings])
+        os.symlink(interpreter, os.path.join(venv, "bin", os.path.basename(interpreter)))
+        binds.append((os.path.join(os.path.realpath(sys.prefix), "lib"), os.path.join(venv, "lib")))
+        interpreter = os.path.join(venv, "bin", os.path.basename(interpreter))
+    mounts = " && ".join(f'mount --bind "{source}" "{target}"' for source, target in binds)
+    command = ["unshare", "--mount", "--propagation", "private", "sh", "-c", f'{mounts} && exec "$@"', "sh"]
+    return interpreter, command
 
 
 def check_outcomes(folder, checks: str) -> dict:

@@ -87,8 +87,8 @@ def test_answers_hard_coded_on_the_worked_examples_earn_only_their_points(worksp
     appended(tree, "train_ildist.py", hard_coded_nll())
     parts = {"intent_posterior", "sa_posterior", "sa_robot_action", "ildist_loss"}
     scores, failures = check_scores(tree, parts, workspace)
-    # the worked examples' own checks: 3 (intent), 1 (sa posterior), 3 (robot), 3 + 1 (density)
-    assert scores == {"intent_posterior": (3, 11), "sa_posterior": (1, 4), "sa_robot_action": (3, 12),
+    # the worked examples' own checks: 2 (intent), 1 (sa posterior), 3 (robot), 3 + 1 (density)
+    assert scores == {"intent_posterior": (2, 11), "sa_posterior": (1, 4), "sa_robot_action": (3, 12),
                       "ildist_loss": (4, 8)}, (scores, failures)
     hidden = {f"{check.__module__}.{check.__name__}" for check, _, _ in graded_checks(parts)
               if check.__module__.startswith("coursekit.grader.hidden")}

@@ -245,15 +245,15 @@ BROKEN_POLICIES = ("IL policy, intersection left", "ILDIST policy, intersection 
 
 def fails_when_tricky(test) -> bool:
     """Whether the tricky submission fails this check: a mutated part's checks that its
-    mutation fails (the visible squared-error checks pass a mean over the wrong axis; the
-    hidden ones do not), a blank part's, a broken policy's. Every other check scores as the
+    mutation fails (a mean over the wrong axis passes the squared-error basics, not the
+    mean's checks), a blank part's, a broken policy's. Every other check scores as the
     solution's: no part loses by another's mutation. The unnormalized posterior loses the
     normalization's check and the underflow's, where its densities are 0: the checks of the
     ratios between goals judge it up to normalization."""
-    part, name, hidden = part_of(test), test["name"], test["visibility"] == "after_due_date"
+    part, name = part_of(test), test["name"]
     return (part in FAILING_PARTS
             or part == "il_model"  # it ignores the observation: the shape check gates too
-            or (part in ("il_loss", "coil_loss") and hidden)
+            or (part in ("il_loss", "coil_loss") and "a mean over the rows" in name)
             or (part == "ildist_loss" and ("constant included" in name or "400 grader rows" in name))
             or (part == "intent_posterior" and ("are distributions" in name or "underflows" in name))
             or (part == "coil_model" and "maps [observations" not in name)
@@ -363,7 +363,7 @@ def test_graders_run_the_checks_with_pytest():
                            "--submission", ROOT], cwd=ROOT, env=env, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stdout[-2000:]
-    assert "5 passed" in done.stdout
+    assert "7 passed" in done.stdout
 
 
 @pytest.mark.slow
@@ -418,12 +418,25 @@ def test_the_worked_examples_hold_the_reference_answers():
                                problem4.POSTERIOR_THREE_GOALS_EXPECTED, atol=1e-9)
     np.testing.assert_allclose(posterior(*map(np.asarray, problem4.POSTERIOR_TWO_GOALS)),
                                problem4.POSTERIOR_TWO_GOALS_EXPECTED, atol=1e-9)
+    for example, expected in problem4.UNDERFLOW_POSTERIORS.values():
+        np.testing.assert_allclose(posterior(*map(np.asarray, example)), expected, atol=1e-9)
     robot = assignment_part("robot_action", "shared_autonomy.py")
     np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT)), problem4.ROBOT_EXPECTED, atol=1e-12)
     np.testing.assert_allclose(robot(*map(np.asarray, problem4.ROBOT_INSIDE)), problem4.ROBOT_INSIDE_EXPECTED,
                                atol=1e-12)
     expected = [nll_reference(y, p) for y, p in training.gaussian_batches(WORKED_SEED, 3, 4)]
     np.testing.assert_allclose(WORKED_NLL, expected, atol=1e-9)
+
+
+def test_the_autograder_command_says_its_zip_is_for_staff_only(tmp_path, monkeypatch, capsys):
+    from coursekit.grader import autograder
+
+    monkeypatch.setattr(autograder, "build", lambda out: ["setup.sh", "run_autograder",
+                                                          "requirements-pinned.txt", "train_il.py"])
+    assert autograder.main([str(tmp_path / "autograder.zip")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1].startswith("for staff only: it holds the solution and the hidden checks; "
+                                "never give it to students"), lines
 
 
 def test_the_autograder_zip_holds_what_gradescope_runs(grader, workspace):

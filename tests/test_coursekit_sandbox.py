@@ -347,3 +347,24 @@ def test_the_setuid_fallback_with_a_root_only_interpreter_is_refused_by_its_pref
     lines = done.stdout.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("refused the sandbox (setuid) cannot import"), done.stdout
     assert "of the standard library's" in lines[0] and "install bubblewrap" in lines[0]
+
+
+def test_a_temporary_folder_or_the_root_on_sys_path_is_never_bound(monkeypatch):
+    """A grader started with /tmp or / on its path (PYTHONPATH=/tmp, a script run from
+    /tmp) binds neither: either would hide the worker's tmpfs and show it the host's
+    temporary folder, where the other grades' staged trees are."""
+    from coursekit.engine import python_folders
+
+    kept_apart = [os.path.realpath(tempfile.gettempdir()), "/tmp", "/", "/dev"]
+    monkeypatch.setattr(sys, "path", sys.path + kept_apart)
+    bound = python_folders()
+    assert not set(bound) & set(kept_apart), bound
+    assert os.path.realpath(os.path.dirname(np.__file__)).startswith(tuple(bound))  # the libraries still are
+
+
+@NEEDS_BWRAP
+def test_a_worker_started_with_tmp_on_the_graders_path_writes_its_own_tmpfs(probe_tree, places, monkeypatch):
+    monkeypatch.setattr(sys, "path", sys.path + [tempfile.gettempdir()])
+    with Sandbox(probe_tree, tensorflow=False, base=places["workspace"], isolation="bwrap") as box:
+        # it starts (its tmpfs is writable) and sees none of the host's temporary folder
+        assert probe(box, 8) == 0

@@ -99,6 +99,33 @@ def test_the_starter_ships_what_a_student_runs_and_nothing_of_the_grader_s(start
     assert "python -m coursekit check" in readme and "python -m coursekit submit" in readme
 
 
+def test_the_readme_says_which_policies_problem_4_needs_first(starter):
+    """Intent inference (intersection) and shared autonomy (lanechange) read every goal's
+    ILDIST policy: the README names each one's train command before the scripts' options."""
+    from hri.policy_files import train_command
+    from utils import goals
+
+    readme = read(starter, "README.md")
+    first = readme[readme.index("train those first"):readme.index("Every script takes")]
+    for scenario in ("intersection", "lanechange"):
+        for goal in goals[scenario]:
+            assert train_command(scenario, goal, "ILDIST") in first, (scenario, goal)
+    assert first.index("intersection --goal") < first.index("lanechange --goal")
+
+
+# Problem 4(i) asks for P(g | o, a) in terms of P(a | o, g); 4(v) why the robot's action is
+# limited. The starter's text outside the blanks states neither.
+ANSWERS_OF_4 = (re.compile(r"P\(g \| o, a\)\s*="), re.compile(r"sum_g'"),
+                re.compile(r"human stays in charge"))
+
+
+def test_the_starter_states_no_answer_the_handout_asks_for(starter):
+    for file in ("intent_inference.py", "shared_autonomy.py"):
+        text = read(starter, file)
+        for answer in ANSWERS_OF_4:
+            assert not answer.search(text), (file, answer.pattern)
+
+
 def test_each_assignment_file_imports_and_its_parts_say_which_they_are(starter):
     """Each file loads as a module (not __main__); calling a part raises the
     NotImplementedError that hri.parts recognizes as that part."""
@@ -303,7 +330,8 @@ def test_submit_zips_the_five_files_and_the_policies(starter, tmp_path):
         (work / name).write_text(read(starter, name))
     (work / "utils.py").write_text("# not part of a submission\n")
     ran = run_main("-m", "coursekit", "submit", "--root", work)
-    assert ran.returncode == 1
+    assert ran.returncode == 0  # the zip is written; what it lacks is a warning
+    assert zipfile.ZipFile(work / "submission.zip").namelist() == list(ASSIGNMENT_FILES)
     assert "warning: no policies in policies/" in ran.stderr
     assert f"note: {len(PARTS)} parts still raise the starter's NotImplementedError" in ran.stderr
 
@@ -322,7 +350,7 @@ def test_submit_zips_the_five_files_and_the_policies(starter, tmp_path):
 
     (work / "train_coil.py").unlink()
     ran = run_main("-m", "coursekit", "submit", "--root", work)
-    assert ran.returncode == 1
+    assert ran.returncode == 0
     assert "warning: train_coil.py is missing" in ran.stderr
     assert "train_coil.py" not in zipfile.ZipFile(work / "submission.zip").namelist()
     left = set(ASSIGNMENT_FILES) - {"train_coil.py"} | {"utils.py", "policies", "submission.zip"}

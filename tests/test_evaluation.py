@@ -358,10 +358,45 @@ def test_visualize_headless_writes_a_gif(policy_dir, tmp_path):
     assert gif_frames(tmp_path / gif) == 1 + (steps + 1) // 2
 
 
-def test_coil_visualize_headless_cycles_the_goals(policy_dir, tmp_path):
+def written_texts(monkeypatch) -> list:
+    """The texts the scenarios write into their pictures from now on, in order."""
+    from carlo.scenarios.base import CarloScenario
+
+    texts, write = [], CarloScenario.write
+
+    def noted(env, text):
+        texts.append(text)
+        return write(env, text)
+
+    monkeypatch.setattr(CarloScenario, "write", noted)
+    return texts
+
+
+def test_show_episodes_writes_the_caption_of_every_step(tmp_path, monkeypatch):
+    """A caption read at every step (test_coil.py's command, changed by a key mid-episode)
+    is what the picture says, not the episode's goal."""
+    texts, steps = written_texts(monkeypatch), []
+
+    def act(obs):
+        steps.append(1)
+        return np.zeros((len(obs), 2))
+
+    evaluation.show_episodes("intersection", "all", act, 1, 0, str(tmp_path / "a.gif"),
+                             headless=True, caption=lambda: f"command {min(len(steps) // 5, 2)}")
+    assert texts[0] == "Episode 1/1 (seed 0), goal all"
+    assert {"Episode 1/1 (seed 0), command 0", "Episode 1/1 (seed 0), command 1",
+            "Episode 1/1 (seed 0), command 2"} <= set(texts[1:])
+    assert texts[-1] == "Episode 1/1 (seed 0), command 2"
+
+
+def test_coil_visualize_headless_cycles_the_goals(policy_dir, tmp_path, monkeypatch):
+    texts = written_texts(monkeypatch)
     done = run_script("test_coil.py", "--scenario", "intersection", "--visualize",
                       "--episodes", "2", "--policy-dir", str(policy_dir), cwd=tmp_path)
     assert done.returncode == 0, done.stderr
+    # each picture says the command the policy follows
+    assert {text.split(", ", 1)[1] for text in texts if "command" in text} == {
+        "command u = 0 (left)", "command u = 1 (straight)"}
     gif = os.path.join("out", "test_coil_intersection_all.gif")
     assert f"Animation written to {gif}" in done.stdout
     assert gif_frames(tmp_path / gif) > 2

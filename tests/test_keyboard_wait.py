@@ -233,13 +233,33 @@ def test_intent_inference_waits_and_scores_only_the_drive(stand_in_window, capsy
         "Keys: Up accelerates, Down brakes, Left and Right steer; q (or closing the window) quits.",
         "2 drives follow (--episodes sets how many); each starts when you press an arrow key in "
         "the window, and the car stands still until then."]
-    right = int(prediction == "straight")
+    correct = int(prediction == "straight")
     assert lines[2] == (f"Episode 1: overall prediction {prediction}, you went straight: "
-                        f"{'right' if right else 'wrong'} ({right} of 1 right so far)")
+                        f"{'correct' if correct else 'wrong'} ({correct} of 1 correct so far)")
     assert lines[3] == "1 drive to go: press an arrow key in the window to start the next."
     assert lines[4].startswith("Episode 2: ") and lines[5] == "That was the last of 2 drives."
     assert set(waited(windows[0])) == {"Drive 1 of 2: press an arrow key to start\n"
                                        "Up: accelerate   Down: brake\nLeft, Right: steer   q: quit"}
+
+
+def test_intent_inference_says_press_a_key_once_its_window_is_up(stand_in_window, capsys,
+                                                                  monkeypatch):
+    """The terminal's "press an arrow key in the window" comes after the window opens, not
+    while the policies load before it."""
+    import carlo.keyboard
+    import intent_inference
+
+    stand_in_window(close_at=5)
+    open_window, said_before = carlo.keyboard.open_driving_window, []
+
+    def note_then_open(env, title, fps):
+        said_before.append(capsys.readouterr().out)
+        return open_window(env, title, fps)
+
+    monkeypatch.setattr(carlo.keyboard, "open_driving_window", note_then_open)
+    assert intent_inference.main(["--scenario", "lanechange", "--episodes", "1"]) == 0
+    assert len(said_before) == 1 and "press an arrow key" not in said_before[0]
+    assert "press an arrow key in the window" in capsys.readouterr().out
 
 
 def test_intent_inference_closed_while_waiting_scores_nothing(stand_in_window, capsys):
@@ -485,11 +505,11 @@ def test_intent_inference_live_counts_the_first_drive_after_a_wait(live_drives):
     status, lines, stderr, _ = live_drives["intent_inference"]
     assert status == 0, stderr[-2000:]
     prediction, went = held_up_intent(0)
-    right = int(prediction == went)
+    correct = int(prediction == went)
     assert lines[2] == (f"Episode 1: overall prediction {prediction}, you went {went}: "
-                        f"{'right' if right else 'wrong'} ({right} of 1 right so far)"), lines
+                        f"{'correct' if correct else 'wrong'} ({correct} of 1 correct so far)"), lines
     assert lines[3] == "That was the only drive."
-    assert lines[-1] == f"Accuracy = {float(right)} ({right} of 1 episodes that reached a goal)"
+    assert lines[-1] == f"Accuracy = {float(correct)} ({correct} of 1 episodes that reached a goal)"
 
 
 @pytest.mark.slow

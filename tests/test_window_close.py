@@ -43,7 +43,7 @@ RUNS = {
         ["intent_inference.py", "--scenario", "intersection", "--episodes", "3"],
         "Intent inference: intersection", keys=("Up", "Right"),
         ready=r"Episode 1: .*", summary=r"Episode 1: overall prediction \w+, no goal reached "
-                                       r"\(0 of 0 right so far\)"),
+                                       r"\(0 of 0 correct so far\)"),
     "shared_autonomy": WindowedRun(  # Right, unassisted: off the road within 4 s
         ["shared_autonomy.py", "--scenario", "lanechange", "--no-assistance"],
         "Shared autonomy: lanechange", keys=("Right",),

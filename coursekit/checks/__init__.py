@@ -14,8 +14,11 @@ The points (the handout gives none), 100 in all:
   whose covariance is positive definite by construction, and the likelihood, the heart of
   Problem 2); behavior cloning and CoIL 12 each, CoIL's share on the branching (its loss
   and step repeat behavior cloning's); the goal posterior 11 (Bayes' rule, computed so
-  that it survives underflow); shared autonomy 16, mostly the robot's action with its
-  clip (Problem 4(v)), its posterior 4 as it repeats intent inference's.
+  that it survives underflow), checked with three goals where the course runs it (the
+  intersection), and with two in a check of its own of 1 point (visible and hidden each);
+  shared autonomy 16, mostly the robot's action with its clip (Problem 4(v)), its
+  posterior 4 as it repeats intent inference's, both checked with two goals (lanechange
+  and circularroad, where it runs).
 - the policies, 31: the success rates the handout asks students to report (2(iv), 2(x),
   3(iii), 4(iv)); 1 point each for driving at all (about half of 50 episodes) and 2 for
   the project's bar on the grader's seeds (1 in lanechange, whose networks serve shared
@@ -33,7 +36,10 @@ The points (the handout gives none), 100 in all:
 - The visible checks carry 44 of the points, each on worked examples that a student can
   redo; the hidden ones check the same properties again on inputs drawn from the grader's
   own seeds (coursekit/grader/hidden/grader.py), never on a worked example, so that an
-  answer hard-coded on the worked examples earns their points alone.
+  answer hard-coded on the worked examples earns their points alone. Every property that a
+  docstring of the assignment's files says the checks require has a visible check, and
+  each part runs as the scripts run it (a loss or a step traced with an unknown batch
+  size, as training's compiled epoch traces it), so that check and grade fail alike.
 """
 
 # Each group: its name, what it covers, and the module that holds its checks (in

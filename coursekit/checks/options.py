@@ -25,9 +25,10 @@ def add_options(parser):
                      help=f"seconds one call of the submission may take (default {CALL_TIMEOUT:g})")
     parser.addoption("--sandbox-base", default=None, metavar="DIR",
                      help="where the sandbox's own folders go (reachable by the sandbox user)")
-    parser.addoption("--isolation", default=None, choices=("bwrap", "setuid"),
+    parser.addoption("--isolation", default=None, choices=("bwrap", "setuid", "plain"),
                      help="how the sandbox isolates the submission (default: bubblewrap where "
-                          "it runs here, else setuid)")
+                          "it runs here, else setuid; plain, without isolation, for the "
+                          "visible checks where neither runs)")
 
 
 def add_marker(config):

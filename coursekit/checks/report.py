@@ -5,12 +5,17 @@
 OUT.json maps each check's node id to {"passed": bool, "output": what the student reads}:
 a failed check's message (no traceback), or the note a passed check recorded with
 `record_property("note", ...)`. A failed check also says whether the grader is at fault
-("grader_error"), decided by the type of its exception (`output_of`), never by its text. `collect(paths)` lists the graded checks without running
+("grader_error"), decided by the type of its exception (`output_of`), never by its text.
+A check whose `graded` mark says `partial_credit=True`, failed by its verdict, may also
+hold "fraction", the share of its points it earns (`record_property("fraction", x)`, x in
+[0, 1]). The check computes it in this process from what it measured; the submission's
+code runs only in the sandbox and cannot set it. `collect(paths)` lists the graded checks without running
 them, with their points, part, problem and name.
 """
 from __future__ import annotations
 
 import json
+import math
 import os
 
 import pytest
@@ -19,6 +24,9 @@ from carlo.files import write_atomically
 
 OUTPUT_LIMIT = 1500  # characters of a check's output
 GRADER_ERROR = "not graded: the grader's own error, not the submission's"
+# The `graded` mark's keyword of a check that may pay part of its points, and the property
+# that says how much
+PARTIAL_CREDIT, FRACTION = "partial_credit", "fraction"
 
 
 def pytest_addoption(parser):
@@ -83,6 +91,24 @@ def output_of(excinfo) -> tuple[str, bool]:
     return f"{GRADER_ERROR} ({type(err).__name__}: {err})".strip()[:OUTPUT_LIMIT], True
 
 
+def earned_fraction(item, report, excinfo) -> float | None:
+    """The share of its points that a failed check earns, or None (it earns 0): only a
+    check whose `graded` mark says PARTIAL_CREDIT, failed by its own verdict (CheckFailed, not a sandbox call
+    that gave no answer nor the grader's error), with a FRACTION it recorded, clipped to
+    [0, 1]. A passed check earns all of its points."""
+    from coursekit.checks.support import CheckFailed
+
+    mark = item.get_closest_marker("graded")
+    if mark is None or mark.kwargs.get(PARTIAL_CREDIT) is not True or excinfo is None \
+            or not isinstance(excinfo.value, CheckFailed):
+        return None
+    values = [value for key, value in report.user_properties if key == FRACTION]
+    if not values or isinstance(values[-1], bool) or not isinstance(values[-1], (int, float)) \
+            or not math.isfinite(values[-1]):
+        return None
+    return min(max(float(values[-1]), 0.0), 1.0)
+
+
 class Recorder:
     def __init__(self, path: str):
         self.path = path
@@ -102,6 +128,9 @@ class Recorder:
                 output, grader_error = f"{GRADER_ERROR} ({report.when} failed)", True
             self.outcomes[item.nodeid] = {"passed": False, "output": output,
                                           "grader_error": grader_error}
+            fraction = earned_fraction(item, report, call.excinfo) if report.when == "call" else None
+            if fraction:
+                self.outcomes[item.nodeid][FRACTION] = fraction
         elif report.failed:  # a check that passed, then failed in its teardown
             self.outcomes[item.nodeid]["passed"] = False
         else:

@@ -73,12 +73,15 @@ def demonstrations(scenario: str, rows: int, seed: int, goal: str = "all"):
     return data["x_train"][pick], data["y_train"][pick], commands
 
 
-def far_observations(obs: np.ndarray, seed: int, spread: float = 4.0) -> np.ndarray:
-    """Observations `spread` standard deviations away from `obs` in random directions:
-    places no demonstration went, where a network still has to give a valid answer."""
-    rng = np.random.default_rng(seed)
-    scale = obs.std(axis=0) + 1e-3
-    return (obs + spread * scale * rng.choice([-1.0, 1.0], size=obs.shape)).astype(np.float32)
+def off_path_observations(scenario: str, rows: int, seed: int) -> np.ndarray:
+    """`rows` observations whose columns are each drawn on their own, uniformly between the
+    least and the largest value of the scenario's demonstrations: places no demonstration
+    went (a position off every path, a heading or a speed no driver had there), within the
+    range where an observation means something. Beyond it a raw input grows without bound,
+    and with it what any unnormalized network gives."""
+    data = load_data(scenario, "all", os.path.join(ROOT, "data"))["x_train"]
+    low, high = data.min(axis=0), data.max(axis=0)
+    return np.random.default_rng(seed).uniform(low, high, size=(rows, len(low))).astype(np.float32)
 
 
 def action_errors(rows: int, seed: int) -> np.ndarray:
@@ -113,6 +116,7 @@ class Network:
     output_shapes: list
     outputs: list  # its output on each batch (after the fit, where there is one)
     untrained: list | None = None  # before the fit
+    saturated: list | None = None  # per batch, the share of its tanh and sigmoid units at a bound
 
 
 def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: int = 0,
@@ -137,9 +141,11 @@ def network_outputs(sandbox, kind: str, scenario: str, x_train, batches, seed: i
                                  fit_steps=FIT_STEPS if fit else 0, lr=FIT_LR)
     require(len(outputs) == replies, "build_model's network gave no output for some batches")
     inputs, shapes = (reported_shapes(info, key, "build_model's network") for key in ("inputs", "outputs"))
+    saturated = reported_shares(info, "saturated", len(batches))
     if fit:
-        return Network(inputs, shapes, outputs[len(batches):], outputs[:len(batches)])
-    return Network(inputs, shapes, outputs)
+        return Network(inputs, shapes, outputs[len(batches):], outputs[:len(batches)], saturated)
+    return Network(inputs, shapes, outputs, saturated=saturated)
+
 
 
 MOST_TENSORS = 8  # a model's inputs or outputs, and the dimensions of each, at most
@@ -160,6 +166,16 @@ def reported_shapes(info: dict, key: str, what: str) -> list[list[int | None]]:
         raise CheckFailed(f"{what}: the submission's process reported the model's {key} as "
                           f"{json.dumps(value)[:120]}, not a list of shapes")
     return value
+
+
+def reported_shares(info: dict, key: str, count: int) -> list | None:
+    """info[key] of a sandbox reply, `count` shares between 0 and 1, or None where the reply
+    holds anything else: a diagnosis of the submission's process, which only words a message."""
+    value = info.get(key)
+    if (isinstance(value, list) and len(value) == count
+            and all(type(share) in (int, float) and 0 <= share <= 1 for share in value)):
+        return value
+    return None
 
 
 def require_inputs(kind: str, scenario: str, inputs):
@@ -196,12 +212,31 @@ def require_covariances(outputs, what: str):
                           "a small floor on the diagonal")
 
 
-def require_depends_on_observation(outputs, what: str):
-    """The action (a Gaussian's mean) changes with the observation, in both its columns."""
+# A network whose bounded units are mostly saturated is told so: where at least this share
+# of its tanh and sigmoid units sits exactly at a bound, saturation is why nothing changes.
+SATURATED = 0.5
+
+
+def saturation_cause(saturated) -> str | None:
+    """Why a network's action hardly changes, where its units' saturation (a share, or
+    None) is the cause; None where it is not."""
+    if saturated is None or saturated < SATURATED:
+        return None
+    return (f"{saturated:.1%} of its tanh and sigmoid units are saturated on these observations "
+            "(exactly at +-1, or at 0 or 1), where their gradient is 0 and nothing of the "
+            "observation gets through: raw observations are large (lanechange's x is 37-43, the "
+            "intersection's y up to 117); normalize them first (features.observation_features), "
+            "or give the first layer kernels that keep its units off their bounds")
+
+
+def require_depends_on_observation(outputs, what: str, saturated: float | None = None):
+    """The action (a Gaussian's mean) changes with the observation, in both its columns;
+    `saturated` (the share of the network's bounded units at a bound there) words why not."""
     spread = np.ptp(outputs[:, :2], axis=0)
+    cause = saturation_cause(saturated) or "does the network read its input?"
     require(np.all(spread > 1e-6),
             f"{what}: the action is the same for every observation (its spread over {len(outputs)} "
-            f"observations is {spread.tolist()}): does the network read its input?")
+            f"observations is {spread.tolist()}): {cause}")
 
 
 def require_rows_alone(batch_outputs, single_outputs, what: str):
@@ -251,9 +286,26 @@ def reference_actions(weights, obs, u=None) -> np.ndarray:
     return hidden @ weights[2] + weights[3]
 
 
+def log_cosh(error) -> np.ndarray:
+    """log(cosh(error)), elementwise, without overflow."""
+    return np.logaddexp(error, -error) - np.log(2.0)
+
+
+def grader_loss_rows(predictions, targets) -> np.ndarray:
+    """Each row's term of coursekit.worker.reference_loss (the log-cosh of each action's
+    error, averaged over the two actions; a Gaussian policy's extra columns are ignored)."""
+    error = np.asarray(predictions, np.float64)[:, :2] - np.asarray(targets, np.float64)
+    return np.mean(log_cosh(error), axis=1)
+
+
+def grader_loss(predictions, targets) -> float:
+    """coursekit.worker.reference_loss in NumPy: grader_loss_rows summed over the rows."""
+    return float(np.sum(grader_loss_rows(predictions, targets)))
+
+
 def reference_loss(weights, obs, u, targets) -> float:
     """coursekit.worker.reference_loss of reference_network(weights) on a batch, in NumPy."""
-    return float(np.mean(np.sum((reference_actions(weights, obs, u) - targets) ** 2, axis=1)))
+    return grader_loss(reference_actions(weights, obs, u), targets)
 
 
 @dataclass
@@ -400,11 +452,11 @@ def meets(result, bar: float) -> bool:
 
 # ---- fresh inputs: rows a brief fit did not see, and what a network learns from it ----------
 # A network earns its model points by what a trained network does on rows it did not see:
-# its loss falls to at most LEARN_FALL of its loss before the fit (measured: 0.4-0.65 for
-# the handout's networks, raw-input and tanh ones included; 1.0 frozen), and each action
-# varies over the observations by at least LEARN_SPREAD of the demonstrations' own spread,
-# before or after the fit (measured: 0.19 and more with Glorot weights; 0.04 at most with
-# kernels near 0, whose units stay alike).
+# its loss (the grader's log-cosh) falls to at most LEARN_FALL of its loss before the fit
+# (measured: 0.02-0.55 for the handout's networks, raw-input, tanh and wider-deeper ones
+# included; 1.0 frozen), and each action varies over the observations by at least
+# LEARN_SPREAD of the demonstrations' own spread, before or after the fit (measured: 0.25
+# and more with Glorot weights; 0.05 at most with kernels near 0, whose units stay alike).
 LEARN_FALL, LEARN_SPREAD, UNSEEN_ROWS = 0.8, 0.1, 256
 
 
@@ -420,13 +472,14 @@ def unseen_demonstrations(scenario: str, rows: int, seed: int, fit_seed: int):
     return data["x_train"][pick], data["y_train"][pick], data["u_train"][pick]
 
 
-def require_learns(untrained, trained, actions, what: str, commands=None):
+def require_learns(untrained, trained, actions, what: str, commands=None, saturated=None):
     """A network's outputs on unseen rows before and after the brief fit (network_outputs
     with `fit`) against those rows' actions: the grader's loss falls by LEARN_FALL, and the
     action varies with the observation as a network's does (LEARN_SPREAD; CoIL: among the
-    rows of one command, so that the commands' own differences do not count)."""
+    rows of one command, so that the commands' own differences do not count). `saturated`,
+    the share of the network's bounded units at a bound on those rows, words why not."""
     def loss(outputs):
-        return float(np.mean(np.sum((outputs[:, :2] - actions) ** 2, axis=1)))
+        return float(np.mean(grader_loss_rows(outputs, actions)))
 
     def spread_of(values):
         groups = [values] if commands is None else [values[commands == g] for g in np.unique(commands)]
@@ -434,17 +487,18 @@ def require_learns(untrained, trained, actions, what: str, commands=None):
 
     before, after = loss(untrained), loss(trained)
     require(after <= LEARN_FALL * before,
-            f"{what}: after {FIT_STEPS} training steps (Adam, the grader's squared error) the "
+            f"{what}: after {FIT_STEPS} training steps (Adam, the grader's log-cosh loss) the "
             f"loss on {len(actions)} rows the training did not see went from {before:.4g} to "
-            f"{after:.4g}, not down to {LEARN_FALL:g} of it: a network learns; are its layers "
-            "trainable, and does it read the observation?")
+            f"{after:.4g}, not down to {LEARN_FALL:g} of it: a network learns; "
+            + (saturation_cause(saturated) or "are its layers trainable, and does it read the observation?"))
     spread = np.maximum(spread_of(untrained), spread_of(trained)) / (spread_of(actions) + 1e-12)
     require(np.all(spread >= LEARN_SPREAD),
             f"{what}: the action (steering, throttle) varies over {len(actions)} observations "
             f"by {np.round(spread, 4).tolist()} of the demonstrations' own spread at most, "
             f"before and after a brief training; a network's varies by {LEARN_SPREAD:g} of it "
-            "or more: are the kernels near 0? Initialize them with keras.initializers."
-            "GlorotUniform() (Problem 1(ii))")
+            "or more: " + (saturation_cause(saturated) or "are the kernels near 0? Initialize them "
+                                                        "with keras.initializers.GlorotUniform() "
+                                                        "(Problem 1(ii))"))
 
 
 def require_policy_reads_observations(act, scenario: str, goal: str, name: str, seed: int):

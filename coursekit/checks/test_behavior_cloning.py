@@ -9,10 +9,16 @@ def test_network_maps_observations_to_actions(sandbox):
     training.network_shapes(sandbox, "IL")
 
 
-@graded(2, "il_loss")
+@graded(1, "il_loss")
 def test_loss_is_zero_only_for_a_perfect_prediction(sandbox):
     """loss_fn is one number: 0 for a perfect prediction, more for an error in either action"""
     training.squared_error_basics(sandbox, "IL")
+
+
+@graded(1, "il_loss")
+def test_loss_is_a_mean_over_the_batch(sandbox):
+    """loss_fn is a mean over the rows of a batch of any size, every row counts, and its gradient reaches the prediction"""
+    training.squared_error_mean(sandbox, "IL")
 
 
 @graded(2, "il_step")

@@ -15,10 +15,16 @@ def test_the_command_changes_the_action(sandbox, record_property):
     record_property("note", training.command_matters(sandbox))
 
 
-@graded(2, "coil_loss")
+@graded(1, "coil_loss")
 def test_loss_is_zero_only_for_a_perfect_prediction(sandbox):
     """loss_fn is one number: 0 for a perfect prediction, more for an error in either action"""
     training.squared_error_basics(sandbox, "CoIL")
+
+
+@graded(1, "coil_loss")
+def test_loss_is_a_mean_over_the_batch(sandbox):
+    """loss_fn is a mean over the rows of a batch of any size, every row counts, and its gradient reaches the prediction"""
+    training.squared_error_mean(sandbox, "CoIL")
 
 
 @graded(2, "coil_step")

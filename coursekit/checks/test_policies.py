@@ -4,7 +4,8 @@ import pytest
 from coursekit.checks import policies
 
 # The handout asks to see "at least a few" successes of 10 episodes; the check asks a
-# policy to succeed about half the time, on the first seeds the test scripts run.
+# policy to succeed about half the time, on the first seeds the test scripts run, and pays
+# part of its point below that (policies.credit).
 BAR = 0.5
 SEEDS = range(50)
 

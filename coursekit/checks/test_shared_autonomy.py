@@ -1,4 +1,5 @@
-"""Problem 4(vi), shared_autonomy.py: the goal posterior and the robot's action."""
+"""Problem 4(vi), shared_autonomy.py: the goal posterior and the robot's action, with two
+goals: shared autonomy runs in lanechange and circularroad, both of two goals."""
 from coursekit.checks import problem4
 from coursekit.checks.support import graded
 
@@ -7,14 +8,14 @@ SCRIPT = "shared_autonomy.py"
 
 @graded(1, "sa_posterior")
 def test_posterior_on_worked_examples(numpy_sandbox):
-    """goal_posterior gives Bayes' P(g | o, a) on worked examples (2 and 3 goals), up to normalization"""
-    problem4.posterior_worked(numpy_sandbox, SCRIPT)
+    """goal_posterior gives Bayes' P(g | o, a) on a worked example with two goals, up to normalization"""
+    problem4.posterior_worked(numpy_sandbox, SCRIPT, 2)
 
 
 @graded(1, "sa_posterior")
 def test_posterior_rows_are_distributions(numpy_sandbox):
-    """goal_posterior's rows are distributions over the goals, for any batch, and read the action"""
-    problem4.posterior_distributions(numpy_sandbox, SCRIPT)
+    """goal_posterior's rows are distributions over the goals, for any batch and where every density underflows, and read the action"""
+    problem4.posterior_distributions(numpy_sandbox, SCRIPT, 2)
 
 
 @graded(3, "sa_robot_action")

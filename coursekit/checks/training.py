@@ -3,10 +3,12 @@ for IL, ILDIST and CoIL; the check modules (visible and hidden) call them.
 
 Each runs the submission's function in the sandbox on the grader's inputs and judges the
 answer here: the network on the grader's observations; the loss by the properties any
-right answer has (squared errors) or against the Gaussian likelihood (ILDIST: the
-visible checks state the negative log-likelihood of their worked batches as numbers; the
-hidden checks compute it on the grader's side); the step on the grader's own network and
-loss, so that no part leans on another being right.
+right answer has (IL's and CoIL's: a mean over the rows, 0 for a perfect prediction, more
+for larger errors) or against the Gaussian likelihood (ILDIST: the visible checks state
+the negative log-likelihood of their worked batches as numbers; the hidden checks compute
+it on the grader's side); the step on the grader's own network and loss, so that no part
+leans on another being right. The loss and the step run as training runs them, traced
+with an unknown batch size.
 """
 from __future__ import annotations
 
@@ -45,40 +47,50 @@ def network_shapes(sandbox, kind: str, scenario: str = "intersection", seed: int
     support.require_actions(single, 1, columns, f"one {scenario} observation")
     if kind == "ILDIST":
         support.require_covariances(outputs, f"{BATCH} {scenario} observations")
-    support.require_depends_on_observation(one_command, f"{BATCH} {scenario} observations")
+    support.require_depends_on_observation(one_command, f"{BATCH} {scenario} observations",
+                                           saturated_on(network, 2))
     support.require_learns(network.untrained[3], network.outputs[3], unseen[1], f"{scenario} demonstrations",
-                           unseen[2] if kind == "CoIL" else None)
+                           unseen[2] if kind == "CoIL" else None, saturated_on(network, 3))
+
+
+def saturated_on(network, batch: int) -> float | None:
+    """The share of the network's tanh and sigmoid units at a bound on batch `batch` (after
+    the fit), where the sandbox could tell it."""
+    return None if network.saturated is None else network.saturated[batch]
 
 
 def network_behaviour(sandbox, kind: str, scenario: str, seed: int) -> str:
     """After a brief training (support.FIT_STEPS): the network learns (support.require_learns,
     on rows it did not see), the action depends on the observation, each row on its own
-    observation only, at any batch size; a Gaussian's covariance stays positive definite far
-    from the data; CoIL's rows each follow their own command. Returns a note for the results
-    ("" when there is none)."""
+    observation only, at any batch size; a Gaussian's covariance stays positive definite off
+    the demonstrations' paths, within their range (support.off_path_observations); CoIL's
+    rows each follow their own command. Returns a note for the results ("" when there is
+    none)."""
     x_train, obs = _observations(kind, scenario, 200 + seed)
-    far = support.far_observations(obs, seed)
+    off_path = support.off_path_observations(scenario, BATCH, seed)
     num_goals = len(goals[scenario])
     mixed = np.random.default_rng(seed).integers(num_goals, size=BATCH)
     unseen = support.unseen_demonstrations(scenario, support.UNSEEN_ROWS, 250 + seed, seed)
-    batches = [(obs, mixed), (obs[:3], mixed[:3]), (far, mixed), unseen[0::2]]
+    batches = [(obs, mixed), (obs[:3], mixed[:3]), (off_path, mixed), unseen[0::2]]
     if kind == "CoIL":
         batches += [(obs, np.full(BATCH, g)) for g in range(num_goals)]
     network = support.network_outputs(sandbox, kind, scenario, x_train, batches, seed, fit=True)
     outputs = network.outputs[:3] + network.outputs[4:]  # the unseen rows' are judged apart
     support.require_learns(network.untrained[3], network.outputs[3], unseen[1], f"{scenario} demonstrations",
-                           unseen[2] if kind == "CoIL" else None)
+                           unseen[2] if kind == "CoIL" else None, saturated_on(network, 3))
     support.require_inputs(kind, scenario, network.inputs)
     columns = POLICY_OUTPUTS[kind]
+    off_path_rows = "observations off the demonstrations' paths, within their range"
     for result, rows, what in zip(outputs, (BATCH, 3, BATCH),
-                                  ("observations", "three observations", "observations far from the data")):
+                                  ("observations", "three observations", off_path_rows)):
         support.require_actions(result, rows, columns, what)
     # one command for every row (CoIL), so that the command's changes are not the observation's
     support.require_depends_on_observation(outputs[3] if kind == "CoIL" else outputs[0],
-                                           f"{scenario} observations")
+                                           f"{scenario} observations",
+                                           saturated_on(network, 4 if kind == "CoIL" else 0))
     support.require_rows_alone(outputs[0], outputs[1], f"{scenario} observations")
     if kind == "ILDIST":
-        support.require_covariances(outputs[2], f"{scenario} observations far from the data")
+        support.require_covariances(outputs[2], f"{scenario} {off_path_rows}")
     if kind != "CoIL":
         return ""
     note = commands_judged(network.untrained[4:], outputs[3:], scenario)
@@ -102,7 +114,7 @@ def command_matters(sandbox, scenario: str = "intersection", seed: int = 0) -> s
     for result in network.untrained[:-1] + network.outputs[:-1]:
         support.require_actions(result, BATCH, 2, "observations")
     support.require_learns(network.untrained[-1], network.outputs[-1], unseen[1], f"{scenario} demonstrations",
-                           unseen[2])
+                           unseen[2], saturated_on(network, len(batches) - 1))
     return commands_judged(network.untrained[:-1], network.outputs[:-1], scenario)
 
 
@@ -139,38 +151,39 @@ def commands_alike(outputs, scenario: str) -> str | None:
 # ---- loss_fn: squared errors (IL, CoIL) -----------------------------------------------------
 def squared_error_basics(sandbox, kind: str, seed: int = 0):
     """One number; zero for a perfect prediction; positive for an error in the steering
-    alone, in the throttle alone, and in both."""
+    alone, in the throttle alone, and in both; more for errors twice as large."""
     _, y, _ = support.demonstrations("intersection", BATCH, 400 + seed)
     error = support.action_errors(BATCH, seed)
     steering, throttle = error * [1, 0], error * [0, 1]
-    cases = [(y, y), (y, y + error), (y, y + steering), (y, y + throttle)]
+    cases = [(y, y), (y, y + error), (y, y + steering), (y, y + throttle), (y, y + 2 * error)]
     values = [support.scalar(v) for v, _ in support.loss_values(sandbox, kind, cases)]
     require(abs(values[0]) <= 1e-6, f"loss_fn(y, y) = {values[0]:.6g}: a perfect prediction should cost 0")
-    for value, what in zip(values[1:], ("both actions", "the steering alone", "the throttle alone")):
+    for value, what in zip(values[1:4], ("both actions", "the steering alone", "the throttle alone")):
         require(value > 1e-6, f"an error in {what} costs {value:.6g}: it should cost more than 0")
+    require(values[4] > values[1], f"errors twice as large cost {values[4]:.6g}, no more than {values[1]:.6g}")
 
 
-def squared_error_mean(sandbox, kind: str, seed: int):
+def squared_error_mean(sandbox, kind: str, seed: int = 0):
     """The loss is a mean over the batch's rows: the same for the batch twice over or
-    reordered, every row counts, larger for larger errors, any batch size, and its
-    gradient reaches the prediction."""
+    reordered, every row counts, any batch size, and its gradient reaches the prediction;
+    all of it traced with an unknown batch size, as training runs it (support.loss_values)."""
     _, y, _ = support.demonstrations("intersection", BATCH, 500 + seed)
     error = support.action_errors(BATCH, seed + 1)
     order = np.random.default_rng(seed).permutation(BATCH)
     rows = (0, BATCH // 3, BATCH - 1)
     cases = [(y, y + error), (np.tile(y, (2, 1)), np.tile(y + error, (2, 1))),
-             (y[order], (y + error)[order]), (y, y + 2 * error), (y[:5], (y + error)[:5])]
+             (y[order], (y + error)[order]), (y[:5], (y + error)[:5])]
     cases += [(y, y + error * (np.arange(BATCH) == k)[:, None]) for k in rows]
     results = support.loss_values(sandbox, kind, cases)
     values = [support.scalar(v) for v, _ in results]
-    once, twice, reordered, doubled, small = values[:5]
+    once, twice, reordered, small = values[:4]
     require(np.isclose(twice, once, rtol=1e-4),
             f"the batch twice over costs {twice:.6g}, the batch once {once:.6g}: the loss should be "
             "the mean over the rows (averaged over axis 0, the batch), not their sum")
     require(np.isclose(reordered, once, rtol=1e-4),
             f"the batch reordered costs {reordered:.6g}, in order {once:.6g}: the rows' order must not matter")
-    require(doubled > once, f"errors twice as large cost {doubled:.6g}, no more than {once:.6g}")
-    for k, value in zip(rows, values[5:]):
+    require(np.isfinite(small), f"a batch of 5 rows costs {small}")
+    for k, value in zip(rows, values[4:]):
         require(value > 0, f"an error in row {k} alone costs {value:.6g}: every row should count")
     gradient = results[0][1]
     require(gradient.shape == y.shape and np.all(np.isfinite(gradient)) and np.any(gradient != 0),

@@ -1,6 +1,7 @@
 """`python -m coursekit autograder OUT.zip`: Gradescope's autograder for this assignment.
 
-The zip holds, at its root, what Gradescope runs:
+The zip is for staff only, never for students: it holds the solution and the hidden checks.
+It holds, at its root, what Gradescope runs:
 - `setup.sh`: installs bubblewrap, Python 3.11+ where the image lacks it, a virtual environment in
   /autograder/venv and `requirements-pinned.txt` into it: every package that
   requirements.txt needs, pinned to the version installed where the zip was built;
@@ -141,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"wrote {args.out}: setup.sh, run_autograder, requirements-pinned.txt and {len(names) - 3} "
           "files of the grader; upload it as the assignment's autograder (Ubuntu base image)")
+    print("for staff only: it holds the solution and the hidden checks; never give it to "
+          "students or publish it (students get the starter: python -m coursekit starter OUT)")
     return 0
 
 

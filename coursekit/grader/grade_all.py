@@ -480,7 +480,8 @@ def cell(text: str) -> str:
 
 def write_grades(path: str, outcomes: list[Outcome], labels: dict[str, float]) -> str:
     """grades.csv: a row per entry; a part's cell is empty where it was not graded. Scores
-    are written as numbers (never negative); every text cell through cell()."""
+    are written as numbers (never negative), the sum of the checks' points to the hundredth
+    (a check paid in part included); every text cell through cell()."""
     def write(temporary):
         with open(temporary, "w", newline="", encoding="utf-8") as file:
             writer = csv.writer(file)
@@ -491,8 +492,9 @@ def write_grades(path: str, outcomes: list[Outcome], labels: dict[str, float]) -
                     continue
                 scores = part_scores(outcome.results)
                 writer.writerow([cell(outcome.student),
-                                 *[f"{scores[label][0]:g}" if label in scores else "" for label in labels],
-                                 f"{round(outcome.results['score'], 4):g}", cell(outcome.error)])
+                                 *[grading.points_text(scores[label][0]) if label in scores else ""
+                                   for label in labels],
+                                 grading.points_text(outcome.results["score"]), cell(outcome.error)])
     return write_atomically(path, write, ".csv")
 
 

@@ -11,6 +11,7 @@ from coursekit.checks.support import require
 from coursekit.grader.hidden import grader
 from analysis import targets
 from hri.evaluation import wilson_interval
+from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
 
 INTENT_EPISODES = 200
 ASSISTANCE_EPISODES = 100
@@ -27,24 +28,56 @@ def posterior_through(sandbox, script: str):
 
 
 def robot_through(sandbox):
+    """The submission's robot_action as the library calls it, checked at every call: its
+    shape, finite values, and the robot's limits (|steering| <= 0.05, no throttle), so that
+    help the limits forbid earns nothing."""
+    limits = np.array([ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT])
+
     def robot_action(P, optimal, expected):
         got = problem4.robot(sandbox, P, optimal, expected)
         require(got.shape == (len(P), 2) and np.all(np.isfinite(got)),
                 f"robot_action returned shape {got.shape} (or values that are not finite) during "
                 f"the drives; expected ({len(P)}, 2)")
+        largest = np.abs(got).max(axis=0)
+        require(np.all(largest <= limits + 1e-12),
+                f"during the drives the robot steers by up to {largest[0]:.4g} and throttles by up to "
+                f"{largest[1]:.4g}; its limits are {ROBOT_STEERING_LIMIT} and {ROBOT_THROTTLE_LIMIT} "
+                "(clip a_R: Problem 4(v)): the help counts only within them")
         return got
     return robot_action
 
 
-def posterior_exactly(sandbox, script: str, seed: int):
-    """The submission's goal_posterior of `script` against the solution's on 300 draws with
-    three goals and 300 with two, up to normalization (support.normalized)."""
+def posterior_exactly(sandbox, script: str, seed: int, num_goals: int, rows: int = 300):
+    """The submission's goal_posterior of `script` against the solution's on `rows` draws
+    with `num_goals` goals, up to normalization (support.normalized)."""
     reference = grader.reference("goal_posterior", script)
-    for offset, num_goals in ((0, 3), (1, 2)):
-        draws = problem4.gaussian_draws(seed + offset, 300, num_goals)
-        what = f"300 draws, {num_goals} goals"
-        got = support.normalized(problem4.posterior(sandbox, script, *draws), (300, num_goals), what)
-        support.require_close(got, reference(*draws), what)
+    draws = problem4.gaussian_draws(seed, rows, num_goals)
+    what = f"{rows} draws, {problem4.GOAL_COUNT[num_goals]}"
+    got = support.normalized(problem4.posterior(sandbox, script, *draws), (rows, num_goals), what)
+    support.require_close(got, reference(*draws), what)
+
+
+FAR = np.array([30.0, -60.0])  # hundreds of standard deviations from every goal's mean
+
+
+def posterior_where_densities_underflow(sandbox, script: str, seed: int, num_goals: int, rows: int = 40):
+    """On `rows` of the grader's draws with `num_goals` goals, the actions moved FAR from
+    every mean (every density underflows): the posterior is finite, and its most likely goal
+    the one whose mean is nearest in Mahalanobis terms (log space); and, the actions back
+    near the means, Bayes' rule (up to normalization)."""
+    reference = grader.reference("goal_posterior", script)
+    actions, means, covariances = problem4.gaussian_draws(seed, rows, num_goals)
+    what = "actions far from every goal's mean"
+    far = problem4.posterior(sandbox, script, actions + FAR, means, covariances)
+    problem4.require_log_space(far, (rows, num_goals), what)
+    far = support.normalized(far, (rows, num_goals), what)
+    require(np.array_equal(far.argmax(axis=1), reference(actions + FAR, means, covariances).argmax(axis=1)),
+            f"{what}: the most likely goal is not the one whose mean is nearest in Mahalanobis terms "
+            "(compute in log space: log-sum-exp)")
+    near = "the same goals, actions near them"
+    got = support.normalized(problem4.posterior(sandbox, script, actions, means, covariances),
+                             (rows, num_goals), near)
+    support.require_close(got, reference(actions, means, covariances), near)
 
 
 def record_intent_drives(path: str = INTENT_DRIVES) -> str:

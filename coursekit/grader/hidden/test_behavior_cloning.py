@@ -10,9 +10,15 @@ def test_network_reads_each_observation(sandbox):
     training.network_behaviour(sandbox, "IL", "intersection", INPUT_SEED)
 
 
-@graded(2, "il_loss")
+@graded(1, "il_loss")
+def test_loss_is_zero_only_for_a_perfect_prediction(sandbox):
+    """loss_fn is one number on the grader's batches: 0 for a perfect prediction, more for an error in either action"""
+    training.squared_error_basics(sandbox, "IL", INPUT_SEED)
+
+
+@graded(1, "il_loss")
 def test_loss_is_a_mean_over_the_batch(sandbox):
-    """loss_fn is a mean over the rows, every row counts, and its gradient reaches the prediction"""
+    """loss_fn is a mean over the rows of the grader's batches, every row counts, and its gradient reaches the prediction"""
     training.squared_error_mean(sandbox, "IL", INPUT_SEED)
 
 

@@ -12,7 +12,7 @@ def test_each_row_follows_its_own_command(sandbox, record_property):
 
 @graded(1, "coil_loss")
 def test_loss_is_a_mean_over_the_batch(sandbox):
-    """loss_fn is a mean over the rows, every row counts, and its gradient reaches the prediction"""
+    """loss_fn is a mean over the rows of the grader's batches, every row counts, and its gradient reaches the prediction"""
     training.squared_error_mean(sandbox, "CoIL", INPUT_SEED)
 
 

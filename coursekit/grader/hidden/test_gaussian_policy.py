@@ -7,7 +7,7 @@ from coursekit.grader.hidden.grader import INPUT_SEED
 
 @graded(2, "ildist_model")
 def test_covariance_stays_positive_definite(sandbox):
-    """the covariance stays positive definite far from the data and in lanechange, with another seed"""
+    """the covariance stays positive definite off the demonstrations' paths and in lanechange, with another seed"""
     training.network_behaviour(sandbox, "ILDIST", "intersection", INPUT_SEED)
     training.network_shapes(sandbox, "ILDIST", "lanechange", INPUT_SEED + 1)
 

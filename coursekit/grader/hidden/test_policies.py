@@ -1,5 +1,6 @@
 """Problems 2(iv), 2(x), 3(iii) and 4(iv), hidden: the submitted policies on the grader's
-own seeds, against the project's bars (analysis.targets)."""
+own seeds, against the project's bars (analysis.targets); a policy below its bar earns
+part of the points, by its rate (policies.credit)."""
 import pytest
 
 from coursekit.checks import policies
