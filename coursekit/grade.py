@@ -262,7 +262,9 @@ def run_group(files: list[str], tree: str, report: str, area: str, part_timeout:
                "--sandbox-base", area, "--call-timeout", f"{call_timeout:g}", "--isolation", isolation]
     if select:
         command += ["--select", ",".join(sorted(select))]
-    returncode = run_in_group(command, log, part_timeout)
+    # the checks need no plugin of the environment's (hypothesis, benchmark): importing them
+    # would cost each group's process a second
+    returncode = run_in_group(command, log, part_timeout, env={"PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"})
     why = ""
     if returncode is None:
         why = f"not graded: this part's checks took longer than {part_timeout:g} s (stopped)"

@@ -396,7 +396,7 @@ def test_the_window_names_the_drive_and_its_time_left(stand_in_window, capsys, s
 
 # ---- under Xvfb: 10 s without a key, then Up held ---------------------------------------
 FOCUS_TIMEOUT = 90  # TensorFlow's import and the policies' load come before the window
-WAIT = 10.0  # s without a key: the first drive must still be counted
+WAIT = 4.0  # s without a key (dozens of steps, had the env run meanwhile): the first drive must still be counted
 CLOSE_WAIT = 1.0  # s without a key before the window is closed: any wait shows the plumbing
 EXIT_TIMEOUT = 90
 

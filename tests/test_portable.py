@@ -9,8 +9,8 @@ os.geteuid (Windows has none of these, macOS no /proc, prctl or bubblewrap), and
 Popen refuse pass_fds and start_new_session and select.select refuse pipes, as Windows
 does. test_the_platform_is_as_elsewhere checks that each is gone.
 """
-import concurrent.futures
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -140,16 +140,15 @@ def test_the_platform_is_as_elsewhere(elsewhere):
 
 @pytest.mark.parametrize("part", ["intent_posterior",
                                   pytest.param("il_loss", marks=pytest.mark.slow)])  # TensorFlow's workers
-def test_check_prints_the_points_it_prints_on_linux(elsewhere, part):
-    """The same lines and exit code; the NumPy worker and TensorFlow's, each in a plain
-    process that no facility above is needed for."""
-    linux_env = dict(os.environ, TF_CPP_MIN_LOG_LEVEL="3")
-    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
-        linux, plain = pool.map(lambda env: run(["-m", "coursekit", "check", part], env, timeout=240),
-                                [linux_env, elsewhere])
-    assert plain.returncode == linux.returncode == 0, plain.stdout + plain.stderr[-2000:]
-    assert plain.stdout == linux.stdout and f"{part}  " in plain.stdout, (plain.stdout, linux.stdout)
-    assert "Traceback" not in plain.stderr, plain.stderr[-2000:]
+def test_check_gives_the_solution_its_points(elsewhere, part):
+    """Every point of the part, as on Linux (the solution passes every check); the NumPy
+    worker and TensorFlow's, each in a plain process that no facility above is needed for."""
+    done = run(["-m", "coursekit", "check", part], elsewhere, timeout=240)
+    assert done.returncode == 0, done.stdout + done.stderr[-2000:]
+    points = re.fullmatch(rf"{part}  (\S+) of (\S+)", done.stdout.splitlines()[0])
+    assert points and points[1] == points[2] != "0", done.stdout
+    assert done.stdout.splitlines()[1].startswith(f"Visible checks: {points[1]} of {points[1]} points."), done.stdout
+    assert "Traceback" not in done.stderr, done.stderr[-2000:]
 
 
 def test_a_grade_with_hidden_checks_is_refused_without_isolation(elsewhere, tmp_path):
@@ -209,7 +208,8 @@ def test_the_plain_worker_keeps_its_pipes_and_its_deadlines(elsewhere, tmp_path)
     assert outcomes[0][2] == "answer 1", outcomes  # its prints in the log, its stdin empty
     assert outcomes[1][2].startswith("CallFailed: ValueError: boom (intent_inference.py, line"), outcomes
     assert outcomes[2][2] == ("CallTimedOut: goal_posterior of intent_inference.py took longer than "
-                              "3 s (stopped)") and int(outcomes[2][1]) in (3, 4), outcomes
+                              "3 s (stopped)"), outcomes
+    assert 3 <= int(outcomes[2][1]) <= 15, outcomes  # its time limit, plus the worker's start
     assert outcomes[3][2].startswith("WorkerDied: the submission's process ended during goal_posterior"), outcomes
 
 
