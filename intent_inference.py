@@ -69,10 +69,12 @@ def goal_posterior(actions, means, covariances) -> np.ndarray:
 
     actions: (N, 2) [steering, throttle] taken at N observations; means: (N, G, 2) and
     covariances: (N, G, 2, 2), goal g's predicted distribution at each observation (the
-    ILDIST network of goal g). The prior over the goals, P(g | o), is uniform (Problem 4(i)).
-    Compute it from log-densities (log-sum-exp), so that it stays a proper distribution
-    when every density underflows (an action far from all goals' means): the goal whose
-    mean is nearest in Mahalanobis terms wins. Returns (N, G), rows summing to 1. A single action (2,) with means (G, 2) gives (G,).
+    ILDIST network of goal g). G is the scenario's number of goals: three in the
+    intersection, two in lanechange and circularroad (the checks ask both). The prior over
+    the goals, P(g | o), is uniform (Problem 4(i)). Compute it from log-densities
+    (log-sum-exp), so that it stays a proper distribution when every density underflows
+    (an action far from all goals' means). Returns (N, G), rows summing to 1. A single
+    action (2,) with means (G, 2) gives (G,).
     The density P(a | o, g) = N(a | mu, Sigma) is the bivariate Gaussian of Problem 2(vii).
     The course pointed to scipy.stats.multivariate_normal for it; the grader's environment
     has requirements.txt's packages only (no scipy, no tensorflow_probability), so write its

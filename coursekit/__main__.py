@@ -13,7 +13,8 @@ COMMANDS = {
     "submit": ("coursekit.submit", "zip the five assignment files and policies/ into submission.zip"),
     "grade": ("coursekit.grade", "grade a submission: grade SUBMISSION --out results.json"),
     "grade-all": ("coursekit.grader.grade_all", "grade a class: grade-all SUBMISSIONS --out DIR [--jobs N]"),
-    "autograder": ("coursekit.grader.autograder", "build Gradescope's autograder: autograder OUT.zip"),
+    "autograder": ("coursekit.grader.autograder",
+                   "build Gradescope's autograder, for staff only (it holds the solution): autograder OUT.zip"),
 }
 
 

@@ -40,6 +40,8 @@ The points (the handout gives none), 100 in all:
   docstring of the assignment's files says the checks require has a visible check, and
   each part runs as the scripts run it (a loss or a step traced with an unknown batch
   size, as training's compiled epoch traces it), so that check and grade fail alike.
+- A policy check below its bar pays part of its points, in proportion to the success rate
+  between half the bar and the bar (coursekit.checks.policies.credit; docs/grading.md).
 """
 
 # Each group: its name, what it covers, and the module that holds its checks (in

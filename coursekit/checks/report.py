@@ -9,8 +9,10 @@ a failed check's message (no traceback), or the note a passed check recorded wit
 A check whose `graded` mark says `partial_credit=True`, failed by its verdict, may also
 hold "fraction", the share of its points it earns (`record_property("fraction", x)`, x in
 [0, 1]). The check computes it in this process from what it measured; the submission's
-code runs only in the sandbox and cannot set it. `collect(paths)` lists the graded checks without running
-them, with their points, part, problem and name.
+code runs only in the sandbox and cannot set it.
+
+`collect(paths)` lists the graded checks without running them, with their points, part,
+problem and name.
 """
 from __future__ import annotations
 

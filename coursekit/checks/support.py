@@ -382,7 +382,7 @@ def require_distributions(posterior, shape, what: str):
     sums = posterior.sum(axis=-1)
     require(np.allclose(sums, 1.0, atol=1e-9),
             f"{what}: the rows do not sum to 1 (one sums to {sums[np.argmax(np.abs(sums - 1))]:.6g}): "
-            "normalize over the goals (divide by the sum over g' of P(a | o, g'))")
+            "each row is a distribution over the goals (normalize it)")
 
 
 def require_close(got, expected, what: str, **tolerance):
