@@ -234,7 +234,8 @@ def tricky(workspace, grader):
     write_files(tree, {"tests/conftest.py": CONFTEST})
     support = os.path.join(grader, "coursekit", "checks", "support.py")
     before = digest(support)
-    results = grade(tree, results_dir, "--call-timeout", "10", cwd=grader)
+    # the solution's grade runs the preflight; here it would only repeat it
+    results = grade(tree, results_dir, "--call-timeout", "10", "--no-preflight", cwd=grader)
     return results, before == digest(support)
 
 
