@@ -174,8 +174,12 @@ def collect(paths, rootdir: str) -> list[dict]:
     import contextlib
     import io
 
+    from unittest import mock
+
     collector = Collector()
-    with contextlib.redirect_stdout(io.StringIO()):
+    # no plugin of the environment's (hypothesis, benchmark): the checks need none
+    with contextlib.redirect_stdout(io.StringIO()), \
+            mock.patch.dict(os.environ, {"PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"}):
         code = pytest.main(["--collect-only", "-q", "-p", "no:cacheprovider", "-p", "no:xdist",
                             "-o", "addopts=", "--rootdir", rootdir, *paths], plugins=[collector])
     if code not in (0, pytest.ExitCode.NO_TESTS_COLLECTED):
