@@ -3,7 +3,7 @@
     python -m bench.intent_diagnosis                     # about 10 min, 8.5 of them retraining
     python -m bench.intent_diagnosis --retrain           # no retraining: about 1 min
     python -m bench.intent_diagnosis --retrain floor --retrain-dir /tmp/nets   # reuses /tmp/nets
-    python -m bench.intent_diagnosis --persons ours slow --drives 200 --retrain --csv /tmp/d.csv
+    python -m bench.intent_diagnosis --persons ours slow --drives 200 --retrain --csv PATH
 
 (Minutes on one core: OMP_NUM_THREADS=1 TF_NUM_INTRAOP_THREADS=1 TF_NUM_INTEROP_THREADS=1;
 each of the nine retrained networks takes 50-60 s.) Seeded: the same arguments give the same CSV.
