@@ -36,7 +36,9 @@ def time_suite(tree: str, selection: str | None) -> tuple[float, int]:
     seconds = time.perf_counter() - started
     last = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else ""
     if done.returncode != 0:
-        raise SystemExit(f"suite_time: the suite in {tree} failed (exit {done.returncode}): {last}")
+        failed = [line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))]
+        raise SystemExit("\n".join([f"suite_time: the suite in {tree} failed (exit {done.returncode}): "
+                                     f"{last}"] + failed))
     passed = re.search(r"(\d+) passed", last)
     return seconds, int(passed.group(1)) if passed else 0
 
