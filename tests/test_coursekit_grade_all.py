@@ -176,6 +176,17 @@ def running(pid: int) -> bool:
         return False
 
 
+def ended_within(pid: int, seconds: float = 10.0) -> bool:
+    """Whether process `pid` stops running within `seconds`: a SIGKILL takes effect once the
+    kernel schedules the process, later on a loaded machine; one never killed sleeps on."""
+    deadline = time.monotonic() + seconds
+    while running(pid):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
 def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, fake_grades, monkeypatch):
     """The grades run in sessions of their own (the terminal's Ctrl-C misses them), and so
     does each grade's pytest: grade-all kills them all itself, and removes the temporary
@@ -206,7 +217,7 @@ def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, 
     assert time.monotonic() - start < 30
     grade_pid, checks_pid, staged = pid_file.read_text().split()
     assert staged.startswith(str(temporary) + os.sep)  # the grade's TMPDIR was grade-all's folder
-    assert not running(int(grade_pid)) and not running(int(checks_pid))  # no process of the run is left
+    assert ended_within(int(grade_pid)) and ended_within(int(checks_pid))  # no process of the run is left
     assert not os.path.exists(staged) and os.listdir(temporary) == []  # nor any folder
     assert not (out / "hangs" / "results.json").exists()
 
