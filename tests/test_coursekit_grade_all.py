@@ -187,7 +187,7 @@ def ended_within(pid: int, seconds: float = 10.0) -> bool:
     return True
 
 
-def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, fake_grades, monkeypatch):
+def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, fake_grades, monkeypatch, request):
     """The grades run in sessions of their own (the terminal's Ctrl-C misses them), and so
     does each grade's pytest: grade-all kills them all itself, and removes the temporary
     folder each grade had (its TMPDIR: the staged tree, the grade's private folder)."""
@@ -211,6 +211,10 @@ def test_ctrl_c_stops_the_grades_in_progress_and_keeps_what_is_graded(tmp_path, 
         while not pid_file.exists():
             time.sleep(0.05)
         os.kill(os.getpid(), signal.SIGINT)
+    # Ctrl-C as a terminal's Python gets it, even where the suite started with SIGINT
+    # ignored (a shell's background job), which this process would otherwise inherit
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    request.addfinalizer(lambda: signal.signal(signal.SIGINT, previous))
     threading.Thread(target=press_ctrl_c, daemon=True).start()
     start = time.monotonic()
     assert grade_all.main([str(submissions), "--out", str(out), "--jobs", "2"]) == 130
