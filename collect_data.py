@@ -4,6 +4,7 @@
     python collect_data.py --scenario intersection --goal left [--episodes 400] [--seed 0]
     python collect_data.py --scenario intersection --driver expert --out data/expert
     python collect_data.py --scenario lanechange --goal right --evaluate --episodes 1000
+    python collect_data.py --scenario intersection --driver people --seed 100000   # data/people
 
 Who drives, as in the course: in the intersection a person at the keyboard, the simulated
 keyboard human of `carlo.drivers` (`--driver human`); in lanechange and circularroad the
@@ -11,6 +12,12 @@ course's scripted drivers (`--driver expert`). `--driver expert` in the intersec
 path tracker, whose smooth drives are kept for comparison:
 
     python collect_data.py --scenario intersection --driver expert --out data/expert
+
+`--driver people` (the intersection only) is several people in equal shares
+(`carlo.people.TRAINING_PEOPLE`: ours and the variants), person i from seed + 1000 i; their
+drives (by default into data/people) are what the intersection's Gaussian policies learn
+from, so that they know how differently people drive. The shipped files start at seed 100000,
+away from the seeds whose drives the benches read.
 
 Each file `<out>/<scenario>_<goal>.npy` is one float64 matrix, a row per time step: the
 observation, then `[steering, throttle]` as the driver gave it (the scripted drivers stay
@@ -32,7 +39,11 @@ import time
 from carlo.collection import collect, evaluate
 from carlo.drivers import DRIVERS
 from carlo.files import save_array
+from carlo.people import PEOPLE_DATA_DIR, collect_people
 from utils import check_goal_argument, data_path, goal_help, goals, progress_bar, scenario_names
+
+
+PEOPLE = "people"  # --driver: the training people of carlo.people, in equal shares
 
 
 def parse_args(argv=None):
@@ -44,12 +55,15 @@ def parse_args(argv=None):
     parser.add_argument("--episodes", type=int, default=400,
                         help="successful demonstrations per file, or episodes to evaluate")
     parser.add_argument("--seed", type=int, default=0, help="first episode seed")
-    parser.add_argument("--driver", choices=list(DRIVERS), default=None,
-                        help="who drives: 'human' (a simulated person at the keyboard) or "
+    parser.add_argument("--driver", choices=[*DRIVERS, PEOPLE], default=None,
+                        help="who drives: 'human' (a simulated person at the keyboard), "
                              "'expert' (the scripted driver; in the intersection a path "
-                             "tracker). Default: the course's demonstrator, the human in the "
-                             "intersection and the scripted drivers elsewhere")
-    parser.add_argument("--out", default="data", help="folder the .npy files go to")
+                             "tracker) or 'people' (the intersection only: several simulated "
+                             "people in equal shares). Default: the course's demonstrator, the "
+                             "human in the intersection and the scripted drivers elsewhere")
+    parser.add_argument("--out", default=None,
+                        help="folder the .npy files go to (default data; data/people for "
+                             "--driver people)")
     parser.add_argument("--all", action="store_true", help="all seven files (the default)")
     parser.add_argument("--evaluate", action="store_true",
                         help="only print the driver's success rate; write nothing")
@@ -60,6 +74,12 @@ def parse_args(argv=None):
         parser.error(f"--goal {args.goal!r} needs --scenario")
     if args.goal is not None:
         check_goal_argument(parser, args.scenario, args.goal, allow_all=False)
+    if args.driver == PEOPLE and args.scenario != "intersection":
+        parser.error("--driver people drives the intersection only: give --scenario intersection")
+    if args.driver == PEOPLE and args.evaluate:
+        parser.error("--evaluate measures one driver: evaluate a person with --driver human")
+    if args.out is None:
+        args.out = PEOPLE_DATA_DIR if args.driver == PEOPLE else "data"
     if args.episodes < 1:
         parser.error(f"--episodes must be at least 1, got {args.episodes}")
     if args.seed < 0:
@@ -88,8 +108,12 @@ def main(argv=None):
             print(f"{prefix}Success Rate = {rate}")
         else:
             with progress_bar(f"{scenario} {goal} demonstrations", args.episodes) as bar:
-                data, _ = collect(scenario, goal, args.episodes, args.seed, driver=args.driver,
-                                  progress=lambda n: bar.update(n - bar.n))
+                if args.driver == PEOPLE:
+                    data, _ = collect_people(goal, args.episodes, args.seed, verbose=False,
+                                             progress=lambda n: bar.update(n - bar.n))
+                else:
+                    data, _ = collect(scenario, goal, args.episodes, args.seed, driver=args.driver,
+                                      progress=lambda n: bar.update(n - bar.n))
             path = data_path(scenario, goal, args.out)
             save_array(path, data)
             print(f"  wrote {path}")

@@ -30,11 +30,14 @@ step() {  # run a command, log how long it took
 started=$SECONDS
 
 # 1. The demonstrations (seeded: the same bytes as the shipped data/): the default drivers
-#    (in the intersection the keyboard human), then the path tracker's intersection drives.
+#    (in the intersection the keyboard human), the path tracker's intersection drives, and
+#    the intersection drives of several people (data/people: what its Gaussian policies
+#    learn from).
 step python collect_data.py --out "$data"
 step python collect_data.py --scenario intersection --driver expert --out "$data/expert"
+step python collect_data.py --scenario intersection --driver people --seed 100000 --out "$data/people"
 if [ "$data" != "data" ] && [ "$data" != "./data" ]; then
-    for file in "$data"/*.npy "$data"/expert/*.npy; do
+    for file in "$data"/*.npy "$data"/expert/*.npy "$data"/people/*.npy; do
         shipped="data/${file#"$data"/}"
         if cmp -s "$file" "$shipped"; then same="identical to"; else same="DIFFERS from"; fi
         echo "$file is $same $shipped" | tee -a "$times"
@@ -45,8 +48,11 @@ fi
 for goal in left straight right all; do
     step python train_il.py --scenario intersection --goal "$goal" --data-dir "$data" --policy-dir "$policies"
 done
-for scenario_goal in intersection:left intersection:straight intersection:right \
-                     lanechange:left lanechange:right circularroad:inner circularroad:outer; do
+for goal in left straight right; do  # the intersection's from the people's drives
+    step python train_ildist.py --scenario intersection --goal "$goal" \
+        --data-dir "$data/people" --policy-dir "$policies"
+done
+for scenario_goal in lanechange:left lanechange:right circularroad:inner circularroad:outer; do
     step python train_ildist.py --scenario "${scenario_goal%%:*}" --goal "${scenario_goal##*:}" \
         --data-dir "$data" --policy-dir "$policies"
 done

@@ -14,6 +14,7 @@ GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `ma
 """
 import math
 
+from carlo.people import PEOPLE_DATA_DIR
 from hri import features, fitting, train_args, training_data
 from hri.errors import reported
 from hri.policy_files import policy_name
@@ -24,15 +25,19 @@ from hri.policy_files import policy_name
 # The smallest standard deviation the network gives an action (build_model's min_std):
 # 0.01 lies below the scripted experts' noise.
 MIN_STD = 0.01
-# A person at the keyboard: a released key's steering wanders by 0.007 on a straight drive
-# and by 0.019-0.034 on a turning one (the course's human drives, whose statistics
-# analysis/human_statistics.py holds). The floor sits at the top of that range, so that no goal's
-# network claims a released key more tightly than people hold it: below it the straight
-# network, trained on drives that never press, out-votes a turn's network at every step
-# before the turn begins (docs/human_driving.md; `python -m bench.human_recipe --kinds
-# ILDIST --intent --extra="--min-std 0.01"`). The car is driven with the mean, which the
-# floor hardly moves.
-KEYBOARD_MIN_STD = 0.03
+# People at the keyboard: their steering is 0 or +-0.5, a key up or down, and where a turn's
+# key goes down differs from person to person by metres. The floor sits at a quarter of a
+# key's steering, so that no goal's network claims a released key more tightly than the
+# turning goals' networks, which must cover "not yet pressed" and "pressed" at once: the
+# straight network, trained on drives that never press, would otherwise out-vote a turn's
+# network at every step before a late turn begins, and the course's intent rule read late
+# turners as going straight (`python -m bench.intent_diagnosis`, table `fix`: accuracy peaks
+# at floors of 0.10-0.15). The car is driven with the mean, which the floor hardly moves.
+KEYBOARD_MIN_STD = 0.12
+# ... and the people: the intersection's Gaussian policies learn from 400 drives per goal by
+# eight simulated people in equal shares (data/people, carlo.people.people_command()), so that
+# their Gaussians are as wide as people differ, not as one person does.
+PEOPLE_DATA = PEOPLE_DATA_DIR
 
 
 # ---- the network: raw observation -> mean (2) and covariance (2x2) ----
@@ -151,12 +156,13 @@ def main(argv=None):
     args = train_args.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
                                  min_std=MIN_STD,
                                  intersection={"epochs": 400, "lr_half_life": 100,
-                                               "min_std": KEYBOARD_MIN_STD},
+                                               "min_std": KEYBOARD_MIN_STD, "data_dir": PEOPLE_DATA},
                                  argv=argv)
 
     # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
-    # they are a person's drives, made fit to imitate, as for train_il.py ----
-    demos = training_data.load(args)  # with --drives N, each file's first N drives
+    # they are people's drives (by default data/people: eight people, PEOPLE_DATA), made fit
+    # to imitate, as for train_il.py ----
+    demos = training_data.load(args)  # args.data_dir; with --drives N, each file's first N drives
     if args.scenario == "intersection":
         demos = demos.without_stopping_drives().from_first_key().with_recovery_rows(args.seed)
         print(demos.summary())  # a line per file: what was left out and added

@@ -79,6 +79,9 @@ TARGETS: tuple[Target, ...] = tuple(
     + [Target("human", scenario, EVERY, INTENT, 0.95)
        for scenario in ("intersection", "lanechange", "circularroad")]
     + _rows("human", "intersection", [RECORDED], INTENT, 0.90)
+    # ... and every simulated person's recorded drives, by the course's rule, the people the
+    # networks learnt from and those held out (carlo.people; bench.intent_people).
+    + _rows("people", "intersection", [RECORDED], INTENT, 0.98)
     # Shared autonomy: it lifts the simulated keyboard human and costs the expert little.
     + [Target("human", scenario, EVERY, LIFT, 0.15) for scenario in ("lanechange", "circularroad")]
     + [Target("expert", scenario, EVERY, COST, 0.02) for scenario in ("lanechange", "circularroad")]

@@ -8,7 +8,7 @@
 The course's own human drives are kept aside, and our recipe is checked on them. Where our
 simulated person is not that person (`python -m bench.human_statistics` lists the rows
 still off), the recipe must not depend on the difference. Each variant here is a different
-person (`analysis.human_variants.VARIANTS`: the keyboard human's traits with a few drawn from
+person (`carlo.people.VARIANTS`: the keyboard human's traits with a few drawn from
 other ranges). For each variant it collects 400 successful drives per goal with
 `collect_data.py`'s rule (seed `--data-seed`), prints the keyboard human's success rate
 and how many of the statistics' rows land, then runs bench.human_recipe on those files
@@ -45,7 +45,8 @@ from hri import intent
 from hri.goal_policies import GoalPolicies
 from analysis.human_statistics import drive_statistics, load_drives
 from hri.parts import assignment_part
-from analysis.human_variants import DRIVES, GOALS, SCENARIO, VARIANTS, changed_traits, collect_variant
+from analysis.human_variants import DRIVES, GOALS, SCENARIO, collect_variant
+from carlo.people import VARIANTS, changed_traits
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CSV = "reports/human_variants.csv"

@@ -9,11 +9,11 @@
 each of the nine retrained networks takes 50-60 s.) Seeded: the same arguments give the same CSV.
 
 The people are the project's keyboard human (`ours`) and the variants of
-`analysis.human_variants` (`python -m bench.human_variants` writes how the shipped networks
+`carlo.people` (`python -m bench.human_variants` writes how the shipped networks
 read them). Each drives `--drives` successful drives per goal, collected by
 `carlo.collection.collect`'s rule from `--data-seed` (default 0: the drives of
-bench.human_variants; for `ours` they are the shipped data/ files, the drives the networks
-learnt from). The driver of each collection round is rebuilt from the round's generator to
+bench.human_variants; for `ours` they are the shipped data/ files, the IL networks'
+demonstrations; the shipped Gaussian policies learnt from data/people, other drives). The driver of each collection round is rebuilt from the round's generator to
 read each drive's traits (reaction time, how far into a turn one looks, speeds), which the
 constructor draws before the first step. The shipped Gaussian policies (`--policy-dir`) then
 read every counted step (the approach to the crossing, y - iy in (-11.65, 0.25)) with the
@@ -44,10 +44,11 @@ read the rule on one action's marginal.
 
 Fixes retrained (`--retrain`, default all three; each the default command of
 `train_ildist.py --scenario intersection` for the three goals, networks read like the
-shipped ones): `floor`, on data/ with `--min-std --retrain-min-std` (default 0.12);
-`mixture`, on drives by every person of PERSONS in equal shares (the issue's "traits drawn
-per drive", with the people studied here among them, though not their drives read here: an
-optimistic estimate for them); `mixture+floor`, both. They go to `--retrain-dir` (default a
+shipped ones): `floor`, on data/ (one person) with `--min-std --retrain-min-std` (default
+0.12); `mixture`, on drives by every person of PERSONS in equal shares (the issue's "traits
+drawn per drive", with the people studied here among them, though not their drives read
+here: an optimistic estimate for them) with the one-person floor ONE_PERSON_MIN_STD;
+`mixture+floor`, both (the shipped recipe's data and floor where --retrain-min-std is 0.12). They go to `--retrain-dir` (default a
 temporary folder), and networks already there are read, not retrained: delete the folder
 after changing the recipe.
 
@@ -77,72 +78,35 @@ os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # keep TensorFlow's start-up
 
 import pandas as pd  # noqa: E402
 
-from analysis.human_variants import DRIVES, GOALS, OURS, SCENARIO, VARIANTS  # noqa: E402
-from carlo.collection import MAX_ATTEMPTS_FACTOR, collect, run_first_episodes  # noqa: E402
-from carlo.drivers import CROSSING_EDGE, make_driver  # noqa: E402
+from analysis.human_variants import GOALS, SCENARIO  # noqa: E402
+from analysis.intent_reading import (PRESS, Person, add_reading_arguments, collect_person,  # noqa: E402
+                                     reading, settle_metres)
+from carlo.people import TRAINING_PEOPLE, collect_people  # noqa: E402
 from carlo.files import save_array, write_atomically  # noqa: E402
-from carlo.scenarios.base import DT  # noqa: E402
-from carlo.scenarios.intersection import IntersectionScenario  # noqa: E402
 from hri import intent  # noqa: E402
 from hri.goal_policies import GoalPolicies  # noqa: E402
-from hri.parts import assignment_part  # noqa: E402
 from hri.policy_files import policy_path  # noqa: E402
-from utils import data_path, obs_sizes  # noqa: E402
+from utils import data_path  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CSV = "reports/intent_diagnosis.csv"
-N_OBS = obs_sizes[SCENARIO]  # [x, y, speed, heading, iy], then [steering, throttle]
-PERSONS = {"ours": OURS, **{name: variant.traits for name, variant in VARIANTS.items()}}
+PERSONS = TRAINING_PEOPLE  # ours and the variants
 CALIBRATION_PEOPLE = ("wanderer", "brake-tapper", "hesitant")
-PRESS = 0.3  # |steering| above this is a key held (the course's band edge)
-TURN_SIGN = np.array([1.0, 0.0, -1.0])  # steering towards each goal: left +, right -
 BINS = np.arange(-12.0, 2.0, 1.0)  # y - iy, 1 m bins over the counted stretch (-11.65, 0.25)
 STRETCHES = ((-12.0, -8.0), (-8.0, -4.0), (-4.0, -2.0), (-2.0, 1.0))  # ... and coarser ones
 ONSET_BINS = (-np.inf, -8.0, -6.0, -4.0, -3.0, -2.0, np.inf)  # y - iy of the turn's first press
 RETRAINS = ("floor", "mixture", "mixture+floor")
 MIXTURE_SEED = 100000  # the mixture's drives start here: none of them is read
+ONE_PERSON_MIN_STD = 0.03  # the floor of the networks that learnt from one person's drives
 FLOORS = (0.05, 0.07, 0.1, 0.12, 0.15, 0.2)
 INFLATIONS = (2.0, 4.0)
 FIX_STATISTICS = ("accuracy", "read_right", "settle_median_m", "settle_p10_m", "never_settles")
 SCALE_GRID = np.exp(np.linspace(np.log(0.25), np.log(4.0), 33))  # includes 1
-TRAITS = {"reaction_s": ("reaction", DT), "turn_look": ("turn_look", 1.0),
-          "turn_radius_m": ("radius", 1.0), "cruise_speed": ("cruise_speed", 1.0),
-          "crossing_speed": ("crossing_speed", 1.0), "lane_tolerance_m": ("lane_tolerance", 1.0)}
 
 
 # ---- the drives and what the networks make of them --------------------------------------
-def collect_person(traits, drives: int, seed: int):
-    """`drives` successful drives per goal by the person with `traits`, by collect()'s rule
-    (the same rounds, seeds and generators), and each kept drive's traits.
-    Returns (rows (N, 7), drive (N,), goals (D,), {trait: (D,)})."""
-    parts, goal_of, drawn = [], [], {name: [] for name in TRAITS}
-    for g in range(len(GOALS)):
-        kept, tried, round_index = 0, 0, 0
-        while kept < drives:
-            if tried >= MAX_ATTEMPTS_FACTOR * drives:
-                raise RuntimeError(f"{GOALS[g]}: only {kept} of {tried} drives succeeded")
-            missing = drives - kept
-            episodes, success = run_first_episodes(
-                SCENARIO, g, seed + tried, missing, np.random.default_rng([seed, round_index]),
-                driver_name="human", traits=traits)
-            # the same generator state gives the same per-drive draws as the round's driver
-            driver = make_driver("human", SCENARIO, np.full(missing, g),
-                                 np.random.default_rng([seed, round_index]), traits=traits)
-            for i in np.flatnonzero(success):
-                parts.append(episodes[i])
-                goal_of.append(g)
-                for name, (attribute, unit) in TRAITS.items():
-                    drawn[name].append(getattr(driver, attribute)[i] * unit)
-            kept += int(success.sum())
-            tried += missing
-            round_index += 1
-    drive = np.concatenate([np.full(len(p), d) for d, p in enumerate(parts)])
-    return (np.concatenate(parts), drive, np.array(goal_of),
-            {name: np.array(values) for name, values in drawn.items()})
-
-
 def is_training_data(rows, drive, goals) -> bool:
-    """Whether these drives are the shipped data/ files the networks learnt from."""
+    """Whether these drives are the shipped data/ files (ours' demonstrations)."""
     for g, name in enumerate(GOALS):
         path = os.path.join(ROOT, data_path(SCENARIO, name, "data"))
         mine = rows[np.isin(drive, np.flatnonzero(goals == g))]
@@ -151,68 +115,10 @@ def is_training_data(rows, drive, goals) -> bool:
     return True
 
 
-class Person:
-    """One person's counted steps and what the networks predict there."""
-
-    def __init__(self, name, rows, drive, goals, traits, policies):
-        self.name, self.goals, self.traits = name, goals, traits
-        counted = intent.scored_steps(SCENARIO, rows[:, :N_OBS])
-        self.obs, self.actions = rows[counted, :N_OBS], rows[counted, N_OBS:]
-        self.drive = drive[counted]
-        self.offset = intent.crossing_offsets(SCENARIO, self.obs)  # y - iy
-        self.means, self.covariances = policies.gaussians(self.obs)
-        self.step_goal = goals[self.drive]
-        # the turn's first press inside the counted stretch (the end of the stretch if none)
-        towards = self.actions[:, 0] * TURN_SIGN[self.step_goal] > PRESS
-        onset = np.full(len(goals), np.inf)
-        np.minimum.at(onset, self.drive[towards], self.offset[towards])
-        self.onset = np.where(goals == 1, np.nan, onset)
-        self.speed = IntersectionScenario.entries(self.obs, "speed")[0]
-
-    def phases(self) -> dict:
-        """{phase: (M,) bool mask of the counted steps}."""
-        turning = self.step_goal != 1
-        before = np.where(turning, self.offset < self.onset[self.drive], self.offset < CROSSING_EDGE)
-        down = np.abs(self.actions[:, 0]) > PRESS
-        return {"approach": before, "turn, key down": turning & ~before & down,
-                "turn, key up": turning & ~before & ~down, "crossing": ~turning & ~before}
-
-
-def reading(person: Person, covariances=None, means=None, dims=(0, 1)):
-    """Both rules on the person's counted steps, with these covariances and means (default
-    the networks'), on the action dimensions `dims`: {rule: (step scores (M, G),
-    predictions (D,))}."""
-    means = person.means if means is None else means
-    covariances = person.covariances if covariances is None else covariances
-    actions = person.actions
-    if dims != (0, 1):  # one action's marginal: the other dimension made uninformative
-        k = dims[0]
-        other = 1 - k
-        actions, means = actions.copy(), means.copy()
-        actions[:, other] = 0.0
-        means[..., other] = 0.0
-        covariances = covariances.copy()
-        covariances[..., 0, 1] = covariances[..., 1, 0] = 0.0
-        covariances[..., other, other] = 1.0
-    result = {}
-    for rule in intent.RULES:
-        steps = intent.step_scores(actions, means, covariances, rule,
-                                   assignment_part("goal_posterior"), assignment_part("gaussian_nll"))
-        result[rule] = (steps, intent.drive_scores(steps, person.drive, None, len(person.goals))[1])
-    return result
-
-
 def mahalanobis(actions, means, covariances) -> np.ndarray:
     """(M,) the Mahalanobis distance of each action under its Gaussian."""
     d = actions - means
     return np.sqrt(np.einsum("ni,nij,nj->n", d, np.linalg.inv(covariances), d))
-
-
-def settle_metres(person: Person, steps) -> np.ndarray:
-    """(D,) metres before the crossing where each drive's running prediction settles on its
-    goal (-inf where it never does)."""
-    where = intent.knowing_positions(steps, person.drive, person.goals, person.offset)
-    return np.where(np.isnan(where), -np.inf, -where)
 
 
 # ---- the tables ---------------------------------------------------------------------------
@@ -422,16 +328,14 @@ def floored(covariances, floor: float):
 
 
 def mixture_data(folder: str, drives: int) -> str:
-    """`drives` drives per goal by all of PERSONS in equal shares (the first ones one more
-    where it does not divide), person i's from seed MIXTURE_SEED + 1000 i (none of them the
-    drives read here), into folder/intersection_<goal>.npy. Returns folder."""
+    """`drives` drives per goal by all of PERSONS in equal shares (carlo.people.collect_people
+    from MIXTURE_SEED: none of them the drives read here; what `collect_data.py --driver
+    people --seed 100000` ships in data/people), into folder/intersection_<goal>.npy.
+    Returns folder."""
     os.makedirs(folder, exist_ok=True)
-    share, extra = divmod(drives, len(PERSONS))
     for goal in GOALS:
-        parts = [collect(SCENARIO, goal, share + (i < extra), MIXTURE_SEED + 1000 * i, verbose=False,
-                         driver="human", traits=traits)[0]
-                 for i, traits in enumerate(PERSONS.values())]
-        save_array(os.path.join(folder, f"{SCENARIO}_{goal}.npy"), np.concatenate(parts))
+        data, _ = collect_people(goal, drives, MIXTURE_SEED, PERSONS, verbose=False)
+        save_array(os.path.join(folder, f"{SCENARIO}_{goal}.npy"), data)
     return folder
 
 
@@ -462,11 +366,7 @@ def summary_line(person: Person, read: dict) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--persons", nargs="+", choices=list(PERSONS), default=list(PERSONS),
-                        metavar="PERSON", help="who drives: " + ", ".join(PERSONS) + " (default all)")
-    parser.add_argument("--drives", type=int, default=DRIVES, help=f"drives per goal (default {DRIVES})")
-    parser.add_argument("--data-seed", type=int, default=0, help="collection seed (default 0)")
-    parser.add_argument("--policy-dir", default="policies", help="the Gaussian policies read (default policies)")
+    add_reading_arguments(parser, PERSONS, "--persons")
     parser.add_argument("--calibration-people", nargs="+", choices=list(PERSONS),
                         default=list(CALIBRATION_PEOPLE), metavar="PERSON",
                         help="whose actions the held-out calibration is fitted on (default "
@@ -528,7 +428,7 @@ def main(argv=None) -> int:
     folder = os.path.abspath(args.retrain_dir or (temporary.name if temporary else "."))
     floor = args.retrain_min_std
     plans = {"floor": (f"retrained --min-std {floor:g}", "data", floor),
-             "mixture": ("retrained on a mix of people", None, None),
+             "mixture": ("retrained on a mix of people", None, ONE_PERSON_MIN_STD),
              "mixture+floor": (f"retrained on a mix of people, --min-std {floor:g}", None, floor)}
     for choice in args.retrain:
         setting, data_dir, min_std = plans[choice]

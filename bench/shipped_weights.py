@@ -6,8 +6,9 @@
 For each shipped policy (policies/, policies/expert/, policies/human/) it runs the command
 that made it, as a subprocess from the repository root, into a temporary --policy-dir, and
 compares every weight array of the new file with the shipped one (np.array_equal), the
-Adam state's too. The command is the default one with the policy's --data-dir (data,
-data/expert, data/human) and its seed (the log's `seed`); DAgger's policy is
+Adam state's too. The command is the default one with the policy's --data-dir (policies/: the
+default, data and data/people for the intersection's Gaussian policies; data/expert,
+data/human) and its seed (the log's `seed`); DAgger's policy is
 train_dagger.py's default command. (A log without an `lr_half_life` column was written
 before the log recorded it: the default rate schedule applied all the same.) Prints one line per policy (with the first epoch whose
 logged loss leaves the reference's, if any), writes them as a CSV row each (--out; the
@@ -33,8 +34,9 @@ from hri import policy_files
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")  # before policy_files loads Keras
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-# (policy folder, data folder) of the shipped sets
-FOLDERS = (("policies", "data"), ("policies/expert", "data/expert"), ("policies/human", "data/human"))
+# (policy folder, data folder) of the shipped sets; None: the train scripts' default (data,
+# and data/people for the intersection's Gaussian policies)
+FOLDERS = (("policies", None), ("policies/expert", "data/expert"), ("policies/human", "data/human"))
 
 
 def shipped():
@@ -54,7 +56,8 @@ def command(folder, data, kind, scenario, goal, policy_dir):
     log = pd.read_csv(os.path.join(REPO, folder, f"{scenario}_{goal}_{kind}.csv"))
     line = [sys.executable, policy_files.TRAIN_SCRIPTS[kind], "--scenario", scenario]
     line += [] if kind == "CoIL" else ["--goal", goal]
-    line += ["--seed", str(int(log["seed"].iloc[-1])), "--data-dir", data, "--policy-dir", policy_dir]
+    line += ["--seed", str(int(log["seed"].iloc[-1])), "--policy-dir", policy_dir]
+    line += [] if data is None else ["--data-dir", data]
     return line
 
 

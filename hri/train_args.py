@@ -14,21 +14,25 @@ from hri.errors import UserError
 from hri.policy_files import policy_path, train_command
 
 
+def _shown(value) -> str:
+    return f"{value:g}" if isinstance(value, (int, float)) else str(value)
+
+
 def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life: float,
                argv=None, intersection: dict | None = None,
                min_std: float | None = None) -> argparse.Namespace:
     """The course's command line for a train script of `kind`, plus --seed, --data-dir and
     --policy-dir. An unknown scenario or goal is an argparse error listing the choices.
-    `intersection` may give other defaults of "epochs", "lr_half_life" and "min_std" there
-    (a person's drives). A Gaussian policy's script gives `min_std`, the default of its
+    `intersection` may give other defaults of "epochs", "lr_half_life", "min_std" and
+    "data_dir" there (people's drives). A Gaussian policy's script gives `min_std`, the default of its
     --min-std (the floor of the predicted standard deviations)."""
     from hri import demonstrations
 
     intersection = intersection or {}
-    defaults = {"epochs": epochs, "lr_half_life": lr_half_life}
+    defaults = {"epochs": epochs, "lr_half_life": lr_half_life, "data_dir": "data"}
     if min_std is not None:
         defaults["min_std"] = min_std
-    there = {name: f"; {intersection[name]:g} in the intersection" if name in intersection else ""
+    there = {name: f"; {_shown(intersection[name])} in the intersection" if name in intersection else ""
              for name in defaults}
 
     parser = argparse.ArgumentParser(description=description.strip().splitlines()[0])
@@ -55,7 +59,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                             help="the smallest standard deviation the Gaussian may predict, in "
                                  f"both action dimensions (default {min_std:g}{there['min_std']}; "
                                  "--restore keeps the saved policy's)")
-    parser.add_argument("--data-dir", default="data", help="folder of the demonstrations (default data)")
+    parser.add_argument("--data-dir", default=None,
+                        help=f"folder of the demonstrations (default data{there['data_dir']})")
     parser.add_argument("--policy-dir", default="policies",
                         help="folder the policy and its training log go to (default policies)")
     parser.add_argument("--drives", type=int, default=None,

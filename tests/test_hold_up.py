@@ -1,8 +1,10 @@
 """bench.hold_up: the live check's driver (Up held, no steering) without a window. With
 the shipped Gaussian policies at least two of the live test's three drives must read as
 straight by the course's rule, the live test's bar. A driver holding Up reaches 12-13 m/s
-before the crossing, faster than any demonstration, so what the networks say there is
-extrapolation: it depends on the training seed and the drives. (That the car holding Up
+before the crossing, as only the hurried person of the training people does (carlo.people),
+so what the networks say there rests on few drives: it depends on the training seed and the
+drives (without the hurried person, the people's networks read most such drives as
+left: going straight, everyone else brakes for the crossing). (That the car holding Up
 goes straight from these starts, test_play_record.straight_drive checks.)"""
 import re
 

@@ -7,7 +7,7 @@ import pytest
 from carlo.collection import collect
 from carlo.drivers import IntersectionHumanTraits
 from analysis.human_statistics import measure
-from analysis.human_variants import OURS, VARIANTS, changed_traits
+from carlo.people import OURS, VARIANTS, changed_traits
 from utils import split_drives
 
 
@@ -46,3 +46,10 @@ def test_the_late_turner_begins_its_left_turns_later():
     """Looking closer into the turn shows: the first left press comes nearer the crossing."""
     onset = "turn onset y - iy, median"
     assert measured(VARIANTS["late-turner"].traits, "left", onset) > measured(OURS, "left", onset) + 0.4
+
+
+def test_the_hurried_person_crosses_faster_going_straight():
+    """Up held through the crossing shows: the straight drives' crossing speed is higher."""
+    at_crossing = "speed at the crossing, median"
+    assert (measured(VARIANTS["hurried"].traits, "straight", at_crossing)
+            > measured(OURS, "straight", at_crossing) + 2.0)

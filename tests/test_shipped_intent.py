@@ -11,7 +11,8 @@ import train_ildist
 from conftest import run_main
 from analysis import targets
 from hri import intent
-from analysis.human_variants import VARIANTS, collect_variant
+from analysis.human_variants import collect_variant
+from carlo.people import HELD_OUT, VARIANTS
 
 # slow: 300 episodes a scenario; one worker runs them (the session's run is shared)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("shipped_intent")]
@@ -21,6 +22,7 @@ EPISODES = 300
 # The bars of analysis.targets: the simulated keyboard human read right in every scenario (300
 # episodes), and a person's recorded intersection drives.
 DEMONSTRATIONS_TARGET = targets.find(targets.INTENT, "human", "intersection", targets.RECORDED).bar
+PEOPLE_TARGET = targets.find(targets.INTENT, "people", "intersection", targets.RECORDED).bar
 
 
 def target(scenario: str) -> float:
@@ -80,8 +82,11 @@ def test_the_keyboard_human_s_demonstrations_are_read():
     assert accuracy("--scenario", "intersection", "--demonstrations", "data") >= DEMONSTRATIONS_TARGET
 
 
-def test_another_person_s_demonstrations_are_read(tmp_path):
-    """The course's drives are read by networks trained on our person: so must the drives of
-    the person bench.human_variants finds hardest to read, the slow late turner."""
-    collect_variant(VARIANTS["slow-late-turner"].traits, str(tmp_path), seed=0)
-    assert accuracy("--scenario", "intersection", "--demonstrations", str(tmp_path)) >= DEMONSTRATIONS_TARGET
+@pytest.mark.parametrize("traits", [VARIANTS["slow-late-turner"].traits, HELD_OUT["very-late-turner"].traits],
+                         ids=["slow-late-turner", "very-late-turner (held out)"])
+def test_other_people_s_demonstrations_are_read(traits, tmp_path):
+    """Every simulated person is read by the course's rule (bench.intent_people): the one the
+    networks learnt from that was hardest to read before they learnt from people, the slow
+    late turner (other drives than theirs), and the held-out person who turns latest."""
+    collect_variant(traits, str(tmp_path), seed=0)
+    assert accuracy("--scenario", "intersection", "--demonstrations", str(tmp_path)) >= PEOPLE_TARGET

@@ -620,20 +620,23 @@ def test_a_long_run_saves_a_checkpoint_while_it_trains(tmp_path, monkeypatch):
 
 def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
     """train_ildist.py trains longer, with a wider floor under its standard deviations, on
-    the intersection's human drives (docs/answers.md, Problems 2 and 4); elsewhere the
-    defaults stay, and a flag given wins everywhere."""
+    the intersection's people (docs/answers.md, Problems 2 and 4); elsewhere the defaults
+    stay, and a flag given wins everywhere."""
     def parsed(*argv):
         return train_args.parse_args("ILDIST", "x", epochs=200, lr=3e-3, lr_half_life=50,
                                      argv=list(argv), min_std=0.01,
-                                     intersection={"epochs": 400, "lr_half_life": 100, "min_std": 0.03})
+                                     intersection={"epochs": 400, "lr_half_life": 100, "min_std": 0.12,
+                                                   "data_dir": "data/people"})
 
     there = parsed("--scenario", "intersection", "--goal", "left")
-    assert (there.epochs, there.lr_half_life, there.min_std) == (400, 100, 0.03)
+    assert (there.epochs, there.lr_half_life, there.min_std, there.data_dir) == (400, 100, 0.12, "data/people")
     elsewhere = parsed("--scenario", "lanechange", "--goal", "left")
-    assert (elsewhere.epochs, elsewhere.lr_half_life, elsewhere.min_std) == (200, 50, 0.01)
+    assert (elsewhere.epochs, elsewhere.lr_half_life, elsewhere.min_std, elsewhere.data_dir) == (200, 50, 0.01, "data")
     given = parsed("--scenario", "intersection", "--goal", "left", "--epochs", "3", "--lr-half-life", "7",
-                   "--min-std", "0.05")
-    assert (given.epochs, given.lr_half_life, given.min_std) == (3, 7, 0.05)
+                   "--min-std", "0.05", "--data-dir", "mine")
+    assert (given.epochs, given.lr_half_life, given.min_std, given.data_dir) == (3, 7, 0.05, "mine")
+    # the script's own: the people's drives, at a quarter of a key's steering
+    assert (train_ildist.KEYBOARD_MIN_STD, train_ildist.PEOPLE_DATA) == (0.12, "data/people")
     # The deterministic kinds have no floor to set.
     with pytest.raises(SystemExit):
         train_args.parse_args("IL", "x", epochs=1, lr=1e-3, lr_half_life=1,
