@@ -31,8 +31,9 @@ MIN_STD = 0.01
 # turning goals' networks, which must cover "not yet pressed" and "pressed" at once: the
 # straight network, trained on drives that never press, would otherwise out-vote a turn's
 # network at every step before a late turn begins, and the course's intent rule read late
-# turners as going straight (`python -m bench.intent_diagnosis`, table `fix`: accuracy peaks
-# at floors of 0.10-0.15). The car is driven with the mean, which the floor hardly moves.
+# turners as going straight (`python -m bench.intent_diagnosis` says which steps tip it; its
+# table `fix` shows wider floors reading people worse). The car is driven with the mean,
+# which the floor hardly moves.
 KEYBOARD_MIN_STD = 0.12
 # ... and the people: the intersection's Gaussian policies learn from 400 drives per goal by
 # eight simulated people in equal shares (data/people, carlo.people.people_command()), so that
@@ -162,7 +163,9 @@ def main(argv=None):
     # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
     # they are people's drives (by default data/people: eight people, PEOPLE_DATA), made fit
     # to imitate, as for train_il.py ----
-    demos = training_data.load(args)  # args.data_dir; with --drives N, each file's first N drives
+    # args.data_dir; with --drives N, each file's first N drives (data/people holds its people one
+    # after another, ours first: 50 drives each)
+    demos = training_data.load(args)
     if args.scenario == "intersection":
         demos = demos.without_stopping_drives().from_first_key().with_recovery_rows(args.seed)
         print(demos.summary())  # a line per file: what was left out and added
