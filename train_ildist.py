@@ -37,8 +37,7 @@ MIN_STD = 0.01
 KEYBOARD_MIN_STD = 0.12
 # ... and the people: the intersection's Gaussian policies learn from 400 drives per goal by
 # eight simulated people in equal shares (data/people, carlo.people.people_command()), so that
-# their Gaussians are as wide as people differ, not as one person does.
-PEOPLE_DATA = PEOPLE_DATA_DIR
+# their Gaussians are as wide as people differ, not as one person does (PEOPLE_DATA_DIR).
 
 
 # ---- the network: raw observation -> mean (2) and covariance (2x2) ----
@@ -157,11 +156,11 @@ def main(argv=None):
     args = train_args.parse_args("ILDIST", __doc__, epochs=200, lr=3e-3, lr_half_life=50,
                                  min_std=MIN_STD,
                                  intersection={"epochs": 400, "lr_half_life": 100,
-                                               "min_std": KEYBOARD_MIN_STD, "data_dir": PEOPLE_DATA},
+                                               "min_std": KEYBOARD_MIN_STD, "data_dir": PEOPLE_DATA_DIR},
                                  argv=argv)
 
     # ---- the data: the goal's demonstrations (every goal's for `all`). In the intersection
-    # they are people's drives (by default data/people: eight people, PEOPLE_DATA), made fit
+    # they are people's drives (by default data/people: eight people, PEOPLE_DATA_DIR), made fit
     # to imitate, as for train_il.py ----
     # args.data_dir; with --drives N, each file's first N drives (data/people holds its people one
     # after another, ours first: 50 drives each)

@@ -10,7 +10,6 @@ import sys
 
 import numpy as np
 
-from carlo.people import people_command
 from carlo.scenarios import SCENARIOS
 
 scenario_names = list(SCENARIOS)
@@ -53,6 +52,8 @@ def check_goal_argument(parser, scenario: str, goal: str, allow_all: bool = True
 def _load_file(scenario: str, goal: str, data_dir: str) -> np.ndarray:
     path = data_path(scenario, goal, data_dir)
     if not os.path.exists(path):
+        from carlo.people import people_command  # here: only a missing file needs the people
+
         command = (people_command(data_dir) if os.path.basename(os.path.normpath(data_dir)) == "people"
                    else f"python collect_data.py --scenario {scenario} --goal {goal} --out {data_dir}")
         raise FileNotFoundError(f"no demonstrations at {path}: make them with `{command}`")

@@ -636,7 +636,7 @@ def test_the_gaussian_policy_has_its_own_defaults_in_the_intersection():
                    "--min-std", "0.05", "--data-dir", "mine")
     assert (given.epochs, given.lr_half_life, given.min_std, given.data_dir) == (3, 7, 0.05, "mine")
     # the script's own: the people's drives, at a quarter of a key's steering
-    assert (train_ildist.KEYBOARD_MIN_STD, train_ildist.PEOPLE_DATA) == (0.12, "data/people")
+    assert (train_ildist.KEYBOARD_MIN_STD, train_ildist.PEOPLE_DATA_DIR) == (0.12, "data/people")
     # The deterministic kinds have no floor to set.
     with pytest.raises(SystemExit):
         train_args.parse_args("IL", "x", epochs=1, lr=1e-3, lr_half_life=1,
