@@ -79,7 +79,7 @@ if [ -d policies/human ]; then
             step python shared_autonomy.py --scenario "$scenario" --driver human --record "$out/human_data" --episodes 400
             for goal in $(python -c "from utils import goals; print(' '.join(goals['$scenario']))"); do
                 step python train_ildist.py --scenario "$scenario" --goal "$goal" \
-                    --data-dir "$out/human_data" --policy-dir "$policies/human"
+                    --data-dir "$out/human_data" --policy-dir "$policies/human" --no-drive-check
             done
         fi
     done

@@ -31,8 +31,8 @@ policies/human, holds ILDIST networks trained on the simulated keyboard human's 
 driving (`carlo.drivers`, the keyboard human); they ship with the repository and are remade by
 
     python shared_autonomy.py --scenario lanechange --driver human --record data/human --episodes 400
-    python train_ildist.py --scenario lanechange --goal left --data-dir data/human --policy-dir policies/human
-    python train_ildist.py --scenario lanechange --goal right --data-dir data/human --policy-dir policies/human
+    python train_ildist.py --scenario lanechange --goal left --data-dir data/human --policy-dir policies/human --no-drive-check
+    python train_ildist.py --scenario lanechange --goal right --data-dir data/human --policy-dir policies/human --no-drive-check
 
 (likewise circularroad, goals inner and outer). `--policy-dir policies` gives the course's
 set-up instead: your lanechange networks of Problem 4(iv), trained on the expert's

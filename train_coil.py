@@ -9,6 +9,13 @@ the head. Saves policies/<scenario>_all_CoIL.keras with its training log beside 
 model takes [obs (N, obs_size) float32, u (N,) int32] and returns (N, 2). `--restore`
 continues the saved policy with its optimizer state.
 
+Without `--epochs` the default epochs end with the driving check: the policy drives 100
+validation episodes of its own seeds under each command, and at every goal's bar
+(hri.targets) training is done; below, training goes on at `--lr`, checked every half of
+the default epochs, to 1000 epochs at most, so that a network that learns slower than ours
+trains longer. The log's
+`validation` column holds each check's success rate. `--epochs N` trains exactly N epochs.
+
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
 GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """

@@ -9,7 +9,8 @@ Round 0 is behaviour cloning on the first --drives drives of the keyboard human
 rolls the current policy out over seeded episodes in lockstep (one model call per step for
 the whole batch), lets the scripted expert (carlo.drivers' path tracker, --driver expert)
 label at least --labels of the states it visited, adds them to the data and trains
-train_il.py's network again from scratch on all of it (its default recipe; the aggregated
+train_il.py's network again from scratch on all of it (its default recipe and epochs,
+without the driving check, so that every round trains as long; the aggregated
 data go through the same recipe's steps as a person's drives). With
 --beta p, round i drives each step with the expert's action with probability p^i and the
 policy's otherwise (DAgger's mixture); the labels are the expert's either way.
@@ -66,7 +67,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--episodes", type=int, default=300,
                         help="seeded evaluation episodes per round (default 300)")
     parser.add_argument("--epochs", type=int, default=None,
-                        help="train_il.py's --epochs in every round (default: its own)")
+                        help="train_il.py's --epochs in every round (default: its own, "
+                             "without its driving check)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the training runs and the labelled rollouts (default 0)")
     parser.add_argument("--data-dir", default="data", help="folder of the human drives (default data)")
@@ -108,8 +110,9 @@ def train_round(args, rows: np.ndarray, work: str, round_index: int) -> tuple[st
     save_array(utils.data_path(args.scenario, args.goal, data_dir), rows)
     argv = ["--scenario", args.scenario, "--goal", args.goal, "--seed", args.seed,
             "--data-dir", data_dir, "--policy-dir", policy_dir]
-    if args.epochs is not None:
-        argv += ["--epochs", args.epochs]
+    # every round trains train_il.py's default schedule, or --epochs, without the driving
+    # check: the rounds compare data at a fixed training length
+    argv += ["--no-drive-check"] if args.epochs is None else ["--epochs", args.epochs]
     dagger.run_train_script(TRAIN_IL, argv)
     policy = policy_path(policy_dir, args.scenario, args.goal, "IL")
     import pandas as pd

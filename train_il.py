@@ -7,6 +7,12 @@ range-weighted squared error, and saves policies/<scenario>_<goal>_IL.keras with
 training log beside it. `--goal all` trains one network on every goal's data stacked
 (Problem 3(i)). `--restore` continues the saved policy with its optimizer state.
 
+Without `--epochs` the default epochs end with the driving check: the policy drives 100
+validation episodes of its own seeds, and at its bar (hri.targets) training is done;
+below it, training goes on at `--lr`, checked every half of the default epochs, to 1000
+epochs at most, so that a network that learns slower than ours trains longer. The log's
+`validation` column holds each check's success rate. `--epochs N` trains exactly N epochs.
+
 The handout's names: its `NN` is `build_model`, its `loss` is `loss_fn`, its `nn`'s
 GradientTape step is `train_step`, and `nn`'s loop is the loop at the end of `main`.
 """

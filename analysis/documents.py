@@ -1,6 +1,6 @@
 """The documents, rendered from their templates and the results files the commands write.
 
-    python -m analysis.documents            # write README.md, docs/answers.md, docs/human_driving.md
+    python -m analysis.documents            # write README.md and docs/: answers, human_driving, training
     python -m analysis.documents --check    # print where they differ from a fresh rendering; exit 1
     python -m analysis.documents --check --rerun   # and hold the results files' cheap rows to
                                               # their commands, measured again (analysis.rerun)
@@ -52,6 +52,7 @@ DOCUMENTS = {
     "README.md": os.path.join(TEMPLATES, "README.md"),
     os.path.join("docs", "answers.md"): os.path.join(TEMPLATES, "answers.md"),
     os.path.join("docs", "human_driving.md"): os.path.join(TEMPLATES, "human_driving.md"),
+    os.path.join("docs", "training.md"): os.path.join(TEMPLATES, "training.md"),
 }
 PLACEHOLDER = re.compile(r"\{\{(.*?)\}\}", re.S)
 LEADING_COMMENT = re.compile(r"\A\s*<!--.*?-->[ \t]*\n", re.S)

@@ -142,8 +142,10 @@ NOT_RERUN = {
     "starter_size.csv": "the starters of the commits it names (python -m bench.starter_size --root TREE ...)",
     "cpu_share.csv": "wall-clock seconds of sandbox workers side by side, as root with bubblewrap "
                      "(python -m bench.cpu_share)",
-    "foreign_networks.csv": "three networks trained by the default commands, 9 trainings "
-                            "(python -m bench.foreign_networks, ~14 min)",
+    "foreign_networks.csv": "ours and three other networks trained by the default commands, "
+                            "12 trainings (python -m bench.foreign_networks --policies "
+                            "IL:intersection:left ILDIST:intersection:left ILDIST:lanechange:left, "
+                            "~25 min)",
     "intent_people.csv": "400 drives per goal of twelve people collected and read twice "
                          "(python -m bench.intent_people, ~2 min)",
     "intent_diagnosis.csv": "400 drives per goal of four people read twice, and nine trainings "

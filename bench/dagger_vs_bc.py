@@ -17,7 +17,7 @@ seeds, and scores every policy over the same 300 seeded episodes (seeds 0..299).
 Writes <out>/dagger.csv (a line per curve and round: the goal, episodes, steps, drives,
 each seed's success, median, min, max), <out>/dagger.png and <out>/dagger.md, the findings
 rendered from the CSV alone (analysis.report.findings), and prints, per curve, the fewest drives
-whose median success reaches the bar (analysis.targets). DAgger's drives are the human drives
+whose median success reaches the bar (hri.targets). DAgger's drives are the human drives
 plus the drives whose states the expert labelled. `--replot` writes the figure and the
 findings again from the CSV, without training; `--findings-only` the findings alone.
 """

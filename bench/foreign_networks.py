@@ -1,14 +1,14 @@
 """Networks unlike ours, trained by the default train commands: their epochs, seconds and
 success against the policy bars.
 
-    python -m bench.foreign_networks                       # every network and policy (about 40 min)
+    python -m bench.foreign_networks                       # every network and policy (about 1 h)
     python -m bench.foreign_networks --networks raw --policies IL:intersection:left
     python -m bench.foreign_networks --extra="--epochs 1000 --lr-half-life 250"   # other flags
     python -m bench.foreign_networks --policies IL:intersection:left ILDIST:intersection:left \
-        ILDIST:lanechange:left --episodes 100                # reports/foreign_networks.csv (14 min)
+        ILDIST:lanechange:left                               # reports/foreign_networks.csv (25 min)
 
 A student's network need not be ours, and the default training must bring any network the
-handout allows to the bars (issue 34, item 3). Each network here fills the model blank of
+handout allows to the bars (docs/training.md). Each network here fills the model blank of
 train_il.py and train_ildist.py in a copy of the repository (`BEGIN SOLUTION ... il_model`,
 `ildist_model`), everything else ours:
 
@@ -16,15 +16,18 @@ train_il.py and train_ildist.py in a copy of the repository (`BEGIN SOLUTION ...
   radians), Glorot-uniform;
 - `tanh`: the observation normalized by its training mean and spread (a keras
   Normalization layer adapted on x_train, heading as it comes), 64-64 tanh;
-- `wide`: our normalized features, 256-256-256 ReLU.
+- `wide`: our normalized features, 256-256-256 ReLU;
+
+and `ours`, the solution's networks as they are, for comparison.
 
 For each policy of `--policies` (kind:scenario:goal; default the intersection's three goals
 for IL and ILDIST, and lanechange's two for ILDIST) the copy runs the default command,
 `python train_<kind>.py --scenario S --goal G` (plus `--extra`), timed from start to exit,
 then the test script over `--episodes` seeded episodes. One row per network and policy goes
 to the CSV (default reports/foreign_networks.csv): network, kind, scenario, goal, epochs
-(the log's last), seconds (the command's, TensorFlow's import included), final loss,
-success, the bar (analysis.targets) and whether the success meets it, the command.
+(the log's last), seconds (the command's, TensorFlow's import included), final loss, the
+driving checks run and the last one's validation success (hri.fitting.Training),
+success, the bar (hri.targets) and whether the success meets it, the command.
 `--jobs` trainings run side by side (default 2: one per core of a 2-core machine).
 """
 from __future__ import annotations
@@ -41,7 +44,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pandas as pd
 
-from analysis import targets
+from hri import targets
 from carlo.files import write_atomically
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -85,6 +88,7 @@ HEADS = {
     return keras.Model(obs, ops.concatenate([mean, covariance], axis=1), name=name)
 ''',
 }
+OURS = "ours"  # the solution's networks, unchanged: the baseline the others are held to
 SCRIPTS = {"IL": ("train_il.py", "test_il.py", "il_model"), "ILDIST": ("train_ildist.py", "test_ildist.py", "ildist_model")}
 
 
@@ -113,6 +117,8 @@ def make_tree(folder: str, network: str) -> str:
             os.makedirs(tree, exist_ok=True)
             shutil.copy2(source, target)
     for kind, (script, _, part) in SCRIPTS.items():
+        if network == OURS:
+            break  # the solution's own networks, the baseline
         path = os.path.join(tree, script)
         with open(path, encoding="utf-8") as file:
             text = file.read()
@@ -143,7 +149,9 @@ def run_policy(tree: str, network: str, policy: str, args) -> dict:
                             cwd=tree, capture_output=True, text=True)
     found = RATE.search(tested.stdout)
     success = float(found.group(1)) if found else float("nan")
+    checked = log["validation"].dropna() if "validation" in log else pd.Series(dtype=float)
     row.update(epochs=int(log["epoch"].iloc[-1]), final_loss=float(log["loss"].iloc[-1]),
+               checks=len(checked), validation=float(checked.iloc[-1]) if len(checked) else float("nan"),
                success=success, bar=bar, meets=bool(success >= bar))
     print(f"{network:5s} {policy:30s} {row['epochs']:5d} epochs {seconds:6.1f} s  success {success:.3f} "
           f"(bar {bar})", flush=True)
@@ -152,7 +160,7 @@ def run_policy(tree: str, network: str, policy: str, args) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--networks", nargs="+", choices=list(TRUNKS), default=list(TRUNKS))
+    parser.add_argument("--networks", nargs="+", choices=[OURS, *TRUNKS], default=[OURS, *TRUNKS])
     parser.add_argument("--policies", nargs="+", default=POLICIES, metavar="KIND:SCENARIO:GOAL")
     parser.add_argument("--episodes", type=int, default=200, help="test episodes per policy (default 200)")
     parser.add_argument("--extra", default="", help="flags added to every train command")

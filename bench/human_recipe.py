@@ -9,7 +9,8 @@
 
 For each training seed it runs the real default train commands (`train_il.py`,
 `train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--without` and
-`--extra`) into a temporary folder, then rolls each policy out over `--episodes` seeded
+`--extra`), their default epochs without the driving check (`--no-drive-check`: every
+recipe trains as long), into a temporary folder, then rolls each policy out over `--episodes` seeded
 episodes (seeds 0 ..) and prints its success rate with how the others ended: a collision,
 a time-out standing still (the car moved less than 1 m in its last 2 s: "stopped"), or
 another time-out (it drove past its target: "drifted"). The last lines give, per policy
@@ -70,7 +71,7 @@ def train(kind: str, goal: str, data_dir: str, policy_dir: str, seed: int, extra
     """Run the default train command; its training seconds."""
     command = [sys.executable, os.path.join(ROOT, policy_files.TRAIN_SCRIPTS[kind]),
                "--scenario", SCENARIO, "--data-dir", data_dir, "--policy-dir", policy_dir,
-               "--seed", str(seed), *extra]
+               "--seed", str(seed), "--no-drive-check", *extra]  # recipes compared at one schedule
     if kind != "CoIL":
         command += ["--goal", goal]
     result = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)

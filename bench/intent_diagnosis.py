@@ -347,7 +347,7 @@ def retrained(folder: str, data_dir: str, min_std: float | None) -> GoalPolicies
         if os.path.exists(policy_path(folder, SCENARIO, goal, "ILDIST")):
             continue
         command = [sys.executable, "train_ildist.py", "--scenario", SCENARIO, "--goal", goal,
-                   "--data-dir", data_dir, "--policy-dir", folder]
+                   "--data-dir", data_dir, "--policy-dir", folder, "--no-drive-check"]
         command += [] if min_std is None else ["--min-std", str(min_std)]
         print("  " + " ".join(command[1:]), flush=True)
         subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)

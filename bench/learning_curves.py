@@ -8,9 +8,10 @@
 For each data source (the keyboard human's drives, data/; the path tracker's, data/expert/),
 each number of drives per goal (10, 25, 50, 100, 200, 400: the first N drives of each goal's
 file), each policy (IL, ILDIST, CoIL) and each training seed (0, 1, 2), it runs the policy's
-own train script with its default recipe (`python train_il.py --scenario intersection --goal
-G --data-dir D --drives N --seed S`, run in-process by `dagger.run_train_script`, which saves
-TensorFlow's import) and scores the policy over 300 seeded episodes (seeds 0..299) per goal.
+own train script with its default recipe and epochs (`python train_il.py --scenario
+intersection --goal G --data-dir D --drives N --seed S --no-drive-check`: without the driving
+check, which would train the policies of few drives longer, so that every point trains as
+long; run in-process by `dagger.run_train_script`, which saves TensorFlow's import) and scores the policy over 300 seeded episodes (seeds 0..299) per goal.
 
 The runs are independent, so they go to one worker process per core, each TensorFlow
 pinned to one thread (two single-threaded trainings on two cores finish sooner than two
@@ -79,8 +80,8 @@ def run_job(job: dict) -> list[dict]:
             "--drives", job["drives"], "--seed", job["seed"]]
     if kind != "CoIL":
         argv += ["--goal", job["goal"]]
-    if job["epochs"] is not None:
-        argv += ["--epochs", job["epochs"]]
+    # a fixed schedule at every N (the driving check would train the short ones longer)
+    argv += ["--no-drive-check"] if job["epochs"] is None else ["--epochs", job["epochs"]]
     dagger.run_train_script(os.path.join(ROOT, policy_files.TRAIN_SCRIPTS[kind]), argv)
     path = policy_files.policy_path(policy_dir, SCENARIO, job["goal"], kind)
     import pandas as pd

@@ -8,7 +8,7 @@ that made it, as a subprocess from the repository root, into a temporary --polic
 compares every weight array of the new file with the shipped one (np.array_equal), the
 Adam state's too. The command is the default one with the policy's --data-dir (policies/: the
 default, data and data/people for the intersection's Gaussian policies; data/expert,
-data/human) and its seed (the log's `seed`); DAgger's policy is
+data/human, with --no-drive-check) and its seed (the log's `seed`); DAgger's policy is
 train_dagger.py's default command. (A log without an `lr_half_life` column was written
 before the log recorded it: the default rate schedule applied all the same.) Prints one line per policy (with the first epoch whose
 logged loss leaves the reference's, if any), writes them as a CSV row each (--out; the
@@ -58,6 +58,8 @@ def command(folder, data, kind, scenario, goal, policy_dir):
     line += [] if kind == "CoIL" else ["--goal", goal]
     line += ["--seed", str(int(log["seed"].iloc[-1])), "--policy-dir", policy_dir]
     line += [] if data is None else ["--data-dir", data]
+    # the robot's models of the simulated human train without the driving check (reproduce.sh)
+    line += ["--no-drive-check"] if folder == "policies/human" else []
     return line
 
 

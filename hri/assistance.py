@@ -314,9 +314,10 @@ def record_demonstrations(scenario: str, driver_name: str, episodes: int, seed: 
         save_array(path, np.concatenate(rows))
         lines.append(f"wrote {path}: {sum(len(r) for r in rows)} steps of {episodes} episodes "
                      f"(seeds {first}..{first + episodes - 1}), {int(success.sum())} successful")
+    # --no-drive-check: a model of a driver is as good as it is faithful, not as it drives
     lines.append("Train the robot's model of this driver on them, e.g. into policies/human:")
     lines += [f"  python train_ildist.py --scenario {scenario} --goal {name} --data-dir {out_dir} "
-              f"--policy-dir policies/human" for name in goals[scenario]]
+              f"--policy-dir policies/human --no-drive-check" for name in goals[scenario]]
     return lines
 
 

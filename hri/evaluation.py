@@ -342,6 +342,53 @@ def coil_act(model, scenario: str, command) -> Act:
     return act
 
 
+# ---- the driving check of training ------------------------------------------------------
+# The validation episodes the train scripts' driving check runs: seeds of their own, far from
+# the test scripts' and the report's (0 on), the benches' and the recorded data's.
+VALIDATION_SEED = 500_000
+VALIDATION_EPISODES = 100
+
+
+class DrivingCheck:
+    """Whether a policy being trained drives its scenario at the project's bar
+    (hri.targets): VALIDATION_EPISODES seeded episodes, driven as the test scripts drive
+    them (an ILDIST policy with its mean; a CoIL policy once per command, each command held
+    to its own goal's bar). Calling it rolls the model's current weights out and returns
+    (passed, lowest success rate, a line saying so). `bars` is empty where no bar is set,
+    and the check is then not run."""
+
+    def __init__(self, model, kind: str, scenario: str, goal: str,
+                 episodes: int = VALIDATION_EPISODES, seed: int = VALIDATION_SEED):
+        from hri import targets
+
+        self.scenario, self.episodes, self.seed = scenario, episodes, seed
+        checked = goals[scenario] if kind == "CoIL" else [goal]
+        found = [targets.find(targets.SUCCESS, kind, scenario, name) for name in checked]
+        self.bars = {} if None in found else {name: t.bar for name, t in zip(checked, found)}
+        self.model, self.kind = model, kind
+        self._acts = None
+
+    def _policy_acts(self) -> dict:
+        if self._acts is None:  # traced once; later calls read the weights as they are then
+            if self.kind == "CoIL":
+                self._acts = {name: coil_act(self.model, self.scenario, index)
+                              for index, name in enumerate(goals[self.scenario])}
+            else:
+                act = (ildist_act if self.kind == "ILDIST" else il_act)(self.model, self.scenario)
+                self._acts = {name: act for name in self.bars}
+        return self._acts
+
+    def __call__(self) -> tuple[bool, float, str]:
+        acts, parts, passed, lowest = self._policy_acts(), [], True, 1.0
+        for name, bar in self.bars.items():
+            result = rollout(self.scenario, name, acts[name], self.episodes, self.seed)
+            passed &= result.success_rate >= bar
+            lowest = min(lowest, result.success_rate)
+            parts.append(f"{name} {result.successes} of {self.episodes} (bar {bar:.2f})")
+        seeds = f"seeds {self.seed}..{self.seed + self.episodes - 1}"
+        return passed, lowest, f"validation episodes driven: {', '.join(parts)} ({seeds})"
+
+
 # ---- pictures -----------------------------------------------------------------------------
 def gif_path(script: str, scenario: str, goal: str, out_dir: str = GIF_DIR) -> str:
     return os.path.join(out_dir, f"{script}_{scenario}_{goal}.gif")

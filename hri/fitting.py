@@ -29,6 +29,7 @@ from carlo.files import remove_partial_files, write_atomically
 from hri.errors import Stopped, UserError
 from hri.policy_files import (TRAIN_SCRIPTS, TrainingError, load_policy, log_path, train_command,
                               written_line)
+from hri.train_args import MAX_EPOCHS
 
 # TensorFlow's C++ start-up chatter (oneDNN notes, a CUDA probe that "fails" on a machine
 # without a GPU) is noise for a student; Python errors still show.
@@ -93,7 +94,14 @@ class Training:
             self.log_rows = _read_log(args.policy_file, self.first_epoch)
             self.seconds_before = float(self.log_rows[-1]["seconds"]) if self.log_rows else 0.0
         self.optimizer.learning_rate.assign(args.lr)  # --restore --lr 1e-4 continues at a lower rate
-        self.last_epoch = self.first_epoch + args.epochs
+        self.drive_check = None
+        if getattr(args, "drive_check", False):
+            from hri.evaluation import DrivingCheck
+
+            check = DrivingCheck(self.model, args.kind, args.scenario, args.goal)
+            self.drive_check = check if check.bars else None
+        self.last_epoch = self.first_epoch + (max(args.epochs, MAX_EPOCHS) if self.drive_check
+                                              else args.epochs)
         self.epochs_done = self.first_epoch
         self.progress = utils.progress_bar(os.path.basename(args.policy_file) + " epoch",
                                            self.last_epoch, self.first_epoch)
@@ -140,13 +148,56 @@ class Training:
         """The epochs to run, counted from 0 (from the saved policy's with --restore), until
         --epochs more are done or Ctrl-C or SIGTERM asks to stop. Each runs at `args.lr`
         halved every `args.lr_half_life` epochs, counted from the policy's first epoch, so
-        a --restore run continues the same schedule."""
+        a --restore run continues the same schedule.
+
+        Without --epochs (`args.drive_check`), the default's epochs end with the driving
+        check (evaluation.DrivingCheck: the policy drives its validation episodes at its
+        bar). A policy that passes is done, so a network that learns as fast as the
+        solution's trains its default epochs and no more. One that does not yet drive goes
+        on at `args.lr`, without halving (the course's way), and is checked again every
+        half of the default's epochs, until it passes or MAX_EPOCHS (the course's 1000)
+        are done: a network that reads its observations raw learns slower, and trains longer."""
         self.start = self.saved_at = time.perf_counter()
         epoch = self.first_epoch
         while epoch < self.last_epoch and not self.ctrl_c.requested:
-            self.optimizer.learning_rate.assign(self.args.lr * 0.5 ** (epoch / self.args.lr_half_life))
+            self.optimizer.learning_rate.assign(self.rate(epoch))
             yield epoch
             epoch += 1
+            if self.drive_check is not None and self.epochs_done == epoch and self._check_due(epoch):
+                if self._drives(epoch):
+                    break
+
+    def rate(self, epoch: int) -> float:
+        """Adam's learning rate in `epoch` (see `epochs`)."""
+        args = self.args
+        if self.drive_check is not None and epoch >= args.epochs:
+            return args.lr
+        return args.lr * 0.5 ** (epoch / args.lr_half_life)
+
+    def _check_due(self, epochs_done: int) -> bool:
+        """Whether the driving check runs after `epochs_done` epochs: at the default's end,
+        every half of its epochs after it, and at the last epoch."""
+        default, every = self.args.epochs, max(1, self.args.epochs // 2)
+        return (epochs_done == self.last_epoch
+                or (epochs_done >= default and (epochs_done - default) % every == 0))
+
+    def _drives(self, epochs_done: int) -> bool:
+        """Run the driving check on the weights after `epochs_done` epochs, log its lowest
+        success rate and say what it decided; whether the policy passed."""
+        from tqdm import tqdm
+
+        passed, lowest, line = self.drive_check()
+        self.log_rows[-1]["validation"] = lowest
+        if passed:
+            verdict = "it drives: done"
+        elif epochs_done < self.last_epoch:
+            verdict = (f"training on at lr {self.args.lr:g}, checked every "
+                       f"{max(1, self.args.epochs // 2)} epochs, at most to epoch {self.last_epoch}")
+        else:
+            verdict = (f"below the bar after {epochs_done} epochs (the most the check trains): "
+                       "saved as it is; look at the network, the loss and --lr")
+        tqdm.write(f"epoch {epochs_done}, the driving check: {line}; {verdict}")
+        return passed
 
     def shuffled(self, epoch: int):
         """The rows' order in `epoch`: a permutation drawn from a generator seeded by

@@ -13,6 +13,8 @@ from carlo.files import check_writable
 from hri.errors import UserError
 from hri.policy_files import policy_path, train_command
 
+MAX_EPOCHS = 1000  # the course's training length: the most the driving check trains
+
 
 def _shown(value) -> str:
     return f"{value:g}" if isinstance(value, (int, float)) else str(value)
@@ -42,7 +44,13 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
         parser.add_argument("--goal", required=True,
                             help="the goal to imitate: " + utils.goal_help())
     parser.add_argument("--epochs", type=int, default=None,
-                        help=f"epochs to train, passes over the data (default {epochs}{there['epochs']})")
+                        help="epochs to train, passes over the data, exactly (default "
+                             f"{epochs}{there['epochs']}, then on until the policy drives its "
+                             "validation episodes at its bar, at most "
+                             f"{MAX_EPOCHS} epochs: the driving check, hri.fitting.Training)")
+    parser.add_argument("--no-drive-check", action="store_true",
+                        help="without --epochs: train the default epochs and stop, without the "
+                             "driving check (a fixed schedule, as the learning-curve benches need)")
     parser.add_argument("--lr", type=float, default=lr, help=f"Adam's learning rate (default {lr})")
     parser.add_argument("--restore", action="store_true",
                         help="continue training the saved policy, with its optimizer state; "
@@ -71,6 +79,8 @@ def parse_args(kind: str, description: str, epochs: int, lr: float, lr_half_life
                         help="for ablations, intersection only: leave parts of the recipe out "
                              f"(the steps of demonstrations.Demonstrations: {', '.join(demonstrations.PARTS)})")
     args = parser.parse_args(argv)
+    # The default length is checked by driving (fitting.Training); a given --epochs is exact.
+    args.drive_check = args.epochs is None and not args.no_drive_check
     for name, default in defaults.items():
         if getattr(args, name) is None:
             setattr(args, name, intersection.get(name, default) if args.scenario == "intersection"

@@ -23,7 +23,7 @@ from coursekit.grader import grade_all
 from hri.evaluation import RolloutResult
 from conftest import ROOT, check_outcomes
 
-HIGH_BAR = 0.98  # the hidden bar of IL and CoIL (analysis.targets)
+HIGH_BAR = 0.98  # the hidden bar of IL and CoIL (hri.targets)
 
 
 def episodes(successes: int, count: int = 100) -> RolloutResult:

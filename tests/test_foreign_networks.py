@@ -50,3 +50,12 @@ def test_the_filled_scripts_build_networks_of_the_scripts_shapes(network, tmp_pa
     assert tuple(il(x[:3]).shape) == (3, 2)
     covariance = np.asarray(ildist(x[:3]))[:, 2:].reshape(3, 2, 2)
     assert np.all(np.linalg.eigvalsh(covariance) >= 0.12 ** 2 * 0.99)
+
+
+def test_ours_is_the_solution_as_it_is(tmp_path):
+    """The baseline row trains the scripts unchanged."""
+    tree = foreign_networks.make_tree(str(tmp_path), foreign_networks.OURS)
+    for script, _, _ in foreign_networks.SCRIPTS.values():
+        with open(os.path.join(ROOT, script), encoding="utf-8") as ours, \
+                open(os.path.join(tree, script), encoding="utf-8") as copied:
+            assert copied.read() == ours.read()

@@ -1,15 +1,16 @@
 """Three products share the repository, each in its own home:
 
-- the assignment: carlo/, hri/ (the library), utils.py and the scripts a student runs;
+- the assignment: carlo/, hri/ (the library, the project's bars in hri.targets among it),
+  utils.py and the scripts a student runs;
 - the course kit, coursekit/: the student's side (check, submit, the visible checks and the
   grading they run) and the grader's side, coursekit/grader/ (hidden checks, grade-all, the
   autograder);
 - our analysis: analysis/ (the report's parts, the documents, the simulated person's
-  statistics and variants, the bars), bench/ and report.py.
+  statistics and variants), bench/ and report.py.
 
 Arrows: the assignment imports neither the kit nor the analysis; the kit's student side
-imports neither the grader's side nor the analysis; the grader's side reads of the analysis
-only the project's bars (analysis.targets, which the autograder packs). The starter holds the
+imports neither the grader's side nor the analysis; the grader's side does not import the
+analysis. The starter holds the
 assignment and the kit's student side, every module of it reached from its scripts or from
 `python -m coursekit check/submit`, and nothing else.
 """
@@ -22,8 +23,6 @@ import pytest
 from import_graph import ROOT, imported_modules, reached, tree_modules
 
 ASSIGNMENT, KIT, GRADER, ANALYSIS = "the assignment", "the kit's student side", "the grader's side", "the analysis"
-# What the grader's side may read of the analysis: the bars it holds policies to.
-GRADER_READS = {"analysis", "analysis.targets"}
 
 
 def shipped_scripts() -> set:
@@ -62,15 +61,14 @@ def test_the_arrows_between_the_homes(module):
     allowed = {ASSIGNMENT: {ASSIGNMENT}, KIT: {ASSIGNMENT, KIT}, GRADER: {ASSIGNMENT, KIT, GRADER},
                ANALYSIS: {ASSIGNMENT, KIT, GRADER, ANALYSIS}}[home(module)]
     wrong = sorted(target for target in imported_modules(module, MODULES)
-                   if home(target) not in allowed
-                   and not (home(module) == GRADER and target in GRADER_READS))
+                   if home(target) not in allowed)
     assert not wrong, f"{module} ({home(module)}) imports {', '.join(wrong)}"
 
 
 def test_the_arrows_are_read_where_they_go():
     """The graph sees a lazy import and a package's submodule."""
     assert "analysis.rerun" in imported_modules("analysis.documents", MODULES)  # inside a function
-    assert "analysis.targets" in imported_modules("coursekit.grader.hidden.test_policies", MODULES)
+    assert "hri.targets" in imported_modules("coursekit.grader.hidden.test_policies", MODULES)
     assert home("coursekit.grader.hidden.test_policies") == GRADER
 
 

@@ -7,7 +7,7 @@ import re
 import pytest
 
 from conftest import run_main
-from analysis import targets
+from hri import targets
 
 pytestmark = pytest.mark.slow
 EPISODES = 100

@@ -9,7 +9,7 @@ import pytest
 
 import train_ildist
 from conftest import run_main
-from analysis import targets
+from hri import targets
 from hri import intent
 from analysis.human_variants import collect_variant
 from carlo.people import HELD_OUT, VARIANTS
@@ -19,7 +19,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("shipped_intent")]
 
 ACCURACY = re.compile(r"^Accuracy = ([0-9.]+)$", re.MULTILINE)
 EPISODES = 300
-# The bars of analysis.targets: the simulated keyboard human read right in every scenario (300
+# The bars of hri.targets: the simulated keyboard human read right in every scenario (300
 # episodes), and a person's recorded intersection drives.
 DEMONSTRATIONS_TARGET = targets.find(targets.INTENT, "human", "intersection", targets.RECORDED).bar
 PEOPLE_TARGET = targets.find(targets.INTENT, "people", "intersection", targets.RECORDED).bar

@@ -1,4 +1,4 @@
-"""The shipped policies in policies/ meet their targets (analysis.targets), on a seeded evaluation.
+"""The shipped policies in policies/ meet their targets (hri.targets), on a seeded evaluation.
 
 Each policy drives EPISODES episodes, seeds 0..EPISODES-1 (what `python test_il.py
 --episodes 300` runs), through the same batched rollout as the test scripts. The README
@@ -10,7 +10,7 @@ import os
 import pytest
 
 from hri import evaluation
-from analysis.targets import policy_targets
+from hri.targets import policy_targets
 from utils import goals
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -18,7 +18,7 @@ POLICY_DIR = os.path.join(REPO, "policies")
 EPISODES = 300
 SEED = 0
 
-# (kind, scenario, goal, target success rate): the shipped policies' rows of analysis.targets.
+# (kind, scenario, goal, target success rate): the shipped policies' rows of hri.targets.
 TARGETS = [(t.who, t.scenario, t.goal, t.bar) for t in policy_targets()]
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from carlo.experts import get_expert
-from analysis import targets
+from hri import targets
 from hri import evaluation, intent
 from utils import data_path, goals, obs_sizes, split_drives
 
@@ -19,7 +19,7 @@ from utils import data_path, goals, obs_sizes, split_drives
 # give starts no policy was trained from.
 HELD_OUT_SEED_OFFSET = 1_000_000
 
-# The shipped policies' rows: (kind, scenario, goal, success bar) from analysis.targets. CoIL's
+# The shipped policies' rows: (kind, scenario, goal, success bar) from hri.targets. CoIL's
 # goal is the command u; IL's "all" succeeds at any target.
 POLICIES = [(t.who, t.scenario, t.goal, t.bar) for t in targets.policy_targets()]
 # The intersection's demonstrations come from the simulated keyboard human; the
@@ -30,7 +30,7 @@ COMPARISON_FOLDER = "expert"
 COMPARED_SCENARIOS = ("intersection",)
 SHIPPED_TRAINED_ON = {"intersection": "keyboard human"}  # elsewhere: "scripted driver"
 COMPARISON_TRAINED_ON = "path tracker"
-# Intent inference and shared autonomy are held to analysis.targets' bars of the default rule
+# Intent inference and shared autonomy are held to hri.targets' bars of the default rule
 # ("posterior", the course's). In the intersection the shipped ILDIST networks model the
 # keyboard human, so the path tracker is not a driver they are meant to read (its models,
 # in policies/expert, read its drives in the rules table).

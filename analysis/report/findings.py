@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from analysis import targets
+from hri import targets
 from analysis.report.tables import (DATA_LABELS, curves_table, listed, markdown_table, seeds_cell,
                                training_seeds)
 
@@ -18,7 +18,7 @@ CLOSE = 0.01  # CoIL within this of IL's median counts as level with it
 
 def bar() -> float:
     """The success a policy must reach on N drives: the bar of the default recipe on
-    another person's drives (analysis.targets)."""
+    another person's drives (hri.targets)."""
     return targets.find(targets.SUCCESS, "IL", "intersection", targets.OTHER_PERSON).bar
 
 

@@ -9,7 +9,7 @@ import os
 import numpy as np
 import pandas as pd
 
-from analysis import targets
+from hri import targets
 from hri import evaluation, intent
 from analysis.report.evaluations import (HELD_OUT_SEED_OFFSET, AssistanceRun, DemonstrationSet, IntentRun,
                                     PolicyRun, RuleResult, median_cell)

@@ -9,8 +9,9 @@ It holds, at its root, what Gradescope runs:
   root's alone, then `python -m coursekit grade /autograder/submission --out
   /autograder/results/results.json`;
 - the grader: this solution's assignment files (the starter is made from them at each
-  grade), the library, the simulator, the data, the kit with its visible and hidden checks,
-  the project's bars (analysis/targets.py) and the grader's networks (the ILDIST policies that the hidden Problem 4 checks drive with).
+  grade), the library (the project's bars in hri/targets.py among it), the simulator, the
+  data, the kit with its visible and hidden checks, and the grader's networks (the ILDIST
+  policies that the hidden Problem 4 checks drive with).
 
 Choose an Ubuntu 22.04 or 24.04 base image on Gradescope.
 """
@@ -33,9 +34,9 @@ from utils import goals
 
 PROG = "python -m coursekit autograder"
 LEFT_OUT = re.compile(r"(^|/)(__pycache__|\.pytest_cache)(/|$)|\.pyc$|\.tmp")
-# The pytest settings the checks run with (rootdir, pythonpath), and the project's bars that
-# the hidden checks hold a submission's policies to (of the analysis, nothing else).
-EXTRA = ("pyproject.toml", os.path.join("analysis", "__init__.py"), os.path.join("analysis", "targets.py"))
+# The pytest settings the checks run with (rootdir, pythonpath). The project's bars that the
+# hidden checks hold a submission's policies to come with hri (hri/targets.py).
+EXTRA = ("pyproject.toml",)
 
 SETUP = """#!/usr/bin/env bash
 # Gradescope runs this once, as root, when the autograder is built.

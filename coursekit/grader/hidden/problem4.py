@@ -9,7 +9,7 @@ import numpy as np
 from coursekit.checks import problem4, support
 from coursekit.checks.support import require
 from coursekit.grader.hidden import grader
-from analysis import targets
+from hri import targets
 from hri.evaluation import wilson_interval
 from utils import ROBOT_STEERING_LIMIT, ROBOT_THROTTLE_LIMIT
 
@@ -116,7 +116,7 @@ def intent_accuracy(sandbox, script: str) -> str:
     """The share of the simulated person's intersection drives whose overall prediction (the
     course's rule: the sum of P(g | o, a) over the approach) is their goal, with the grader's
     ILDIST networks (their Gaussians recorded along the drives, INTENT_DRIVES), against the
-    project's bar (analysis.targets); the posterior along the drives must first be Bayes'
+    project's bar (hri.targets); the posterior along the drives must first be Bayes'
     (up to normalization), so that a hard decision earns nothing here."""
     from hri.intent import drive_scores
 

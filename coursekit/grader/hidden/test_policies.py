@@ -1,11 +1,11 @@
 """Problems 2(iv), 2(x), 3(iii) and 4(iv), hidden: the submitted policies on the grader's
-own seeds, against the project's bars (analysis.targets); a policy below its bar earns
+own seeds, against the project's bars (hri.targets); a policy below its bar earns
 part of the points, by its rate (policies.credit)."""
 import pytest
 
 from coursekit.checks import policies
 from coursekit.grader.hidden.grader import EPISODE_SEEDS
-from analysis import targets
+from hri import targets
 
 
 @pytest.mark.parametrize("kind, scenario, goal", policies.parameters(2, {"4(iv)": 1}))

@@ -1,5 +1,6 @@
-"""The project's targets: the one table of the bars that the report, the tests and the
-benches hold the results to.
+"""The project's targets: the one table of the bars that the report, the tests, the benches,
+the grader's hidden policy checks and the train scripts' driving check
+(hri.evaluation.DrivingCheck) hold the results to.
 
 Each row names who is measured (a policy kind, or a simulated driver), the scenario, the
 goal, what is measured and the bar. The handout sets no bar (it asks for the success rates
