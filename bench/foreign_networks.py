@@ -158,6 +158,17 @@ def run_policy(tree: str, network: str, policy: str, args) -> dict:
     return row
 
 
+KEYS = ["network", "kind", "scenario", "goal"]
+
+
+def updated(old: pd.DataFrame, new: pd.DataFrame) -> pd.DataFrame:
+    """`old`'s rows, each replaced by `new`'s row of the same network and policy where there
+    is one, then `new`'s other rows."""
+    fresh = {tuple(row[KEYS]): row for _, row in new.iterrows()}
+    rows = [fresh.pop(tuple(row[KEYS]), row) for _, row in old.iterrows()]
+    return pd.DataFrame(rows + list(fresh.values())).reset_index(drop=True)[list(new.columns)]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--networks", nargs="+", choices=[OURS, *TRUNKS], default=[OURS, *TRUNKS])
@@ -166,6 +177,9 @@ def main(argv=None) -> int:
     parser.add_argument("--extra", default="", help="flags added to every train command")
     parser.add_argument("--jobs", type=int, default=2, help="trainings side by side (default 2)")
     parser.add_argument("--csv", default=CSV, help=f"where the rows go (default {CSV})")
+    parser.add_argument("--update", action="store_true",
+                        help="replace only the CSV's rows of the networks and policies run, "
+                             "keeping the others (after a change that only they can feel)")
     args = parser.parse_args(argv)
 
     with tempfile.TemporaryDirectory(prefix="foreign_networks_") as folder:
@@ -174,6 +188,8 @@ def main(argv=None) -> int:
         with ThreadPoolExecutor(args.jobs) as pool:
             rows = list(pool.map(lambda job: run_policy(trees[job[0]], job[0], job[1], args), jobs))
     frame = pd.DataFrame(rows)
+    if args.update and os.path.exists(args.csv):
+        frame = updated(pd.read_csv(args.csv), frame)
     write_atomically(args.csv, lambda path: frame.to_csv(path, index=False, float_format="%.6g"),
                      suffix=".csv")
     print(f"{int(frame.meets.sum())} of {len(frame)} policies meet their bars; wrote {args.csv}")

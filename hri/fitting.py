@@ -150,9 +150,10 @@ class Training:
         halved every `args.lr_half_life` epochs, counted from the policy's first epoch, so
         a --restore run continues the same schedule.
 
-        Without --epochs (`args.drive_check`), the default's epochs end with the driving
-        check (evaluation.DrivingCheck: the policy drives its validation episodes at its
-        bar). A policy that passes is done, so a network that learns as fast as the
+        Without --epochs (`args.drive_check`), the default's epochs (counted from the first
+        epoch of this run, so --restore first trains them as it always did) end with the
+        driving check (evaluation.DrivingCheck: the policy drives its validation episodes at
+        its bar). A policy that passes is done, so a network that learns as fast as the
         solution's trains its default epochs and no more. One that does not yet drive goes
         on at `args.lr`, without halving (the course's way), and is checked again every
         half of the default's epochs, until it passes or MAX_EPOCHS (the course's 1000)
@@ -170,14 +171,14 @@ class Training:
     def rate(self, epoch: int) -> float:
         """Adam's learning rate in `epoch` (see `epochs`)."""
         args = self.args
-        if self.drive_check is not None and epoch >= args.epochs:
+        if self.drive_check is not None and epoch >= self.first_epoch + args.epochs:
             return args.lr
         return args.lr * 0.5 ** (epoch / args.lr_half_life)
 
     def _check_due(self, epochs_done: int) -> bool:
         """Whether the driving check runs after `epochs_done` epochs: at the default's end,
         every half of its epochs after it, and at the last epoch."""
-        default, every = self.args.epochs, max(1, self.args.epochs // 2)
+        default, every = self.first_epoch + self.args.epochs, max(1, self.args.epochs // 2)
         return (epochs_done == self.last_epoch
                 or (epochs_done >= default and (epochs_done - default) % every == 0))
 
@@ -191,7 +192,7 @@ class Training:
         if passed:
             verdict = "it drives: done"
         elif epochs_done < self.last_epoch:
-            verdict = (f"training on at lr {self.args.lr:g}, checked every "
+            verdict = (f"training on at lr {self.rate(epochs_done):g}, checked every "
                        f"{max(1, self.args.epochs // 2)} epochs, at most to epoch {self.last_epoch}")
         else:
             verdict = (f"below the bar after {epochs_done} epochs (the most the check trains): "

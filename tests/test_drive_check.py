@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import train_il
 from hri import evaluation, fitting, policy_files, targets, train_args
 from utils import goals
 
@@ -36,7 +37,7 @@ class ScriptedCheck:
         return passed, 1.0 if passed else 0.5, "left 50 of 100 (bar 0.98)"
 
 
-def checked_fit(tmp_path, monkeypatch, failures: int, epochs: int = 4):
+def checked_fit(tmp_path, monkeypatch, failures: int, epochs: int = 4, restore: bool = False):
     """fitting.Training's loop on a linear model (as test_training's tiny_fit), its default
     length `epochs` under the scripted check; (the log's rows, the check, the rates)."""
     import keras
@@ -46,16 +47,14 @@ def checked_fit(tmp_path, monkeypatch, failures: int, epochs: int = 4):
     monkeypatch.setattr(fitting, "MAX_EPOCHS", 10)
     inputs = keras.Input(shape=(3,))
     model = keras.Model(inputs, keras.layers.Dense(2)(inputs))
-    args = argparse.Namespace(lr=1e-3, lr_half_life=2.0, epochs=epochs, seed=0, restore=False,
+    args = argparse.Namespace(lr=1e-3, lr_half_life=2.0, epochs=epochs, seed=0, restore=restore,
                               data_dir=str(tmp_path), policy_file=str(tmp_path / "p.keras"),
                               drive_check=True, kind="IL", scenario="intersection", goal="left")
     rng = np.random.default_rng(0)
     x, y = rng.standard_normal((64, 3)).astype(np.float32), rng.standard_normal((64, 2)).astype(np.float32)
     rates = []
     with fitting.Training(model, x, y, args, batch_size=16) as training:
-        train_epoch = training.compiled_epoch(
-            lambda model, optimizer, loss_fn, inputs, targets: loss_fn(targets, model(inputs)),
-            lambda t, p: keras.ops.mean((t - p) ** 2))
+        train_epoch = training.compiled_epoch(train_il.train_step, lambda t, p: keras.ops.mean((t - p) ** 2))
         for epoch in training.epochs():
             rates.append(float(training.optimizer.learning_rate.numpy()))
             training.log(epoch, train_epoch(training.shuffled(epoch)))
@@ -81,6 +80,15 @@ def test_a_policy_that_does_not_drive_yet_trains_on_at_a_constant_rate(tmp_path,
     assert rates[4:] == pytest.approx([1e-3] * 4)  # the rate back at --lr, without halving
     out = capsys.readouterr().out
     assert "epoch 4, the driving check" in out and "training on at lr 0.001, checked every 2 epochs" in out
+
+
+def test_restore_trains_the_default_epochs_more_then_checks(tmp_path, monkeypatch):
+    """--restore without --epochs continues the halving schedule for the default's epochs,
+    as it always did (N + N restored epochs are 2N), and then checks."""
+    checked_fit(tmp_path, monkeypatch, failures=0)
+    rows, check, rates = checked_fit(tmp_path, monkeypatch, failures=0, restore=True)
+    assert len(rows) == 8 and check.calls == 1 and checked_epochs(rows) == [4, 8]
+    assert rates == pytest.approx([1e-3 * 0.5 ** (e / 2) for e in range(4, 8)])
 
 
 def test_the_check_trains_at_most_max_epochs(tmp_path, monkeypatch, capsys):

@@ -59,3 +59,15 @@ def test_ours_is_the_solution_as_it_is(tmp_path):
         with open(os.path.join(ROOT, script), encoding="utf-8") as ours, \
                 open(os.path.join(tree, script), encoding="utf-8") as copied:
             assert copied.read() == ours.read()
+
+
+def test_an_update_replaces_only_the_rows_run():
+    import pandas as pd
+
+    old = pd.DataFrame({"network": ["ours", "raw", "raw"], "kind": ["IL", "IL", "ILDIST"],
+                        "scenario": ["intersection"] * 3, "goal": ["left"] * 3, "success": [1.0, 0.5, 0.1]})
+    new = pd.DataFrame({"network": ["raw", "wide"], "kind": ["ILDIST", "IL"],
+                        "scenario": ["intersection"] * 2, "goal": ["left"] * 2, "success": [0.9, 1.0]})
+    merged = foreign_networks.updated(old, new)
+    assert merged["success"].tolist() == [1.0, 0.5, 0.9, 1.0]
+    assert merged["network"].tolist() == ["ours", "raw", "raw", "wide"]
