@@ -164,7 +164,9 @@ class Training:
             self.optimizer.learning_rate.assign(self.rate(epoch))
             yield epoch
             epoch += 1
-            if self.drive_check is not None and self.epochs_done == epoch and self._check_due(epoch):
+            # after Ctrl-C the epochs done are saved at once, without a check first
+            if (self.drive_check is not None and self.epochs_done == epoch
+                    and not self.ctrl_c.requested and self._check_due(epoch)):
                 if self._drives(epoch):
                     break
 
