@@ -10,11 +10,11 @@
 For each training seed it runs the real default train commands (`train_il.py`,
 `train_ildist.py`, `train_coil.py`, with `--data-dir` and `--seed`, plus `--without` and
 `--extra`), their default epochs without the driving check (`--no-drive-check`: every
-recipe trains as long), into a temporary folder, then rolls each policy out over `--episodes` seeded
-episodes (seeds 0 ..) and prints its success rate with how the others ended: a collision,
-a time-out standing still (the car moved less than 1 m in its last 2 s: "stopped"), or
-another time-out (it drove past its target: "drifted"). The last lines give, per policy
-and goal, the median and the range over the seeds. Training seconds are the scripts' own.
+recipe trains as long), into a temporary folder, then rolls each policy out over
+`--episodes` seeded episodes (seeds 0 ..) and prints its success rate with how the others
+ended: a collision, a time-out standing still (the car moved less than 1 m in its last
+2 s: "stopped"), or another time-out (it drove past its target: "drifted"). The last
+lines give, per policy and goal, the median and the range over the seeds. Training seconds are the scripts' own.
 
 `--without PART ...` leaves parts of the recipe out (the train scripts' `--without`, PARTS
 of `hri.demonstrations`). `--ablation` runs the full recipe and then the recipe without

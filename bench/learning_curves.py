@@ -11,7 +11,8 @@ file), each policy (IL, ILDIST, CoIL) and each training seed (0, 1, 2), it runs 
 own train script with its default recipe and epochs (`python train_il.py --scenario
 intersection --goal G --data-dir D --drives N --seed S --no-drive-check`: without the driving
 check, which would train the policies of few drives longer, so that every point trains as
-long; run in-process by `dagger.run_train_script`, which saves TensorFlow's import) and scores the policy over 300 seeded episodes (seeds 0..299) per goal.
+long; run in-process by `dagger.run_train_script`, which saves TensorFlow's import) and
+scores the policy over 300 seeded episodes (seeds 0..299) per goal.
 
 The runs are independent, so they go to one worker process per core, each TensorFlow
 pinned to one thread (two single-threaded trainings on two cores finish sooner than two

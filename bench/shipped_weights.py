@@ -37,6 +37,9 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # (policy folder, data folder) of the shipped sets; None: the train scripts' default (data,
 # and data/people for the intersection's Gaussian policies)
 FOLDERS = (("policies", None), ("policies/expert", "data/expert"), ("policies/human", "data/human"))
+# flags a set's command adds: the robot's models of the simulated human train without the
+# driving check (reproduce.sh)
+FLAGS = {"policies/human": ["--no-drive-check"]}
 
 
 def shipped():
@@ -58,9 +61,7 @@ def command(folder, data, kind, scenario, goal, policy_dir):
     line += [] if kind == "CoIL" else ["--goal", goal]
     line += ["--seed", str(int(log["seed"].iloc[-1])), "--policy-dir", policy_dir]
     line += [] if data is None else ["--data-dir", data]
-    # the robot's models of the simulated human train without the driving check (reproduce.sh)
-    line += ["--no-drive-check"] if folder == "policies/human" else []
-    return line
+    return line + FLAGS.get(folder, [])
 
 
 def arrays(path):

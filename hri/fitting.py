@@ -180,9 +180,14 @@ class Training:
     def _check_due(self, epochs_done: int) -> bool:
         """Whether the driving check runs after `epochs_done` epochs: at the default's end,
         every half of its epochs after it, and at the last epoch."""
-        default, every = self.first_epoch + self.args.epochs, max(1, self.args.epochs // 2)
+        default = self.first_epoch + self.args.epochs
         return (epochs_done == self.last_epoch
-                or (epochs_done >= default and (epochs_done - default) % every == 0))
+                or (epochs_done >= default and (epochs_done - default) % self.check_every == 0))
+
+    @property
+    def check_every(self) -> int:
+        """Epochs between driving checks after the first: half of the default's."""
+        return max(1, self.args.epochs // 2)
 
     def _drives(self, epochs_done: int) -> bool:
         """Run the driving check on the weights after `epochs_done` epochs, log its lowest
@@ -195,7 +200,7 @@ class Training:
             verdict = "it drives: done"
         elif epochs_done < self.last_epoch:
             verdict = (f"training on at lr {self.rate(epochs_done):g}, checked every "
-                       f"{max(1, self.args.epochs // 2)} epochs, at most to epoch {self.last_epoch}")
+                       f"{self.check_every} epochs, at most to epoch {self.last_epoch}")
         else:
             verdict = (f"below the bar after {epochs_done} epochs (the most the check trains): "
                        "saved as it is; look at the network, the loss and --lr")
